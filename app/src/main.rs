@@ -1,0 +1,3 @@
+//! `choreo`: the desktop app and its command line.
+
+fn main() {}

@@ -1,0 +1,11 @@
+//! Choreo's engine: everything but the GUI.
+//!
+//! Data flows left to right and a module uses only modules to its left (plus `skeleton`):
+//! `sensors → capture → motion → io → db → search → synth`. See `ARCHITECTURE.md` for the map.
+//!
+//! Spaces: `world` is the stage floor frame (Y up, metres, right-handed); `model` is a skeleton's
+//! own frame (root at the origin, facing +Z); `floor` is the x–z plane of drawn paths.
+
+pub mod motion;
+pub mod search;
+pub mod skeleton;

@@ -1,0 +1,14 @@
+//! The canonical 21-joint skeleton: joints, hierarchy, bone lengths and rest pose.
+
+mod joint;
+#[expect(
+    clippy::module_inception,
+    reason = "skeleton::Skeleton is the natural name"
+)]
+mod skeleton;
+
+pub use joint::{JOINT_COUNT, Joint};
+pub use skeleton::{STATURE_PER_HEAD_ANKLE_CHAIN, Skeleton};
+
+/// Global positions of all 21 joints, indexed by [`Joint::index`], in metres.
+pub type JointPositions = [glam::Vec3; JOINT_COUNT];

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The whole test suite: system packages, formatting, lints, layering, tests.
+# Usage: bash packaging/test.sh   (what .ci/run and the README call)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+bash packaging/install-deps.sh
+# Builds persist outside the clone so a second run is incremental.
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/choreo/target}"
+# Mesa's Wayland WSI complains without a runtime dir; the tests need no display at all.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+chmod 700 "$XDG_RUNTIME_DIR"
+
+echo "== cargo fmt"
+cargo fmt --all -- --check
+echo "== cargo clippy"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "== layering: choreo_core has no GUI dependency"
+if cargo tree -p choreo_core -e normal --locked | grep -E '^\S*[ │├└─]*(egui|eframe|wgpu|winit) ' ; then
+  echo "choreo_core must not depend on egui, eframe, wgpu or winit" >&2
+  exit 1
+fi
+echo "== cargo test"
+cargo test --workspace --locked
