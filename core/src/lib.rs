@@ -7,5 +7,5 @@
 //! own frame (root at the origin, facing +Z); `floor` is the x–z plane of drawn paths.
 
 pub mod motion;
-pub mod search;
+pub mod shared_data;
 pub mod skeleton;

@@ -1,7 +1,8 @@
-//! The motion model: clips, forward kinematics, and (in submodules) resampling and IK.
+//! The motion model: clips, forward kinematics, posture features, resampling and IK.
 
 mod category;
 mod clip;
+pub mod features;
 pub mod fk;
 
 pub use category::Category;

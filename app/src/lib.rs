@@ -1,0 +1,1 @@
+//! The Choreo app: command line and GUI over `choreo_core`.
