@@ -6,6 +6,7 @@
 //! Spaces: `world` is the stage floor frame (Y up, metres, right-handed); `model` is a skeleton's
 //! own frame (root at the origin, facing +Z); `floor` is the x–z plane of drawn paths.
 
+pub mod character;
 pub mod motion;
 pub mod shared_data;
 pub mod skeleton;
