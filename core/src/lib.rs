@@ -7,6 +7,7 @@
 //! own frame (root at the origin, facing +Z); `floor` is the x–z plane of drawn paths.
 
 pub mod character;
+pub mod db;
 pub mod motion;
 pub mod shared_data;
 pub mod skeleton;
