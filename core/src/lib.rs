@@ -8,6 +8,7 @@
 
 pub mod character;
 pub mod db;
+pub mod io;
 pub mod motion;
 pub mod shared_data;
 pub mod skeleton;

@@ -4,6 +4,8 @@ mod category;
 mod clip;
 pub mod features;
 pub mod fk;
+pub mod ik;
+pub mod resample;
 
 pub use category::Category;
 pub use clip::{ARCHIVE_FPS, Clip, ClipError, ClipMeta};

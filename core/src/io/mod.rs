@@ -1,0 +1,3 @@
+//! File formats: BVH motion in and out.
+
+pub mod bvh;
