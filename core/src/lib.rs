@@ -12,3 +12,4 @@ pub mod io;
 pub mod motion;
 pub mod shared_data;
 pub mod skeleton;
+pub mod synth;

@@ -6,6 +6,7 @@ pub mod features;
 pub mod fk;
 pub mod ik;
 pub mod resample;
+pub mod two_bone_ik_job;
 
 pub use category::Category;
 pub use clip::{ARCHIVE_FPS, Clip, ClipError, ClipMeta};

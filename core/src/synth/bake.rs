@@ -1,0 +1,822 @@
+//! Baking a [`Composition`] into one continuous 30 fps motion ([`Bake`]), incrementally.
+//!
+//! ## Placement on the path
+//! Each clip's root track is split into travel and sway ([`ClipTravel`]). A travelling clip's
+//! progress (arc length along its own travel) is laid onto the drawn path from the arc position
+//! where the previous clip left off: at each frame the root goes to `Â⁻¹(s₀ + progress)` plus the
+//! clip's sway re-expressed in the path's frame, and its yaw turns by the path tangent's heading
+//! minus the travel heading — so the dancer travels along the curve, facing as they faced their
+//! own travel, while steps, sways and turns stay as recorded. A clip that is in place as a whole
+//! is placed rigidly at the path point where the previous clip ended, facing the way the previous
+//! clip ended (the first clip faces along the path). Clip root motion is scaled by the ratio of
+//! the output skeleton's height (the first clip's) to the clip's.
+//!
+//! ## Seams
+//! See [`composition`](super::composition) for gaps, cuts and overlaps. At each window start the
+//! next clip's root is aligned to the previous clip's (floor position and yaw) and the alignment
+//! released with an ease over the window (at least [`SETTLE_S`]); joint rotations are slerped with
+//! the window's ease-in/out weight. Feet planted in the dominant clip are pinned with two-bone IK
+//! over the whole dance ([`foot_contact::pin_feet`]), so neither blends nor path bending skate.
+//!
+//! ## Incremental recomposition
+//! [`Baker`] caches each clip's analysis (travel fit and foot contacts) by [`ClipRef`], keeps the
+//! last bake, and after an edit recomputes only output frames from the first frame the edit can
+//! reach: an edit of clip `k` (move, trim, replace) changes nothing before clip `k`'s first blend
+//! window, and a control-point edit nothing before the first frame whose arc position reaches the
+//! edited spans. Everything after such a frame does change (later clips continue from where
+//! earlier ones end), and is recomputed in parallel chunks.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use glam::{Quat, Vec2, Vec3};
+use rayon::prelude::*;
+
+use super::blend::{FrameMix, FrameSource, Timeline, ease_in_out};
+use super::composition::{ClipRef, ComposeError, Composition, PlacedClip};
+use super::foot_contact::{self, ContactParams, FootPin, PinReport};
+use super::path::{FloorPath, PathSample};
+use super::travel::{ClipTravel, rotate_yaw, wrap_angle};
+use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
+use crate::skeleton::{JOINT_COUNT, Skeleton};
+
+/// Shortest time over which a seam's root alignment is released, seconds (used by cuts and short
+/// blends; longer blends release over their window).
+pub const SETTLE_S: f32 = 0.5;
+
+/// What baking needs to know about one source clip, computed once per clip.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClipAnalysis {
+    /// Travel, sway and facing per frame.
+    pub travel: ClipTravel,
+    /// Foot contacts per frame, `[left, right]`.
+    pub contacts: Vec<[bool; 2]>,
+}
+
+impl ClipAnalysis {
+    /// Analyses a clip.
+    pub fn new(clip: &Clip, path: &FloorPath) -> Self {
+        Self {
+            travel: ClipTravel::analyse(clip, path.params()),
+            contacts: foot_contact::detect(clip, &ContactParams::default()),
+        }
+    }
+}
+
+/// The baked dance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bake {
+    /// The composed motion at 30 fps on the first clip's skeleton.
+    pub clip: Clip,
+    /// Timeline frame of output frame 0.
+    pub first_frame: i64,
+    /// Arc position along the drawn path per frame, metres.
+    pub path_arc_m: Vec<f32>,
+    /// Which source frames each output frame mixes.
+    pub mixes: Vec<FrameMix>,
+    /// Planted feet per frame, `[left, right]`.
+    pub contacts: Vec<[bool; 2]>,
+    /// What foot planting did per frame, `[left, right]`.
+    pub pins: Vec<[FootPin; 2]>,
+}
+
+impl Bake {
+    /// Bakes a composition from scratch.
+    pub fn new(composition: &Composition) -> Result<Self, ComposeError> {
+        Baker::default().bake(composition).cloned()
+    }
+
+    /// Timeline time of output frame 0, seconds.
+    pub fn start_s(&self) -> f32 {
+        self.first_frame as f32 / ARCHIVE_FPS
+    }
+
+    /// Counts of pinned and unreached foot-frames.
+    pub fn pin_report(&self) -> PinReport {
+        PinReport::count(&self.pins)
+    }
+}
+
+/// Incremental baker: caches clip analyses and the last bake.
+#[derive(Debug, Default)]
+pub struct Baker {
+    analyses: HashMap<ClipRef, Arc<ClipAnalysis>>,
+    last: Option<Baked>,
+}
+
+/// The last bake with what it was baked from.
+#[derive(Debug)]
+struct Baked {
+    bake: Bake,
+    composition: Composition,
+    placements: Vec<Placement>,
+}
+
+impl Baker {
+    /// A baker with empty caches.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The last successful bake.
+    pub fn last(&self) -> Option<&Bake> {
+        self.last.as_ref().map(|b| &b.bake)
+    }
+
+    /// Drops the cached bake (clip analyses stay), so the next call recomputes every frame.
+    pub fn forget_bake(&mut self) {
+        self.last = None;
+    }
+
+    /// Bakes a composition, reusing what the last bake computed where the composition is the same.
+    pub fn bake(&mut self, composition: &Composition) -> Result<&Bake, ComposeError> {
+        let timeline = Timeline::new(composition)?;
+        let clips = composition.clips();
+        let analyses: Vec<Arc<ClipAnalysis>> = {
+            let missing: Vec<&PlacedClip> = clips
+                .iter()
+                .filter(|p| !self.analyses.contains_key(&p.clip_ref))
+                .collect();
+            let fresh: Vec<(ClipRef, Arc<ClipAnalysis>)> = missing
+                .par_iter()
+                .map(|p| {
+                    let analysis = ClipAnalysis::new(&p.clip, composition.path());
+                    (p.clip_ref.clone(), Arc::new(analysis))
+                })
+                .collect();
+            self.analyses.extend(fresh);
+            clips
+                .iter()
+                .filter_map(|p| self.analyses.get(&p.clip_ref).cloned())
+                .collect()
+        };
+        let skeleton = clips[0].clip.skeleton.clone();
+        let placements = place_clips(composition, &timeline, &analyses, &skeleton);
+        let frames = timeline.frame_count();
+
+        let reuse_from = self
+            .last
+            .take()
+            .and_then(|last| reusable(last, composition, &timeline, &placements));
+        let (mut bake, dirty_from) = match reuse_from {
+            Some((bake, dirty_from)) => (bake, dirty_from),
+            None => (
+                Bake {
+                    clip: Clip {
+                        meta: ClipMeta::default(),
+                        fps: ARCHIVE_FPS,
+                        skeleton: skeleton.clone(),
+                        root_positions_m: vec![Vec3::ZERO; frames],
+                        local_rotations: vec![Quat::IDENTITY; frames * JOINT_COUNT],
+                    },
+                    first_frame: timeline.first_frame,
+                    path_arc_m: vec![0.0; frames],
+                    mixes: Vec::new(),
+                    contacts: vec![[false; 2]; frames],
+                    pins: vec![[FootPin::Free; 2]; frames],
+                },
+                0,
+            ),
+        };
+        bake.clip.meta = ClipMeta {
+            name: composition.name.clone(),
+            source: String::from("Choreo composition"),
+            notes: composition_notes(composition),
+            ..ClipMeta::default()
+        };
+        bake.clip.skeleton = skeleton;
+        bake.first_frame = timeline.first_frame;
+        let context = FrameContext {
+            path: composition.path(),
+            clips,
+            analyses: &analyses,
+            placements: &placements,
+            first_frame: timeline.first_frame,
+        };
+        compose_frames(&context, &timeline.mixes, dirty_from, &mut bake);
+        bake.mixes = timeline.mixes;
+        let baked = self.last.insert(Baked {
+            bake,
+            composition: composition.clone(),
+            placements,
+        });
+        Ok(&baked.bake)
+    }
+}
+
+/// One line per clip for the exported clip's notes.
+fn composition_notes(composition: &Composition) -> String {
+    composition
+        .clips()
+        .iter()
+        .map(|p| {
+            format!(
+                "{} (clip {}) at {:.2} s, source {:.2}–{:.2} s",
+                p.clip.meta.name,
+                p.clip_ref.clip_id,
+                p.start_s,
+                p.source_frames().start as f32 / ARCHIVE_FPS,
+                p.source_frames().end as f32 / ARCHIVE_FPS
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// How one clip is put on the path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Placement {
+    /// Arc position on the path of the clip's in point (travelling clips).
+    origin_arc_m: f32,
+    /// Output height over clip height.
+    scale: f32,
+    /// First played source frame.
+    in_frame: usize,
+    /// Set for clips placed rigidly.
+    in_place: Option<InPlace>,
+    /// Root alignment to the previous clip, released over the seam.
+    align: Align,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct InPlace {
+    /// Yaw turn applied to the whole clip, radians.
+    yaw_rad: f32,
+    /// Where on the path the clip stands.
+    at: PathSample,
+    /// The clip's own floor position at its in point (clip units).
+    anchor_m: Vec2,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Align {
+    offset_m: Vec2,
+    /// Yaw released over the window, radians (in (−π, π]).
+    yaw_rad: f32,
+    /// Whole turns (a multiple of 2π) added to the clip's unwrapped facing so it continues the
+    /// previous clip's count of turns: blends interpolate unwrapped facings, never across ±π.
+    turns_rad: f32,
+    start_frame: i64,
+    frames: f32,
+}
+
+impl Align {
+    const NONE: Self = Self {
+        offset_m: Vec2::ZERO,
+        yaw_rad: 0.0,
+        turns_rad: 0.0,
+        start_frame: 0,
+        frames: 0.0,
+    };
+
+    /// The share of the alignment still applied at timeline frame `t`.
+    fn remaining(&self, t: i64) -> f32 {
+        if self.frames <= 0.0 {
+            return 0.0;
+        }
+        1.0 - ease_in_out(((t - self.start_frame) as f32 + 0.5) / self.frames)
+    }
+}
+
+/// A placed root: floor position, height, unwrapped facing and the rest of its rotation, arc
+/// position. The root's world rotation is `Ry(facing) · tilt`.
+#[derive(Clone, Copy, Debug)]
+struct RootPose {
+    ground_m: Vec2,
+    height_m: f32,
+    facing_rad: f32,
+    tilt: Quat,
+    arc_m: f32,
+}
+
+impl RootPose {
+    fn rotation(&self) -> Quat {
+        Quat::from_rotation_y(self.facing_rad) * self.tilt
+    }
+}
+
+/// Everything the per-frame composition reads.
+struct FrameContext<'a> {
+    path: &'a FloorPath,
+    clips: &'a [PlacedClip],
+    analyses: &'a [Arc<ClipAnalysis>],
+    placements: &'a [Placement],
+    first_frame: i64,
+}
+
+impl FrameContext<'_> {
+    fn root_pose(&self, source: FrameSource, t: i64) -> RootPose {
+        root_pose(
+            self.path,
+            &self.clips[source.clip_index as usize],
+            &self.analyses[source.clip_index as usize],
+            &self.placements[source.clip_index as usize],
+            source.source_frame as usize,
+            t,
+        )
+    }
+}
+
+/// Places clip `placed`'s root at one of its source frames, seen at timeline frame `t`.
+fn root_pose(
+    path: &FloorPath,
+    placed: &PlacedClip,
+    analysis: &ClipAnalysis,
+    placement: &Placement,
+    frame: usize,
+    t: i64,
+) -> RootPose {
+    let travel = &analysis.travel;
+    let source_root = placed.clip.root_positions_m[frame];
+    let source_facing = travel.facing_rad[frame];
+    let tilt = Quat::from_rotation_y(-source_facing) * placed.clip.pose(frame)[0];
+    let r = placement.scale;
+    let (mut ground_m, mut yaw_rad, arc_m) = match &placement.in_place {
+        Some(in_place) => {
+            let local = Vec2::new(source_root.x, source_root.z) - in_place.anchor_m;
+            (
+                in_place.at.position_m + rotate_yaw(local * r, in_place.yaw_rad),
+                in_place.yaw_rad,
+                placement.origin_arc_m,
+            )
+        }
+        None => {
+            let i = placement.in_frame;
+            let arc_m =
+                placement.origin_arc_m + r * (travel.progress_m[frame] - travel.progress_m[i]);
+            let lateral_m = r * (travel.lateral_m[frame] - travel.lateral_m[i]);
+            let at = path.sample(arc_m);
+            let left = Vec2::new(at.tangent.y, -at.tangent.x);
+            (
+                at.position_m
+                    + left * lateral_m
+                    + rotate_yaw(travel.sway_local_m[frame] * r, at.heading_rad),
+                at.heading_rad - travel.heading_rad[frame],
+                arc_m,
+            )
+        }
+    };
+    let remaining = placement.align.remaining(t);
+    if remaining > 0.0 {
+        ground_m += placement.align.offset_m * remaining;
+        yaw_rad += placement.align.yaw_rad * remaining;
+    }
+    RootPose {
+        ground_m,
+        height_m: source_root.y * r,
+        facing_rad: source_facing + yaw_rad + placement.align.turns_rad,
+        tilt,
+        arc_m,
+    }
+}
+
+/// Chains the clips along the path: each starts where the previous one is at its window start.
+fn place_clips(
+    composition: &Composition,
+    timeline: &Timeline,
+    analyses: &[Arc<ClipAnalysis>],
+    skeleton: &Skeleton,
+) -> Vec<Placement> {
+    let path = composition.path();
+    let clips = composition.clips();
+    let output_height_m = skeleton.standing_height_m();
+    let seams = composition.seams();
+    let settle_frames = SETTLE_S * ARCHIVE_FPS;
+    let mut placements: Vec<Placement> = Vec::with_capacity(clips.len());
+    for (index, (placed, analysis)) in clips.iter().zip(analyses).enumerate() {
+        let travel = &analysis.travel;
+        let clip_height_m = placed.clip.skeleton.standing_height_m();
+        let scale = if clip_height_m > 0.0 {
+            output_height_m / clip_height_m
+        } else {
+            1.0
+        };
+        let in_frame = placed.source_frames().start;
+        let source_at = |t: i64| {
+            let frame = in_frame as i64 + (t - placed.start_frame());
+            frame.clamp(0, placed.clip.frame_count() as i64 - 1) as usize
+        };
+        let anchor = |frame: usize| {
+            let p = placed.clip.root_positions_m[frame];
+            Vec2::new(p.x, p.z)
+        };
+        let mut placement = Placement {
+            origin_arc_m: 0.0,
+            scale,
+            in_frame,
+            in_place: None,
+            align: Align::NONE,
+        };
+        let Some(previous_index) = index.checked_sub(1) else {
+            if travel.in_place {
+                let at = path.sample(0.0);
+                placement.in_place = Some(InPlace {
+                    yaw_rad: wrap_angle(at.heading_rad - travel.facing_rad[in_frame]),
+                    at,
+                    anchor_m: anchor(in_frame),
+                });
+            }
+            placements.push(placement);
+            continue;
+        };
+        // Where the previous clip is when this one's window starts.
+        let seam = &seams[previous_index];
+        let t = seam.window_start_frame;
+        let previous_placed = &clips[previous_index];
+        let previous_frame = {
+            let p = previous_placed;
+            let frame = p.source_frames().start as i64 + (t - p.start_frame());
+            frame.clamp(0, p.clip.frame_count() as i64 - 1) as usize
+        };
+        let previous = root_pose(
+            path,
+            previous_placed,
+            &analyses[previous_index],
+            &placements[previous_index],
+            previous_frame,
+            t,
+        );
+        let frame = source_at(t);
+        if travel.in_place {
+            placement.origin_arc_m = previous.arc_m;
+            let at = path.sample(previous.arc_m);
+            placement.in_place = Some(InPlace {
+                yaw_rad: previous.facing_rad - travel.facing_rad[frame],
+                at,
+                anchor_m: anchor(frame),
+            });
+        } else {
+            placement.origin_arc_m =
+                previous.arc_m - scale * (travel.progress_m[frame] - travel.progress_m[in_frame]);
+        }
+        let unaligned = root_pose(path, placed, analysis, &placement, frame, t);
+        let yaw_rad = wrap_angle(previous.facing_rad - unaligned.facing_rad);
+        placement.align = Align {
+            offset_m: previous.ground_m - unaligned.ground_m,
+            yaw_rad,
+            turns_rad: previous.facing_rad - unaligned.facing_rad - yaw_rad,
+            start_frame: t,
+            frames: ((seam.window_end_frame - t) as f32).max(settle_frames),
+        };
+        placements.push(placement);
+    }
+    debug_assert_eq!(timeline.first_frame, clips[0].start_frame());
+    placements
+}
+
+/// The last bake if it can be reused for `composition`, with the first output frame that must
+/// be recomputed.
+fn reusable(
+    last: Baked,
+    composition: &Composition,
+    timeline: &Timeline,
+    placements: &[Placement],
+) -> Option<(Bake, usize)> {
+    let Baked {
+        bake,
+        composition: previous,
+        placements: previous_placements,
+    } = last;
+    let mut bake = bake;
+    let frames = timeline.frame_count();
+    if bake.first_frame != timeline.first_frame
+        || previous.path().params() != composition.path().params()
+    {
+        return None;
+    }
+    // First frame whose mix or clip placement differs; a longer or shorter dance keeps its start.
+    let mut dirty_from = bake
+        .mixes
+        .iter()
+        .zip(&timeline.mixes)
+        .position(|(a, b)| a != b)
+        .unwrap_or(bake.mixes.len().min(frames));
+    bake.clip.root_positions_m.resize(frames, Vec3::ZERO);
+    bake.clip
+        .local_rotations
+        .resize(frames * JOINT_COUNT, Quat::IDENTITY);
+    bake.path_arc_m.resize(frames, 0.0);
+    bake.contacts.resize(frames, [false; 2]);
+    bake.pins.resize(frames, [FootPin::Free; 2]);
+    let clips = composition.clips();
+    for (index, placed) in clips.iter().enumerate() {
+        let same = previous.clips().get(index) == Some(placed)
+            && previous_placements.get(index) == placements.get(index);
+        if !same {
+            let window_start = composition
+                .seams()
+                .get(index.wrapping_sub(1))
+                .map_or(placed.start_frame(), |s| s.window_start_frame);
+            let frame = (window_start - timeline.first_frame).max(0) as usize;
+            dirty_from = dirty_from.min(frame);
+            break;
+        }
+    }
+    // A path edit: the first frame whose arc position reaches a changed control point's spans.
+    let old_points = previous.path().control_points_m();
+    let new_points = composition.path().control_points_m();
+    if old_points.len() != new_points.len() {
+        return None;
+    }
+    if let Some(changed) = old_points.iter().zip(new_points).position(|(a, b)| a != b) {
+        let arc_m = composition
+            .path()
+            .arc_at_u(span_start_u(changed, new_points.len()));
+        // Arc positions decrease by at most the sway of a step; ten centimetres of margin.
+        let reach = bake
+            .path_arc_m
+            .iter()
+            .position(|&s| s >= arc_m - 0.1)
+            .unwrap_or(frames);
+        dirty_from = dirty_from.min(reach);
+    }
+    // Foot pins started before the dirty frame carry into it: restart at the contact's start.
+    dirty_from = contact_start(&bake.contacts, dirty_from);
+    Some((bake, dirty_from))
+}
+
+/// The curve parameter where the first span that control point `index` influences starts.
+fn span_start_u(index: usize, control_count: usize) -> f32 {
+    let spans = control_count.saturating_sub(3).max(1);
+    index.saturating_sub(3) as f32 / spans as f32
+}
+
+/// The first frame of the contacts (of either foot) running into frame `frame`, or the frame.
+fn contact_start(contacts: &[[bool; 2]], frame: usize) -> usize {
+    let mut start = frame.min(contacts.len());
+    // Include the release frames after a contact, which also depend on the pin.
+    let release = foot_contact::RELEASE_FRAMES;
+    start = start.saturating_sub(release);
+    while start > 0 && contacts[start - 1].iter().any(|&c| c) {
+        start -= 1;
+    }
+    start
+}
+
+/// Output frames per parallel chunk.
+const CHUNK_FRAMES: usize = 256;
+
+/// Recomputes output frames `from..`: roots, rotations, contacts, arc positions, then feet.
+fn compose_frames(context: &FrameContext<'_>, mixes: &[FrameMix], from: usize, bake: &mut Bake) {
+    let frames = mixes.len();
+    let from = from.min(frames);
+    let roots = &mut bake.clip.root_positions_m[from..];
+    let rotations = &mut bake.clip.local_rotations[from * JOINT_COUNT..];
+    let arcs = &mut bake.path_arc_m[from..];
+    let contacts = &mut bake.contacts[from..];
+    roots
+        .par_chunks_mut(CHUNK_FRAMES)
+        .zip(rotations.par_chunks_mut(CHUNK_FRAMES * JOINT_COUNT))
+        .zip(arcs.par_chunks_mut(CHUNK_FRAMES))
+        .zip(contacts.par_chunks_mut(CHUNK_FRAMES))
+        .enumerate()
+        .for_each(|(chunk, (((roots, rotations), arcs), contacts))| {
+            let start = from + chunk * CHUNK_FRAMES;
+            for (k, root) in roots.iter_mut().enumerate() {
+                let i = start + k;
+                let pose = &mut rotations[k * JOINT_COUNT..(k + 1) * JOINT_COUNT];
+                let (position, arc) = compose_frame(context, &mixes[i], i, pose);
+                *root = position;
+                arcs[k] = arc;
+                let dominant = mixes[i].dominant();
+                contacts[k] = context.analyses[dominant.clip_index as usize].contacts
+                    [dominant.source_frame as usize];
+            }
+        });
+    foot_contact::pin_feet(
+        &bake.clip.skeleton,
+        &bake.clip.root_positions_m,
+        &mut bake.clip.local_rotations,
+        &bake.contacts,
+        from..frames,
+        &mut bake.pins,
+    );
+}
+
+/// One output frame: writes its 21 local rotations, returns the root position and arc position.
+fn compose_frame(
+    context: &FrameContext<'_>,
+    mix: &FrameMix,
+    frame: usize,
+    out: &mut [Quat],
+) -> (Vec3, f32) {
+    let t = context.first_frame + frame as i64;
+    let a = context.root_pose(mix.from, t);
+    let pose_a = context.clips[mix.from.clip_index as usize]
+        .clip
+        .pose(mix.from.source_frame as usize);
+    if !mix.is_blend() {
+        out.copy_from_slice(pose_a);
+        out[0] = a.rotation();
+        return (Vec3::new(a.ground_m.x, a.height_m, a.ground_m.y), a.arc_m);
+    }
+    let b = context.root_pose(mix.to, t);
+    let pose_b = context.clips[mix.to.clip_index as usize]
+        .clip
+        .pose(mix.to.source_frame as usize);
+    let w = mix.weight;
+    super::blend::blend_poses(pose_a, pose_b, w, out);
+    let facing_rad = a.facing_rad + (b.facing_rad - a.facing_rad) * w;
+    out[0] = Quat::from_rotation_y(facing_rad) * a.tilt.slerp(b.tilt, w);
+    let ground = a.ground_m.lerp(b.ground_m, w);
+    let height = a.height_m + (b.height_m - a.height_m) * w;
+    (
+        Vec3::new(ground.x, height, ground.y),
+        a.arc_m + (b.arc_m - a.arc_m) * w,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::test_clips::clip_from_track;
+    use crate::synth::travel::facing_rad;
+    use crate::synth::{PathParams, Trim};
+
+    /// A quarter circle of radius 5 m, drawn from (0, 0) heading +Z, curving towards +X.
+    fn curve() -> FloorPath {
+        let points: Vec<Vec2> = (0..=200)
+            .map(|k| {
+                let a = std::f32::consts::FRAC_PI_2 * k as f32 / 200.0;
+                Vec2::new(5.0 - 5.0 * a.cos(), 5.0 * a.sin())
+            })
+            .collect();
+        FloorPath::fit(&points, &PathParams::default()).unwrap()
+    }
+
+    /// Walks along world +X at 0.8 m/s facing its travel, swaying ±8 cm sideways.
+    fn walk(seconds: f32) -> Arc<Clip> {
+        Arc::new(clip_from_track(
+            seconds,
+            |t| {
+                Vec2::new(
+                    3.0 + 0.8 * t,
+                    -2.0 + 0.08 * (std::f32::consts::TAU * t).sin(),
+                )
+            },
+            |_| std::f32::consts::FRAC_PI_2,
+        ))
+    }
+
+    fn spin(seconds: f32) -> Arc<Clip> {
+        Arc::new(clip_from_track(
+            seconds,
+            |t| Vec2::new(-1.0 + 0.03 * (4.0 * t).sin(), 0.5),
+            |t| 0.3 + 4.0 * t,
+        ))
+    }
+
+    fn clip_ref(clip_id: i64) -> ClipRef {
+        ClipRef {
+            clip_id,
+            content_hash: format!("{clip_id:016x}"),
+        }
+    }
+
+    fn ground(p: Vec3) -> Vec2 {
+        Vec2::new(p.x, p.z)
+    }
+
+    #[test]
+    fn a_walk_follows_the_curve_and_faces_along_it() {
+        let mut composition = Composition::new("walk", curve());
+        composition.add_clip(PlacedClip::new(clip_ref(1), walk(8.0), 0.0));
+        let bake = Bake::new(&composition).unwrap();
+        let path = composition.path();
+        assert_eq!(bake.clip.frame_count(), 240);
+        for (f, root) in bake.clip.root_positions_m.iter().enumerate() {
+            let distance = path.distance_to_m(ground(*root));
+            assert!(distance < 0.1, "frame {f}: {distance} m off the path");
+            let arc = bake.path_arc_m[f];
+            let heading = path.sample(arc).heading_rad;
+            let facing = facing_rad(bake.clip.pose(f)[0]);
+            assert!(
+                wrap_angle(facing - heading).abs() < 0.05,
+                "frame {f}: facing {facing} vs path {heading}"
+            );
+        }
+        // 8 s at 0.8 m/s: 6.4 m along the 7.85 m curve; starts at the curve's start.
+        assert!((bake.path_arc_m[239] - 0.8 * 239.0 / 30.0).abs() < 0.1);
+        assert!(ground(bake.clip.root_positions_m[0]).length() < 0.1);
+        // Height is kept.
+        assert!((bake.clip.root_positions_m[100].y - 0.95).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_spin_on_the_spot_stays_where_the_walk_ended() {
+        let mut composition = Composition::new("walk and spin", curve());
+        composition.add_clip(PlacedClip::new(clip_ref(1), walk(4.0), 0.0));
+        composition.add_clip(PlacedClip::new(clip_ref(2), spin(3.0), 4.5));
+        let bake = Bake::new(&composition).unwrap();
+        let seam_end = (4.5 * 30.0) as usize;
+        let end_of_walk = ground(bake.clip.root_positions_m[seam_end]);
+        for f in seam_end..bake.clip.frame_count() {
+            let drift = ground(bake.clip.root_positions_m[f]).distance(end_of_walk);
+            assert!(drift < 0.1, "frame {f} drifted {drift} m");
+            assert!((bake.path_arc_m[f] - bake.path_arc_m[seam_end]).abs() < 1e-4);
+        }
+        // The spin keeps spinning: 4 rad/s.
+        let turn = wrap_angle(
+            facing_rad(bake.clip.pose(seam_end + 10)[0]) - facing_rad(bake.clip.pose(seam_end)[0]),
+        );
+        assert!((turn - 4.0 / 3.0).abs() < 0.02, "{turn}");
+    }
+
+    #[test]
+    fn seams_keep_the_root_continuous() {
+        let mut composition = Composition::new("three walks", curve());
+        composition.add_clip(PlacedClip::new(clip_ref(1), walk(3.0), 0.0));
+        let mut trimmed = PlacedClip::new(clip_ref(2), spin(3.0), 3.0); // cut
+        trimmed.trim = Trim {
+            in_s: 0.5,
+            out_s: Some(2.5),
+        };
+        composition.add_clip(trimmed);
+        composition.add_clip(PlacedClip::new(clip_ref(3), walk(3.0), 5.5)); // gap 0.5 s
+        composition.add_clip(PlacedClip::new(clip_ref(4), walk(3.0), 8.0)); // overlap 0.5 s
+        let bake = Bake::new(&composition).unwrap();
+        let roots = &bake.clip.root_positions_m;
+        let worst_step = roots
+            .windows(2)
+            .map(|w| ground(w[1]).distance(ground(w[0])))
+            .fold(0.0f32, f32::max);
+        // Walking at 0.8 m/s with sway moves under 4 cm a frame; no seam may jump.
+        assert!(worst_step < 0.05, "root jumps {worst_step} m in one frame");
+        // Spinning at 4 rad/s turns 0.13 rad a frame. Blending the spin into a walk over 0.5 s
+        // turns faster (the blend weight's slope times the facing difference), but no frame may
+        // snap round.
+        let (worst_frame, worst_turn) = (1..bake.clip.frame_count())
+            .map(|f| {
+                (
+                    f,
+                    bake.clip.pose(f)[0].angle_between(bake.clip.pose(f - 1)[0]),
+                )
+            })
+            .fold((0, 0.0f32), |a, b| if b.1 > a.1 { b } else { a });
+        assert!(
+            worst_turn < 0.35,
+            "root turns {worst_turn} rad in one frame at {worst_frame}"
+        );
+    }
+
+    fn assert_same(a: &Bake, b: &Bake, edit: usize) {
+        assert_eq!(a.mixes, b.mixes, "edit {edit}: mixes");
+        let frames = a.clip.frame_count();
+        assert_eq!(frames, b.clip.frame_count(), "edit {edit}: frame count");
+        for f in 0..frames {
+            assert_eq!(
+                (a.clip.root_positions_m[f], a.path_arc_m[f], a.contacts[f]),
+                (b.clip.root_positions_m[f], b.path_arc_m[f], b.contacts[f]),
+                "edit {edit}: frame {f} of {frames}"
+            );
+            assert_eq!(a.clip.pose(f), b.clip.pose(f), "edit {edit}: frame {f}");
+        }
+        assert_eq!(a, b, "edit {edit}");
+    }
+
+    #[test]
+    fn incremental_bakes_equal_fresh_ones() {
+        let mut composition = Composition::new("edits", curve());
+        for k in 0..6 {
+            let clip = if k % 3 == 1 { spin(2.0) } else { walk(2.0) };
+            composition.add_clip(PlacedClip::new(clip_ref(k), clip, 2.3 * k as f32));
+        }
+        let mut baker = Baker::new();
+        baker.bake(&composition).unwrap();
+        type Edit = Box<dyn Fn(&mut Composition)>;
+        let mut edits: Vec<Edit> = vec![
+            Box::new(|c| {
+                c.set_start(3, 7.2).unwrap();
+            }),
+            Box::new(|c| {
+                let p = c.path().control_points_m()[2] + Vec2::new(0.5, 0.0);
+                c.set_control_point(2, p).unwrap();
+            }),
+            Box::new(|c| {
+                c.set_trim(
+                    4,
+                    Trim {
+                        in_s: 0.2,
+                        out_s: None,
+                    },
+                )
+                .unwrap();
+            }),
+            Box::new(|c| {
+                c.set_start(5, 12.0).unwrap();
+            }),
+            Box::new(|c| {
+                c.remove_clip(1).unwrap();
+            }),
+            Box::new(|c| {
+                c.set_start(0, 0.4).unwrap();
+            }),
+        ];
+        for (k, edit) in edits.drain(..).enumerate() {
+            edit(&mut composition);
+            let incremental = baker.bake(&composition).unwrap().clone();
+            let fresh = Bake::new(&composition).unwrap();
+            assert_same(&incremental, &fresh, k);
+        }
+    }
+}
