@@ -668,7 +668,7 @@ mod tests {
 
     fn clip_ref(clip_id: i64) -> ClipRef {
         ClipRef {
-            clip_id,
+            clip_id: crate::db::ClipId(clip_id),
             content_hash: format!("{clip_id:016x}"),
         }
     }

@@ -136,7 +136,7 @@ mod tests {
         let mut c = Composition::new("t", path);
         let clip = Arc::new(clip_from_track(2.0, |_| Vec2::ZERO, |_| 0.0));
         let r = |clip_id| ClipRef {
-            clip_id,
+            clip_id: crate::db::ClipId(clip_id),
             content_hash: String::new(),
         };
         let mut first = PlacedClip::new(r(1), clip.clone(), 0.0);

@@ -27,14 +27,15 @@ use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
 use super::path::{FloorPath, PathError};
+use crate::db::ClipId;
 use crate::motion::{ARCHIVE_FPS, Clip};
 
 /// A clip as stored in the motion database: its id and the hash of its content, so a project
 /// can tell when the clip behind an id has changed or gone.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct ClipRef {
     /// Database clip id.
-    pub clip_id: i64,
+    pub clip_id: ClipId,
     /// Content hash of the clip as the database reports it (hex).
     pub content_hash: String,
 }
@@ -377,7 +378,7 @@ mod tests {
         let clip = Arc::new(clip_from_track(seconds, |_| Vec2::ZERO, |_| 0.0));
         PlacedClip::new(
             ClipRef {
-                clip_id,
+                clip_id: ClipId(clip_id),
                 content_hash: format!("{clip_id:x}"),
             },
             clip,
@@ -393,7 +394,7 @@ mod tests {
         c.add_clip(placed(3, 2.0, 4.5)); // cut after clip 2 (which ends at 4.5)
         c.add_clip(placed(2, 2.0, 2.5)); // gap of 0.5 s after clip 1
         c.add_clip(placed(4, 2.0, 6.3)); // overlap of 0.2 s
-        let ids: Vec<i64> = c.clips().iter().map(|p| p.clip_ref.clip_id).collect();
+        let ids: Vec<i64> = c.clips().iter().map(|p| p.clip_ref.clip_id.0).collect();
         assert_eq!(ids, [1, 2, 3, 4]);
         let kinds: Vec<SeamKind> = c.seams().iter().map(|s| s.kind).collect();
         assert_eq!(kinds, [SeamKind::Gap, SeamKind::Cut, SeamKind::Overlap]);
