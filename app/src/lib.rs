@@ -1,1 +1,3 @@
 //! The Choreo app: command line and GUI over `choreo_core`.
+
+pub mod cli;

@@ -8,6 +8,7 @@ use rusqlite::OptionalExtension as _;
 use super::DbError;
 use super::codec;
 use super::store::{ClipId, MotionDb, category_id};
+use crate::io::bvh::{self, BvhImportError, ImportOptions};
 use crate::motion::{Category, Clip};
 
 /// What importing one clip did.
@@ -49,6 +50,9 @@ pub struct ImportedFile {
 /// Why one file of a multi-file import was skipped.
 #[derive(Debug, thiserror::Error)]
 pub enum ImportFileError {
+    #[error(transparent)]
+    Bvh(#[from] BvhImportError),
+    /// A reader other than the BVH importer failed.
     #[error("{0}")]
     Read(Box<dyn std::error::Error + Send + Sync>),
     #[error("listing the folder: {0}")]
@@ -155,6 +159,26 @@ impl MotionDb {
         hit_fail_point(&mut self.fail_hook, super::store::FailPoint::BeforeCommit)?;
         tx.commit()?;
         Ok(ImportOutcome::Inserted(ClipId(clip_id)))
+    }
+
+    /// Imports BVH files and folders (every `.bvh` under a folder, sorted) with the same options,
+    /// each clip in its own transaction and put in `category`. A file that fails is listed in the
+    /// report and the import goes on with the next; `cancel` stops it between files.
+    pub fn import_paths(
+        &mut self,
+        paths: &[PathBuf],
+        category: &Category,
+        options: &ImportOptions,
+        progress: &mut dyn FnMut(ImportProgress),
+        cancel: &AtomicBool,
+    ) -> Result<ImportReport, DbError> {
+        self.import_files_with(
+            paths,
+            category,
+            &mut |path| Ok(bvh::import_file(path, options)?.0),
+            progress,
+            cancel,
+        )
     }
 
     /// Imports files and folders (every `.bvh` under a folder, sorted), each clip in its own

@@ -7,10 +7,12 @@
 //!   [`codec::ROTATION_ERROR_BOUND_RAD`]) and the dimension-major feature blobs.
 //! - [`MotionDb`] (store): open, list, load, delete, check.
 //! - import: one transaction per clip; folders import file by file into an [`ImportReport`].
+//! - [`sample`]: the bundled sample database, built from the shared motion capture.
 
 pub mod codec;
 mod error;
 mod import;
+pub mod sample;
 pub mod schema;
 mod store;
 #[cfg(test)]

@@ -1,0 +1,119 @@
+//! The command line: `choreo [--db PATH] <group> <command>`, one subcommand group per file.
+
+pub mod db;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use choreo_core::db::{MotionDb, OpenMode};
+use clap::{CommandFactory as _, Parser, Subcommand};
+
+/// The bundled sample database, relative to the repository (or installation) root.
+pub const SAMPLE_DB_RELATIVE: &str = "sample-db/choreo.sqlite";
+
+/// Choreo: marker-free dance motion capture and dance composition.
+#[derive(Debug, Parser)]
+#[command(name = "choreo", version, about)]
+pub struct Cli {
+    /// The motion database [default: the bundled sample database, sample-db/choreo.sqlite, found
+    /// beside the current directory or the executable]
+    #[arg(long, global = true, env = "CHOREO_DB", value_name = "PATH")]
+    pub db: Option<PathBuf>,
+
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommand groups.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The motion database: import, list, show, export, check, build the sample database.
+    #[command(subcommand)]
+    Db(db::DbCommand),
+}
+
+impl Cli {
+    /// The database this invocation works on: `--db`/`CHOREO_DB`, else the bundled sample.
+    pub fn db_path(&self) -> anyhow::Result<PathBuf> {
+        if let Some(path) = &self.db {
+            return Ok(path.clone());
+        }
+        default_db_path().with_context(|| {
+            format!(
+                "no database given and the bundled sample database ({SAMPLE_DB_RELATIVE}) was \
+                 not found beside the current directory or the executable; pass --db PATH or set \
+                 CHOREO_DB"
+            )
+        })
+    }
+}
+
+/// Runs a parsed command line, writing its report to `out`.
+pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
+    match &cli.command {
+        Some(Command::Db(command)) => db::run(cli, command, out),
+        None => session_summary(cli, out),
+    }
+}
+
+/// The bundled sample database: `sample-db/choreo.sqlite` in the current directory or one of its
+/// ancestors, else beside the executable or one of its ancestors.
+pub fn default_db_path() -> Option<PathBuf> {
+    let cwd = std::env::current_dir().ok();
+    let exe = std::env::current_exe().ok();
+    let starts = cwd.iter().chain(exe.iter()).map(PathBuf::as_path);
+    for start in starts {
+        for ancestor in start.ancestors() {
+            let candidate = ancestor.join(SAMPLE_DB_RELATIVE);
+            if candidate.is_file() {
+                return Some(candidate);
+            }
+        }
+    }
+    None
+}
+
+/// Opens the database for reading.
+pub fn open_read_only(path: &Path) -> anyhow::Result<MotionDb> {
+    MotionDb::open(path, OpenMode::ReadOnly)
+        .with_context(|| format!("opening the motion database {}", path.display()))
+}
+
+/// Without a subcommand: what the database holds and what can be done with it.
+fn session_summary(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
+    let path = cli.db_path()?;
+    let db = open_read_only(&path)?;
+    let stats = db.stats()?;
+    writeln!(out, "Choreo motion database {}", path.display())?;
+    writeln!(
+        out,
+        "  {} clips, {} frames, {} of motion, {}",
+        stats.clip_count,
+        stats.frame_count,
+        db::format_duration(stats.duration_s),
+        db::format_bytes(stats.file_bytes)
+    )?;
+    let categories: Vec<String> = db
+        .categories()?
+        .into_iter()
+        .filter(|c| c.clip_count > 0)
+        .map(|c| format!("{} {}", c.category.label(), c.clip_count))
+        .collect();
+    if !categories.is_empty() {
+        writeln!(out, "  by category: {}", categories.join(", "))?;
+    }
+    writeln!(out)?;
+    writeln!(out, "Commands:")?;
+    let command = Cli::command();
+    for group in command.get_subcommands() {
+        for sub in group.get_subcommands() {
+            let about = sub.get_about().map(ToString::to_string).unwrap_or_default();
+            let name = format!("choreo {} {}", group.get_name(), sub.get_name());
+            writeln!(out, "  {name:<28} {about}")?;
+        }
+    }
+    writeln!(out)?;
+    writeln!(out, "Run `choreo <command> --help` for options.")?;
+    Ok(())
+}
