@@ -34,7 +34,7 @@ use rayon::prelude::*;
 
 use super::blend::{FrameMix, FrameSource, Timeline, ease_in_out};
 use super::composition::{ClipRef, ComposeError, Composition, PlacedClip};
-use super::foot_contact::{self, ContactParams, FootPin, PinReport};
+use super::foot_contact::{self, ContactParams, FootPin, FootPlanting, PinReport};
 use super::path::{FloorPath, PathSample};
 use super::travel::{ClipTravel, rotate_yaw, wrap_angle};
 use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
@@ -101,6 +101,7 @@ impl Bake {
 #[derive(Debug, Default)]
 pub struct Baker {
     analyses: HashMap<ClipRef, Arc<ClipAnalysis>>,
+    planting: FootPlanting,
     last: Option<Baked>,
 }
 
@@ -118,6 +119,37 @@ impl Baker {
         Self::default()
     }
 
+    /// A baker that plants feet or not (for measuring what planting does).
+    pub fn with_planting(planting: FootPlanting) -> Self {
+        Self {
+            planting,
+            ..Self::default()
+        }
+    }
+
+    /// The analyses of a composition's clips in timeline order, computing (in parallel) and
+    /// caching those not seen before.
+    pub fn analyses(&mut self, composition: &Composition) -> Vec<Arc<ClipAnalysis>> {
+        let clips = composition.clips();
+        let mut missing: Vec<&PlacedClip> = clips
+            .iter()
+            .filter(|p| !self.analyses.contains_key(&p.clip_ref))
+            .collect();
+        missing.dedup_by(|a, b| a.clip_ref == b.clip_ref);
+        let fresh: Vec<(ClipRef, Arc<ClipAnalysis>)> = missing
+            .par_iter()
+            .map(|p| {
+                let analysis = ClipAnalysis::new(&p.clip, composition.path());
+                (p.clip_ref.clone(), Arc::new(analysis))
+            })
+            .collect();
+        self.analyses.extend(fresh);
+        clips
+            .iter()
+            .filter_map(|p| self.analyses.get(&p.clip_ref).cloned())
+            .collect()
+    }
+
     /// The last successful bake.
     pub fn last(&self) -> Option<&Bake> {
         self.last.as_ref().map(|b| &b.bake)
@@ -132,24 +164,7 @@ impl Baker {
     pub fn bake(&mut self, composition: &Composition) -> Result<&Bake, ComposeError> {
         let timeline = Timeline::new(composition)?;
         let clips = composition.clips();
-        let analyses: Vec<Arc<ClipAnalysis>> = {
-            let missing: Vec<&PlacedClip> = clips
-                .iter()
-                .filter(|p| !self.analyses.contains_key(&p.clip_ref))
-                .collect();
-            let fresh: Vec<(ClipRef, Arc<ClipAnalysis>)> = missing
-                .par_iter()
-                .map(|p| {
-                    let analysis = ClipAnalysis::new(&p.clip, composition.path());
-                    (p.clip_ref.clone(), Arc::new(analysis))
-                })
-                .collect();
-            self.analyses.extend(fresh);
-            clips
-                .iter()
-                .filter_map(|p| self.analyses.get(&p.clip_ref).cloned())
-                .collect()
-        };
+        let analyses = self.analyses(composition);
         let skeleton = clips[0].clip.skeleton.clone();
         let placements = place_clips(composition, &timeline, &analyses, &skeleton);
         let frames = timeline.frame_count();
@@ -193,7 +208,13 @@ impl Baker {
             placements: &placements,
             first_frame: timeline.first_frame,
         };
-        compose_frames(&context, &timeline.mixes, dirty_from, &mut bake);
+        compose_frames(
+            &context,
+            &timeline.mixes,
+            dirty_from,
+            self.planting,
+            &mut bake,
+        );
         bake.mixes = timeline.mixes;
         let baked = self.last.insert(Baked {
             bake,
@@ -557,7 +578,13 @@ fn contact_start(contacts: &[[bool; 2]], frame: usize) -> usize {
 const CHUNK_FRAMES: usize = 256;
 
 /// Recomputes output frames `from..`: roots, rotations, contacts, arc positions, then feet.
-fn compose_frames(context: &FrameContext<'_>, mixes: &[FrameMix], from: usize, bake: &mut Bake) {
+fn compose_frames(
+    context: &FrameContext<'_>,
+    mixes: &[FrameMix],
+    from: usize,
+    planting: FootPlanting,
+    bake: &mut Bake,
+) {
     let frames = mixes.len();
     let from = from.min(frames);
     let roots = &mut bake.clip.root_positions_m[from..];
@@ -583,6 +610,10 @@ fn compose_frames(context: &FrameContext<'_>, mixes: &[FrameMix], from: usize, b
                     [dominant.source_frame as usize];
             }
         });
+    if planting == FootPlanting::Off {
+        bake.pins[from..].fill([FootPin::Free; 2]);
+        return;
+    }
     foot_contact::pin_feet(
         &bake.clip.skeleton,
         &bake.clip.root_positions_m,

@@ -35,6 +35,14 @@ impl Default for ContactParams {
     }
 }
 
+/// Whether baking pins planted feet.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FootPlanting {
+    #[default]
+    On,
+    Off,
+}
+
 /// Frames after a contact over which a pinned foot eases back to where the motion puts it.
 pub const RELEASE_FRAMES: usize = 6;
 

@@ -15,6 +15,9 @@ pub mod blend;
 pub mod composition;
 pub mod foot_contact;
 pub mod path;
+pub mod quality;
+#[cfg(test)]
+mod real_tests;
 mod spline;
 #[cfg(test)]
 pub(crate) mod test_clips;

@@ -30,3 +30,26 @@ pub fn clip_from_track(
     )
     .unwrap()
 }
+
+/// A clip of the shared data (`mocap/<relative>`), imported as the sample database does, with a
+/// `ClipRef` made from its name.
+pub fn shared_clip(relative: &str) -> (crate::synth::ClipRef, std::sync::Arc<Clip>) {
+    use crate::io::bvh;
+    let path = crate::shared_data::locate()
+        .expect("shared data folder")
+        .join("mocap")
+        .join(relative);
+    let (clip, _) = bvh::import_file(&path, &bvh::ImportOptions::for_shared_file(&path))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let hash = blake3::hash(relative.as_bytes()).to_hex().to_string();
+    let clip_id = i64::from(u32::from_le_bytes(
+        hash.as_bytes()[..4].try_into().expect("4 bytes"),
+    ));
+    (
+        crate::synth::ClipRef {
+            clip_id: crate::db::ClipId(clip_id),
+            content_hash: hash,
+        },
+        std::sync::Arc::new(clip),
+    )
+}

@@ -1,0 +1,98 @@
+//! Compositions of real dance clips from the shared data, measured against naive concatenation.
+
+use glam::Vec2;
+
+use super::foot_contact::FootPlanting;
+use super::quality::{Measured, Quality, naive_concatenation, velocity_jump_p95};
+use super::test_clips::shared_clip;
+use super::{Baker, Composition, FloorPath, PathParams, PlacedClip, Trim};
+
+/// An S-shaped path of about 14 m, drawn as a user would: 120 points with a little jitter.
+fn s_curve() -> FloorPath {
+    let points: Vec<Vec2> = (0..120)
+        .map(|k| {
+            let t = k as f32 / 119.0;
+            let jitter = 0.015 * ((k * 7919 % 11) as f32 / 5.0 - 1.0);
+            Vec2::new(2.5 * (std::f32::consts::TAU * t).sin() + jitter, 10.0 * t)
+        })
+        .collect();
+    FloorPath::fit(&points, &PathParams::default()).unwrap()
+}
+
+/// Four real clips of three styles: a gap, an overlap and a cut between them.
+fn dance() -> Composition {
+    let mut composition = Composition::new("real dance", s_curve());
+    let mut start_s = 0.0;
+    let parts: [(&str, f32, f32, f32); 4] = [
+        // (clip, trim in, trim out, gap to the next; negative = overlap)
+        ("cmu-salsa/60_02_scaled.bvh", 2.0, 9.0, 0.5),
+        ("cmu-modern/05_06.bvh", 0.0, 7.0, -0.4),
+        ("cmu-charleston/93_04.bvh", 0.0, 4.0, 0.0),
+        ("cmu-modern/05_16.bvh", 0.0, 4.3, 0.0),
+    ];
+    for (name, in_s, out_s, gap_s) in parts {
+        let (clip_ref, clip) = shared_clip(name);
+        let mut placed = PlacedClip::new(clip_ref, clip, start_s);
+        placed.trim = Trim {
+            in_s,
+            out_s: Some(out_s),
+        };
+        start_s = placed.end_s() + gap_s;
+        composition.add_clip(placed);
+    }
+    composition
+}
+
+fn row(name: &str, q: &Quality) -> String {
+    format!(
+        "{name:<28} {:>8.3} {:>8.3} {:>10.2} {:>10.2} {:>10.2} {:>6}",
+        q.path_distance_mean_m,
+        q.path_distance_max_m,
+        q.seam_jump_ratio_mean(),
+        q.seam_jump_ratio_max(),
+        q.skate_cm_per_contact,
+        q.contacts
+    )
+}
+
+#[test]
+fn composing_real_clips_beats_naive_concatenation() {
+    let composition = dance();
+    let mut baker = Baker::new();
+    let analyses = baker.analyses(&composition);
+    let bake = baker.bake(&composition).unwrap().clone();
+    let unplanted = Baker::with_planting(FootPlanting::Off)
+        .bake(&composition)
+        .unwrap()
+        .clone();
+    let p95 = velocity_jump_p95(composition.clips().iter().map(|p| p.clip.as_ref()));
+    let path = composition.path();
+    let synth = Measured::from_bake(&bake, &composition).quality(path, p95);
+    let no_pin = Measured::from_bake(&unplanted, &composition).quality(path, p95);
+    let naive = naive_concatenation(&composition, &analyses)
+        .unwrap()
+        .quality(path, p95);
+    println!(
+        "{:<28} {:>8} {:>8} {:>10} {:>10} {:>10} {:>6}",
+        "", "path mean", "path max", "seam mean", "seam max", "skate cm", "steps"
+    );
+    println!("{}", row("naive concatenation", &naive));
+    println!("{}", row("Choreo without foot planting", &no_pin));
+    println!("{}", row("Choreo", &synth));
+    println!("seams: {:?}", synth.seam_jump_ratios);
+    println!("naive seams: {:?}", naive.seam_jump_ratios);
+    println!("pins: {:?}", bake.pin_report());
+    for (placed, a) in composition.clips().iter().zip(&analyses) {
+        let f = placed.source_frames();
+        println!(
+            "{}: in place {}, progress {:.2} m, contacts {}",
+            placed.clip.meta.name,
+            a.travel.in_place,
+            a.travel.progress_m[f.end - 1] - a.travel.progress_m[f.start],
+            a.contacts[f].iter().filter(|c| c[0] || c[1]).count()
+        );
+    }
+    assert!(synth.path_distance_mean_m < naive.path_distance_mean_m);
+    assert!(synth.seam_jump_ratio_max() < naive.seam_jump_ratio_max());
+    assert!(synth.skate_cm_per_contact <= no_pin.skate_cm_per_contact);
+}
