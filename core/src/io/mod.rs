@@ -1,3 +1,4 @@
-//! File formats: BVH motion in and out.
+//! File formats: BVH motion in and out, glTF export.
 
 pub mod bvh;
+pub mod gltf;

@@ -96,3 +96,41 @@ fn composing_real_clips_beats_naive_concatenation() {
     assert!(synth.seam_jump_ratio_max() < naive.seam_jump_ratio_max());
     assert!(synth.skate_cm_per_contact <= no_pin.skate_cm_per_contact);
 }
+
+#[test]
+fn exports_of_a_real_dance_pass_the_khronos_validator() {
+    use crate::character::{gltf_character, mannequin::mannequin};
+    use crate::io::gltf::{export_glb, khronos_validator::validate_glb};
+
+    let composition = dance();
+    let bake = super::Bake::new(&composition).unwrap();
+    let robot_path = crate::shared_data::locate()
+        .unwrap()
+        .join("characters/RobotExpressive.glb");
+    let characters = [
+        mannequin(&bake.clip.skeleton).unwrap(),
+        gltf_character::load(&robot_path).unwrap(),
+    ];
+    for character in &characters {
+        let bytes = export_glb(&bake.clip, character).unwrap();
+        let (document, buffers, _) = gltf::import_slice(&bytes).unwrap();
+        let animation = document.animations().next().unwrap();
+        let channel = animation.channels().next().unwrap();
+        let times: Vec<f32> = channel
+            .reader(|b| Some(&buffers[b.index()]))
+            .read_inputs()
+            .unwrap()
+            .collect();
+        assert_eq!(times.len(), bake.clip.frame_count(), "{}", character.name);
+        if let Some(validation) = validate_glb(&bytes) {
+            println!(
+                "{}: {} KiB, Khronos validator: {} errors, {} warnings",
+                character.name,
+                bytes.len() / 1024,
+                validation.errors,
+                validation.warnings
+            );
+            assert_eq!(validation.errors, 0, "{}", validation.report);
+        }
+    }
+}

@@ -1,0 +1,7 @@
+//! glTF 2.0: export of animated, skinned characters (`.glb`).
+
+pub mod export;
+#[cfg(test)]
+pub(crate) mod khronos_validator;
+
+pub use export::{GltfExportError, export_glb, write_glb};
