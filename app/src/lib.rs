@@ -1,3 +1,5 @@
 //! The Choreo app: command line and GUI over `choreo_core`.
 
 pub mod cli;
+pub mod stage;
+pub mod stage_bridge;

@@ -1,0 +1,101 @@
+//! `#[repr(C)]` data shared with the WGSL shaders, padded to WGSL's uniform and storage layout.
+//! `app/tests/shaders.rs` checks every size against naga's layout of the same-named WGSL struct.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Most spot lights per view (`array<SpotLight, 4>` in `common/frame.wgsl`).
+pub const MAX_SPOT_LIGHTS: usize = 4;
+
+/// A cone light (`SpotLight` in `common/frame.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct SpotLight {
+    /// xyz: position in world (m); w: range (m).
+    pub position_range: [f32; 4],
+    /// xyz: unit direction of the cone; w: cosine of the outer half-angle.
+    pub direction_cos_outer: [f32; 4],
+    /// rgb: linear intensity; w: cosine of the inner half-angle.
+    pub color_cos_inner: [f32; 4],
+}
+
+/// Per-view frame data (`FrameUniform` in `common/frame.wgsl`); field docs are there.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct FrameUniform {
+    pub clip_from_world: [[f32; 4]; 4],
+    pub world_from_clip: [[f32; 4]; 4],
+    pub light_clip_from_world: [[f32; 4]; 4],
+    pub eye_world: [f32; 4],
+    pub sun_direction: [f32; 4],
+    pub sun_color: [f32; 4],
+    pub sky_color: [f32; 4],
+    pub ground_color: [f32; 4],
+    pub horizon_color: [f32; 4],
+    pub floor_a: [f32; 4],
+    pub floor_b: [f32; 4],
+    pub floor_rect: [f32; 4],
+    pub grid: [f32; 4],
+    pub sky_params: [f32; 4],
+    pub spots: [SpotLight; MAX_SPOT_LIGHTS],
+}
+
+/// One dancer's record in the per-frame storage buffer (`DancerInstance` in
+/// `common/skinning.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct DancerInstance {
+    /// rgb: linear tint; a: unused.
+    pub tint: [f32; 4],
+    /// Index of the dancer's first skinning matrix.
+    pub joint_offset: u32,
+    pub _pad: [u32; 3],
+}
+
+/// A character vertex (`VertexIn` of `skinned.wgsl`), in model space at rest.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct SkinnedVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    /// Linear RGB.
+    pub color: [f32; 3],
+    pub joints: [u16; 4],
+    pub weights: [f32; 4],
+}
+
+impl SkinnedVertex {
+    /// The vertex buffer layout matching `skinned.wgsl`.
+    pub const LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+        array_stride: size_of::<Self>() as wgpu::BufferAddress,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Uint16x4, 4 => Float32x4
+        ],
+    };
+}
+
+/// A set-piece vertex (`VertexIn` of `scenery.wgsl`), in world space.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct SceneryVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    /// rgb: linear albedo; a: emission in [0, 1] (or opacity for mirror glass).
+    pub color: [f32; 4],
+}
+
+impl SceneryVertex {
+    /// The vertex buffer layout matching `scenery.wgsl`.
+    pub const LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+        array_stride: size_of::<Self>() as wgpu::BufferAddress,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4],
+    };
+}
+
+// WGSL layout: 16-byte aligned structs, `mat4x4` 64 bytes, `array<SpotLight, 4>` stride 48.
+const _: () = assert!(size_of::<SpotLight>() == 48);
+const _: () = assert!(size_of::<FrameUniform>() == 3 * 64 + 11 * 16 + 4 * 48);
+const _: () = assert!(size_of::<DancerInstance>() == 32);
+const _: () = assert!(size_of::<SkinnedVertex>() == 60);
+const _: () = assert!(size_of::<SceneryVertex>() == 40);

@@ -1,0 +1,120 @@
+//! The 3D stage on wgpu: floor, set, lights, shadows and skinned dancers. No egui types here;
+//! `crate::stage_bridge` shows it in egui through a paint callback.
+//!
+//! Rendering happens in two places, because egui's render pass has one sample and no depth
+//! buffer while a stage needs depth (and benefits from MSAA): [`StageRenderer::prepare`] records
+//! the sun's shadow pass and the full 3D pass into an offscreen colour + depth target of the
+//! view's size, and [`StageRenderer::paint`] copies that image into egui's pass inside the
+//! callback's viewport with one full-screen triangle. Each view (identified by a caller-chosen
+//! [`ViewId`]) has its own target and buffers, so several stages can be on screen in one frame.
+//!
+//! Dancers are posed on the CPU (`choreo_core::character`), all skinning matrices and dancer
+//! records of a view go up in one storage buffer each per frame, and dancers sharing a character
+//! are drawn with one instanced call.
+
+pub mod camera;
+pub mod gpu_types;
+mod pipelines;
+mod renderer;
+pub mod scenery;
+pub mod shaders;
+
+use choreo_core::motion::Clip;
+use choreo_core::skeleton::{JOINT_COUNT, Skeleton};
+use glam::{Quat, Vec3};
+
+pub use camera::OrbitCamera;
+pub use renderer::{PrepareStats, StageRenderer};
+pub use scenery::StagePreset;
+
+/// A character registered with a [`StageRenderer`]; the mannequin is always
+/// [`CharacterId::MANNEQUIN`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct CharacterId(pub u32);
+
+impl CharacterId {
+    /// The built-in mannequin, registered by [`StageRenderer::new`].
+    pub const MANNEQUIN: Self = Self(0);
+}
+
+/// Identifies one on-screen stage view (its offscreen target and buffers).
+pub type ViewId = u64;
+
+/// One dancer in one frame: a canonical pose and how to draw it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DancerPose {
+    pub character: CharacterId,
+    /// The dancer's bone lengths (the character is scaled to its standing height).
+    pub skeleton: Skeleton,
+    /// SpineBase in world (m).
+    pub root_m: Vec3,
+    /// Canonical local rotations, indexed by `Joint::index`.
+    pub local_rotations: [Quat; JOINT_COUNT],
+    /// Linear RGB multiplied into the character's colours.
+    pub tint: [f32; 3],
+}
+
+impl DancerPose {
+    /// The rest T-pose of `skeleton` with its root at `root_m`.
+    pub fn rest(character: CharacterId, skeleton: Skeleton, root_m: Vec3, tint: [f32; 3]) -> Self {
+        Self {
+            character,
+            skeleton,
+            root_m,
+            local_rotations: [Quat::IDENTITY; JOINT_COUNT],
+            tint,
+        }
+    }
+
+    /// Frame `frame` of `clip` (clamped to its last frame), moved by `offset_m` in world.
+    pub fn from_clip(
+        character: CharacterId,
+        clip: &Clip,
+        frame: usize,
+        offset_m: Vec3,
+        tint: [f32; 3],
+    ) -> Self {
+        let frame = frame.min(clip.frame_count().saturating_sub(1));
+        let mut local_rotations = [Quat::IDENTITY; JOINT_COUNT];
+        local_rotations.copy_from_slice(clip.pose(frame));
+        Self {
+            character,
+            skeleton: clip.skeleton.clone(),
+            root_m: clip.root_positions_m[frame] + offset_m,
+            local_rotations,
+            tint,
+        }
+    }
+}
+
+/// Whether the floor shows its metre grid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum FloorGrid {
+    #[default]
+    Shown,
+    Hidden,
+}
+
+/// Everything one view draws in one frame (plain data, owned, so a paint callback can carry it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageScene {
+    pub camera: OrbitCamera,
+    pub preset: StagePreset,
+    pub grid: FloorGrid,
+    pub dancers: Vec<DancerPose>,
+    /// Size of the view in physical pixels.
+    pub viewport_px: [u32; 2],
+}
+
+/// Renderer-wide settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StageOptions {
+    /// MSAA samples of the 3D pass (1 or 4). Software rasterisers pay per sample; GPUs barely.
+    pub msaa_samples: u32,
+}
+
+impl Default for StageOptions {
+    fn default() -> Self {
+        Self { msaa_samples: 1 }
+    }
+}

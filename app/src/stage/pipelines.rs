@@ -1,0 +1,370 @@
+//! Bind group layouts and render pipelines of the stage, one per shader entry point and winding.
+
+use super::gpu_types::{FrameUniform, SceneryVertex, SkinnedVertex};
+use super::shaders;
+
+/// Colour format of the offscreen stage image (linear shading, sRGB storage).
+pub const STAGE_COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Depth format of the stage and of the sun's shadow map.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// The stage's bind group layouts.
+pub(super) struct Layouts {
+    /// Group 0 of the main passes: frame uniform, shadow map, comparison sampler.
+    pub frame: wgpu::BindGroupLayout,
+    /// Group 0 of the shadow pass: the frame uniform only (the shadow map is being written).
+    pub frame_shadow: wgpu::BindGroupLayout,
+    /// Group 1: skinning matrices and dancer records.
+    pub dancers: wgpu::BindGroupLayout,
+    /// The composite pass: the stage image and its sampler.
+    pub composite: wgpu::BindGroupLayout,
+}
+
+/// Which way round front faces wind: reflected geometry (the mirror pass) flips it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Winding {
+    Direct,
+    Mirrored,
+}
+
+impl Winding {
+    fn front_face(self) -> wgpu::FrontFace {
+        match self {
+            Self::Direct => wgpu::FrontFace::Ccw,
+            Self::Mirrored => wgpu::FrontFace::Cw,
+        }
+    }
+}
+
+/// Direct and mirrored variants of a pipeline.
+pub(super) struct Wound {
+    pub direct: wgpu::RenderPipeline,
+    pub mirrored: wgpu::RenderPipeline,
+}
+
+impl Wound {
+    pub fn get(&self, winding: Winding) -> &wgpu::RenderPipeline {
+        match winding {
+            Winding::Direct => &self.direct,
+            Winding::Mirrored => &self.mirrored,
+        }
+    }
+}
+
+/// Every pipeline of the stage.
+pub(super) struct Pipelines {
+    pub sky: wgpu::RenderPipeline,
+    pub floor: Wound,
+    pub scenery: Wound,
+    pub glass: wgpu::RenderPipeline,
+    /// Skinned characters are drawn without culling (glTF files don't promise closed meshes), so
+    /// one pipeline serves both windings.
+    pub skinned: wgpu::RenderPipeline,
+    pub shadow: wgpu::RenderPipeline,
+    pub composite: wgpu::RenderPipeline,
+}
+
+fn uniform_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    size: usize,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: wgpu::BufferSize::new(size as u64),
+        },
+        count: None,
+    }
+}
+
+fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::VERTEX,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+impl Layouts {
+    pub fn new(device: &wgpu::Device) -> Self {
+        let frame_size = size_of::<FrameUniform>();
+        let both = wgpu::ShaderStages::VERTEX_FRAGMENT;
+        let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("stage frame"),
+            entries: &[
+                uniform_entry(0, both, frame_size),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+            ],
+        });
+        let frame_shadow = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("stage shadow frame"),
+            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX, frame_size)],
+        });
+        let dancers = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("stage dancers"),
+            entries: &[storage_entry(0), storage_entry(1)],
+        });
+        let composite = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("stage composite"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        Self {
+            frame,
+            frame_shadow,
+            dancers,
+            composite,
+        }
+    }
+}
+
+/// What differs between the stage's pipelines.
+struct PipelineSpec<'a> {
+    label: &'a str,
+    module: &'a wgpu::ShaderModule,
+    vertex_entry: &'a str,
+    /// `None` for depth-only passes.
+    fragment_entry: Option<&'a str>,
+    buffers: &'a [Option<wgpu::VertexBufferLayout<'static>>],
+    layouts: &'a [&'a wgpu::BindGroupLayout],
+    color: Option<wgpu::ColorTargetState>,
+    depth: Option<wgpu::DepthStencilState>,
+    cull: Option<wgpu::Face>,
+    winding: Winding,
+    samples: u32,
+}
+
+fn pipeline(device: &wgpu::Device, spec: &PipelineSpec<'_>) -> wgpu::RenderPipeline {
+    let layouts: Vec<Option<&wgpu::BindGroupLayout>> =
+        spec.layouts.iter().map(|l| Some(*l)).collect();
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(spec.label),
+        bind_group_layouts: &layouts,
+        immediate_size: 0,
+    });
+    let targets = [spec.color.clone()];
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(spec.label),
+        layout: Some(&layout),
+        vertex: wgpu::VertexState {
+            module: spec.module,
+            entry_point: Some(spec.vertex_entry),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            buffers: spec.buffers,
+        },
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            cull_mode: spec.cull,
+            front_face: spec.winding.front_face(),
+            ..wgpu::PrimitiveState::default()
+        },
+        depth_stencil: spec.depth.clone(),
+        multisample: wgpu::MultisampleState {
+            count: spec.samples,
+            ..wgpu::MultisampleState::default()
+        },
+        fragment: spec.fragment_entry.map(|entry| wgpu::FragmentState {
+            module: spec.module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            targets: if spec.color.is_some() { &targets } else { &[] },
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+fn depth_state(write: bool, compare: wgpu::CompareFunction) -> wgpu::DepthStencilState {
+    wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(compare),
+        stencil: wgpu::StencilState::default(),
+        bias: wgpu::DepthBiasState::default(),
+    }
+}
+
+impl Pipelines {
+    /// All pipelines; `target_format` is egui's (the composite writes into its pass) and
+    /// `samples` the stage's MSAA sample count.
+    pub fn new(
+        device: &wgpu::Device,
+        layouts: &Layouts,
+        target_format: wgpu::TextureFormat,
+        samples: u32,
+    ) -> anyhow::Result<Self> {
+        let sky_module = shaders::module(device, "sky.wgsl")?;
+        let floor_module = shaders::module(device, "floor.wgsl")?;
+        let scenery_module = shaders::module(device, "scenery.wgsl")?;
+        let skinned_module = shaders::module(device, "skinned.wgsl")?;
+        let composite_module = shaders::module(device, "composite.wgsl")?;
+
+        let opaque = Some(wgpu::ColorTargetState {
+            format: STAGE_COLOR_FORMAT,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let blended = Some(wgpu::ColorTargetState {
+            format: STAGE_COLOR_FORMAT,
+            blend: Some(wgpu::BlendState::ALPHA_BLENDING),
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let frame = [&layouts.frame];
+        let skinned_layouts = [&layouts.frame, &layouts.dancers];
+        let scenery_buffers = [Some(SceneryVertex::LAYOUT)];
+        let skinned_buffers = [Some(SkinnedVertex::LAYOUT)];
+        let base = |label, module, vertex_entry, fragment_entry| PipelineSpec {
+            label,
+            module,
+            vertex_entry,
+            fragment_entry: Some(fragment_entry),
+            buffers: &[],
+            layouts: &frame,
+            color: opaque.clone(),
+            depth: Some(depth_state(true, wgpu::CompareFunction::Less)),
+            cull: Some(wgpu::Face::Back),
+            winding: Winding::Direct,
+            samples,
+        };
+        let wound = |spec: PipelineSpec<'_>| Wound {
+            direct: pipeline(device, &spec),
+            mirrored: pipeline(
+                device,
+                &PipelineSpec {
+                    winding: Winding::Mirrored,
+                    ..spec
+                },
+            ),
+        };
+
+        let sky = pipeline(
+            device,
+            &PipelineSpec {
+                depth: Some(depth_state(false, wgpu::CompareFunction::Always)),
+                cull: None,
+                ..base("stage sky", &sky_module, "vs_main", "fs_main")
+            },
+        );
+        let floor = wound(base("stage floor", &floor_module, "vs_main", "fs_main"));
+        let scenery = wound(PipelineSpec {
+            buffers: &scenery_buffers,
+            ..base("stage scenery", &scenery_module, "vs_main", "fs_main")
+        });
+        let glass = pipeline(
+            device,
+            &PipelineSpec {
+                buffers: &scenery_buffers,
+                color: blended,
+                ..base("stage mirror glass", &scenery_module, "vs_main", "fs_glass")
+            },
+        );
+        let skinned = pipeline(
+            device,
+            &PipelineSpec {
+                buffers: &skinned_buffers,
+                layouts: &skinned_layouts,
+                cull: None,
+                ..base("stage dancers", &skinned_module, "vs_main", "fs_main")
+            },
+        );
+        let shadow = pipeline(
+            device,
+            &PipelineSpec {
+                label: "stage dancer shadows",
+                module: &skinned_module,
+                vertex_entry: "vs_shadow",
+                fragment_entry: None,
+                buffers: &skinned_buffers,
+                layouts: &[&layouts.frame_shadow, &layouts.dancers],
+                color: None,
+                depth: Some(wgpu::DepthStencilState {
+                    // Slope-scaled bias keeps lit surfaces from shadowing themselves.
+                    bias: wgpu::DepthBiasState {
+                        constant: 2,
+                        slope_scale: 2.0,
+                        clamp: 0.0,
+                    },
+                    ..depth_state(true, wgpu::CompareFunction::Less)
+                }),
+                cull: None,
+                winding: Winding::Direct,
+                samples: 1,
+            },
+        );
+        let composite = pipeline(
+            device,
+            &PipelineSpec {
+                label: "stage composite",
+                module: &composite_module,
+                vertex_entry: "vs_main",
+                // egui prefers a non-sRGB target and blends in gamma space: encode there.
+                fragment_entry: Some(if target_format.is_srgb() {
+                    "fs_linear"
+                } else {
+                    "fs_gamma"
+                }),
+                buffers: &[],
+                layouts: &[&layouts.composite],
+                color: Some(wgpu::ColorTargetState {
+                    format: target_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                }),
+                // egui's pass: single-sampled, no depth attachment.
+                depth: None,
+                cull: None,
+                winding: Winding::Direct,
+                samples: 1,
+            },
+        );
+        Ok(Self {
+            sky,
+            floor,
+            scenery,
+            glass,
+            skinned,
+            shadow,
+            composite,
+        })
+    }
+}
