@@ -143,7 +143,7 @@ fn import(db_path: &Path, args: &ImportArgs, out: &mut dyn Write) -> anyhow::Res
             .context("progress bar template")?,
     );
     let start = Instant::now();
-    let mut load = |path: &Path| -> Result<Clip, ImportFileError> {
+    let load = |path: &Path| -> Result<Clip, ImportFileError> {
         let (mut clip, _) = bvh::import_file(path, &args.options_for(path))?;
         clip.meta.licence.clone_from(&args.licence);
         Ok(clip)
@@ -152,7 +152,7 @@ fn import(db_path: &Path, args: &ImportArgs, out: &mut dyn Write) -> anyhow::Res
         .import_files_with(
             &args.paths,
             &category,
-            &mut load,
+            &load,
             &mut |progress| {
                 bar.set_length(progress.total as u64);
                 bar.set_position(progress.done as u64);

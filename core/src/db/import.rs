@@ -3,13 +3,14 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use rayon::prelude::*;
 use rusqlite::OptionalExtension as _;
 
 use super::DbError;
 use super::codec;
 use super::store::{ClipId, MotionDb, category_id};
 use crate::io::bvh::{self, BvhImportError, ImportOptions};
-use crate::motion::{Category, Clip};
+use crate::motion::{Category, Clip, ClipMeta};
 
 /// What importing one clip did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -29,14 +30,14 @@ impl ImportOutcome {
     }
 }
 
-/// Progress of a multi-file import, reported before each file.
+/// Progress of a multi-file import, reported after each file.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ImportProgress {
-    /// Files finished so far.
+    /// Files finished so far (imported, duplicate or skipped).
     pub done: usize,
     /// Files to import in all (after expanding folders).
     pub total: usize,
-    /// The file about to be imported.
+    /// The file just finished.
     pub path: PathBuf,
 }
 
@@ -80,32 +81,95 @@ pub struct ImportReport {
     pub cancelled: bool,
 }
 
-impl MotionDb {
-    /// Stores a clip with its frames and search features in one transaction: on any failure the
-    /// database is exactly as before. A clip whose motion is already stored is not stored again.
-    pub fn import_clip(&mut self, clip: &Clip) -> Result<ImportOutcome, DbError> {
-        self.require_writable("import clips")?;
+/// A clip ready to store: validated, encoded, hashed, with its search features. Preparing is pure
+/// computation, so files can be prepared on worker threads while one thread writes.
+struct PreparedClip {
+    clip: Clip,
+    frame_count: u32,
+    frames: Vec<u8>,
+    hash: [u8; 32],
+    /// Little-endian f32 feature columns, computed lazily so duplicates cost no FK.
+    features: Option<Vec<u8>>,
+}
+
+impl PreparedClip {
+    /// Validates and encodes a clip (cheap); features wait for [`PreparedClip::with_features`].
+    fn new(clip: Clip) -> Result<Self, DbError> {
         clip.validate()?;
         let frame_count =
             u32::try_from(clip.frame_count()).map_err(|_too_many| DbError::TooManyFrames {
                 frame_count: clip.frame_count(),
             })?;
-        let frames = codec::encode_frames(clip);
-        let bone_lengths_m = clip.skeleton.bone_lengths_m;
-        let hash = codec::content_hash(clip.fps, &bone_lengths_m, clip.frame_count(), &frames);
-        // Features come from the frames as stored, so they match what `load_clip` returns.
-        let (root_positions_m, local_rotations) =
-            codec::decode_frames(&frames, clip.frame_count())?;
-        let stored = Clip {
-            meta: clip.meta.clone(),
-            fps: clip.fps,
-            skeleton: clip.skeleton.clone(),
-            root_positions_m,
-            local_rotations,
-        };
-        let features = codec::f32s_to_bytes(&codec::feature_columns(&stored));
-        let created_unix_s = self.fixed_created_unix_s.unwrap_or_else(unix_now_s);
+        let frames = codec::encode_frames(&clip);
+        let hash = codec::content_hash(
+            clip.fps,
+            &clip.skeleton.bone_lengths_m,
+            clip.frame_count(),
+            &frames,
+        );
+        Ok(Self {
+            clip,
+            frame_count,
+            frames,
+            hash,
+            features: None,
+        })
+    }
 
+    /// Computes the search features from the frames as stored, so they match what
+    /// [`MotionDb::load_clip`] returns.
+    fn with_features(mut self) -> Result<Self, DbError> {
+        if self.features.is_none() {
+            let (root_positions_m, local_rotations) =
+                codec::decode_frames(&self.frames, self.clip.frame_count())?;
+            let stored = Clip {
+                meta: ClipMeta::default(),
+                fps: self.clip.fps,
+                skeleton: self.clip.skeleton.clone(),
+                root_positions_m,
+                local_rotations,
+            };
+            self.features = Some(codec::f32s_to_bytes(&codec::feature_columns(&stored)));
+        }
+        Ok(self)
+    }
+}
+
+impl MotionDb {
+    /// Stores a clip with its frames and search features in one transaction: on any failure the
+    /// database is exactly as before. A clip whose motion is already stored is not stored again.
+    pub fn import_clip(&mut self, clip: &Clip) -> Result<ImportOutcome, DbError> {
+        self.require_writable("import clips")?;
+        let prepared = PreparedClip::new(clip.clone())?;
+        if let Some(existing) = self.clip_with_hash(&prepared.hash)? {
+            return Ok(ImportOutcome::Duplicate(existing));
+        }
+        self.store_prepared(prepared.with_features()?)
+    }
+
+    fn clip_with_hash(&self, hash: &[u8; 32]) -> Result<Option<ClipId>, DbError> {
+        Ok(self
+            .conn
+            .query_row(
+                "SELECT clip_id FROM clips WHERE content_hash = ?1",
+                [hash.as_slice()],
+                |r| r.get(0).map(ClipId),
+            )
+            .optional()?)
+    }
+
+    /// Writes a prepared clip in one transaction (checking for a duplicate inside it, as another
+    /// process may have stored the same motion since).
+    fn store_prepared(&mut self, prepared: PreparedClip) -> Result<ImportOutcome, DbError> {
+        let prepared = prepared.with_features()?;
+        let PreparedClip {
+            clip,
+            frame_count,
+            frames,
+            hash,
+            features,
+        } = prepared;
+        let created_unix_s = self.fixed_created_unix_s.unwrap_or_else(unix_now_s);
         let tx = self
             .conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
@@ -132,7 +196,7 @@ impl MotionDb {
                 clip.meta.notes,
                 clip.fps,
                 frame_count,
-                codec::f32s_to_bytes(&bone_lengths_m),
+                codec::f32s_to_bytes(&clip.skeleton.bone_lengths_m),
                 clip.skeleton.standing_height_m(),
                 hash.as_slice(),
                 created_unix_s,
@@ -152,7 +216,7 @@ impl MotionDb {
             rusqlite::params![
                 clip_id,
                 crate::motion::features::FEATURE_DIMS as i64,
-                features
+                features.unwrap_or_default()
             ],
         )?;
         #[cfg(test)]
@@ -161,9 +225,8 @@ impl MotionDb {
         Ok(ImportOutcome::Inserted(ClipId(clip_id)))
     }
 
-    /// Imports BVH files and folders (every `.bvh` under a folder, sorted) with the same options,
-    /// each clip in its own transaction and put in `category`. A file that fails is listed in the
-    /// report and the import goes on with the next; `cancel` stops it between files.
+    /// Imports BVH files and folders (every `.bvh` under a folder, sorted) with the same options;
+    /// see [`MotionDb::import_files_with`].
     pub fn import_paths(
         &mut self,
         paths: &[PathBuf],
@@ -175,7 +238,7 @@ impl MotionDb {
         self.import_files_with(
             paths,
             category,
-            &mut |path| Ok(bvh::import_file(path, options)?.0),
+            &|path| Ok(bvh::import_file(path, options)?.0),
             progress,
             cancel,
         )
@@ -183,43 +246,67 @@ impl MotionDb {
 
     /// Imports files and folders (every `.bvh` under a folder, sorted), each clip in its own
     /// transaction and put in `category`. A file that fails is listed in the report and the import
-    /// goes on with the next; `cancel` stops it between files.
+    /// goes on with the next; `cancel` stops it between files (files already stored stay).
     ///
-    /// `load` reads one file into a clip (the BVH importer, with the user's options).
+    /// `load` reads one file into a clip (the BVH importer with the user's options). Files are read
+    /// and prepared on rayon's threads a few at a time, and stored in order on this one;
+    /// `progress` is told after each file is stored.
     pub fn import_files_with(
         &mut self,
         paths: &[PathBuf],
         category: &Category,
-        load: &mut dyn FnMut(&Path) -> Result<Clip, ImportFileError>,
+        load: &(dyn Fn(&Path) -> Result<Clip, ImportFileError> + Sync),
         progress: &mut dyn FnMut(ImportProgress),
         cancel: &AtomicBool,
     ) -> Result<ImportReport, DbError> {
         self.require_writable("import clips")?;
         let mut report = ImportReport::default();
         let files = expand_folders(paths, &mut report.skipped);
-        for (done, path) in files.iter().enumerate() {
-            if cancel.load(Ordering::Relaxed) {
-                report.cancelled = true;
-                break;
-            }
-            progress(ImportProgress {
-                done,
-                total: files.len(),
-                path: path.clone(),
-            });
-            let outcome = load(path).and_then(|mut clip| {
-                clip.meta.category = category.clone();
-                Ok(self.import_clip(&clip)?)
-            });
-            let path = path.clone();
-            match outcome {
-                Ok(ImportOutcome::Inserted(clip_id)) => {
-                    report.imported.push(ImportedFile { path, clip_id });
+        // Enough files in flight to keep every thread busy, few enough to bound memory.
+        let window = 2 * rayon::current_num_threads().max(1);
+        let mut done = 0;
+        'windows: for batch in files.chunks(window) {
+            let prepared: Vec<Option<Result<PreparedClip, ImportFileError>>> = batch
+                .par_iter()
+                .map(|path| {
+                    if cancel.load(Ordering::Relaxed) {
+                        return None;
+                    }
+                    Some(load(path).and_then(|mut clip| {
+                        clip.meta.category = category.clone();
+                        Ok(PreparedClip::new(clip)?.with_features()?)
+                    }))
+                })
+                .collect();
+            for (path, prepared) in batch.iter().zip(prepared) {
+                let Some(prepared) = prepared.filter(|_| !cancel.load(Ordering::Relaxed)) else {
+                    report.cancelled = true;
+                    break 'windows;
+                };
+                let outcome = prepared.and_then(|p| Ok(self.store_prepared(p)?));
+                let path = path.clone();
+                match outcome {
+                    Ok(ImportOutcome::Inserted(clip_id)) => report.imported.push(ImportedFile {
+                        path: path.clone(),
+                        clip_id,
+                    }),
+                    Ok(ImportOutcome::Duplicate(clip_id)) => {
+                        report.duplicates.push(ImportedFile {
+                            path: path.clone(),
+                            clip_id,
+                        });
+                    }
+                    Err(error) => report.skipped.push(SkippedFile {
+                        path: path.clone(),
+                        error,
+                    }),
                 }
-                Ok(ImportOutcome::Duplicate(clip_id)) => {
-                    report.duplicates.push(ImportedFile { path, clip_id });
-                }
-                Err(error) => report.skipped.push(SkippedFile { path, error }),
+                done += 1;
+                progress(ImportProgress {
+                    done,
+                    total: files.len(),
+                    path,
+                });
             }
         }
         Ok(report)

@@ -485,7 +485,7 @@ fn read_only_mode_refuses_writes_and_never_modifies_the_file() {
         db.import_files_with(
             std::slice::from_ref(&path),
             &Category::Other,
-            &mut |_| unreachable!("nothing is read in read-only mode"),
+            &|_| unreachable!("nothing is read in read-only mode"),
             &mut |_| {},
             &AtomicBool::new(false),
         )
@@ -665,7 +665,7 @@ fn file_imports_go_on_past_bad_files_and_stop_when_cancelled() {
     let extra = dir.path().join("extra.bvh");
     std::fs::write(&extra, "a.bvh").unwrap();
     // The test loader makes a clip from the file's text: "a.bvh" twice gives a duplicate.
-    let mut load = |path: &Path| -> Result<Clip, ImportFileError> {
+    let load = |path: &Path| -> Result<Clip, ImportFileError> {
         let text = std::fs::read_to_string(path).map_err(|e| ImportFileError::Read(e.into()))?;
         if text.starts_with("bad") {
             return Err(ImportFileError::Read("line 3: expected a number".into()));
@@ -678,12 +678,12 @@ fn file_imports_go_on_past_bad_files_and_stop_when_cancelled() {
         .import_files_with(
             &[folder.clone(), extra.clone()],
             &Category::Latin,
-            &mut load,
+            &load,
             &mut |p| seen.push((p.done, p.total)),
             &AtomicBool::new(false),
         )
         .unwrap();
-    assert_eq!(seen, (0..5).map(|i| (i, 5)).collect::<Vec<_>>());
+    assert_eq!(seen, (1..=5).map(|i| (i, 5)).collect::<Vec<_>>());
     let names = |files: &[ImportedFile]| -> Vec<String> {
         files
             .iter()
@@ -712,7 +712,7 @@ fn file_imports_go_on_past_bad_files_and_stop_when_cancelled() {
         .import_files_with(
             &[folder],
             &Category::Other,
-            &mut load,
+            &load,
             &mut |p| {
                 if p.done == 1 {
                     cancel.store(true, std::sync::atomic::Ordering::Relaxed);
@@ -724,7 +724,7 @@ fn file_imports_go_on_past_bad_files_and_stop_when_cancelled() {
     assert!(report.cancelled);
     assert_eq!(
         report.duplicates.len(),
-        2,
-        "a and b were reached before the cancel"
+        1,
+        "only a was stored before the cancel"
     );
 }
