@@ -181,7 +181,8 @@ pub fn clip_from_positions(
 ///
 /// `hints[frame][joint]`, when given, is the world rotation the joint would have if its bone
 /// pointed exactly where the hint says; the solver keeps the hint's twist and swings it onto the
-/// measured direction. The root position of each frame is the measured SpineBase.
+/// measured direction. The root's position and rotation are the rigid motion that best fits the
+/// measured pelvis (SpineBase, SpineMid and both hips).
 pub fn solve(
     meta: ClipMeta,
     fps: f32,
@@ -207,10 +208,12 @@ pub fn solve(
         }
     }
     let mut local_rotations = Vec::with_capacity(positions.len() * JOINT_COUNT);
+    let mut root_positions_m = Vec::with_capacity(positions.len());
     let mut previous: Option<[Quat; JOINT_COUNT]> = None;
     for (frame, measured) in positions.iter().enumerate() {
         let hint = hints.and_then(|h| h.get(frame));
-        let mut local = solve_frame(&skeleton, measured, hint);
+        let (root_m, mut local) = solve_frame(&skeleton, measured, hint);
+        root_positions_m.push(root_m);
         if let Some(previous) = &previous {
             for (q, p) in local.iter_mut().zip(previous) {
                 if q.dot(*p) < 0.0 {
@@ -221,7 +224,6 @@ pub fn solve(
         local_rotations.extend_from_slice(&local);
         previous = Some(local);
     }
-    let root_positions_m = positions.iter().map(|p| p[Joint::ROOT.index()]).collect();
     let clip = Clip::new(meta, fps, skeleton, root_positions_m, local_rotations)?;
     let residual = IkResidual::measure(&clip, positions);
     Ok((clip, residual))
@@ -239,18 +241,24 @@ fn check_positions(positions: &[JointPositions]) -> Result<(), IkError> {
     Ok(())
 }
 
-/// Local rotations of one frame.
+/// Root position and local rotations of one frame.
 fn solve_frame(
     skeleton: &Skeleton,
     measured: &JointPositions,
     hint: Option<&RotationHints>,
-) -> [Quat; JOINT_COUNT] {
+) -> (Vec3, [Quat; JOINT_COUNT]) {
     let mut world = [Quat::IDENTITY; JOINT_COUNT];
     let mut local = [Quat::IDENTITY; JOINT_COUNT];
     let mut solved = [Vec3::ZERO; JOINT_COUNT];
-    solved[Joint::ROOT.index()] = measured[Joint::ROOT.index()];
-    let mut pairs: Vec<(Vec3, Vec3)> = Vec::with_capacity(3);
-    for joint in Joint::ALL {
+    let mut pairs: Vec<(Vec3, Vec3)> = Vec::with_capacity(4);
+    let root = Joint::ROOT.index();
+    let root_hint = hint.map_or(Quat::IDENTITY, |h| h[root]);
+    (world[root], solved[root]) = fit_root(skeleton, measured, root_hint, &mut pairs);
+    local[root] = world[root];
+    for child in Joint::ROOT.children() {
+        solved[child.index()] = solved[root] + world[root] * skeleton.offset_m(child);
+    }
+    for joint in Joint::ALL.into_iter().skip(1) {
         let j = joint.index();
         let parent_world = joint.parent().map_or(Quat::IDENTITY, |p| world[p.index()]);
         let base = hint.map_or(parent_world, |h| h[j]);
@@ -276,7 +284,44 @@ fn solve_frame(
             solved[child.index()] = solved[j] + world[j] * skeleton.offset_m(child);
         }
     }
-    local
+    (solved[root], local)
+}
+
+/// World rotation and position of the root: the rigid motion that best maps the rest pelvis
+/// (SpineBase and its children) onto the measured one. Fitting the position too, rather than
+/// pinning SpineBase where it was measured, spreads a measurement error of one of the four
+/// points over all of them.
+fn fit_root(
+    skeleton: &Skeleton,
+    measured: &JointPositions,
+    hint: Quat,
+    pairs: &mut Vec<(Vec3, Vec3)>,
+) -> (Quat, Vec3) {
+    let root = Joint::ROOT;
+    let points = std::iter::once((Vec3::ZERO, measured[root.index()])).chain(
+        root.children()
+            .filter(|c| skeleton.bone_lengths_m[c.index()] > MIN_BONE_M)
+            .map(|c| (skeleton.offset_m(c), measured[c.index()])),
+    );
+    pairs.clear();
+    pairs.extend(points);
+    let n = pairs.len() as f32;
+    let rest_centre = pairs.iter().map(|(r, _)| *r).sum::<Vec3>() / n;
+    let measured_centre = pairs.iter().map(|(_, m)| *m).sum::<Vec3>() / n;
+    for (r, m) in pairs.iter_mut() {
+        (*r, *m) = (*r - rest_centre, *m - measured_centre);
+    }
+    let primary = root.primary_child().map(|c| {
+        (
+            skeleton.offset_m(c),
+            measured[c.index()] - measured[root.index()],
+        )
+    });
+    let rotation = match pairs.len() {
+        0 | 1 => hint,
+        _ => best_rotation(pairs, primary, hint),
+    };
+    (rotation, measured_centre - rotation * rest_centre)
 }
 
 /// `base` turned by the smallest rotation that takes `base * rest` onto `target`.

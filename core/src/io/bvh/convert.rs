@@ -212,17 +212,27 @@ impl ImportReport {
                 self.source_fps, self.header_fps
             ));
         }
-        lines.push(format!(
-            "units: {} ({} m per unit, {}); up axis {:?}",
-            self.units.label(),
-            self.metres_per_unit,
-            if self.units_detected {
-                "detected"
-            } else {
-                "stated"
-            },
-            self.up_axis
-        ));
+        let how = if self.units_detected {
+            "detected"
+        } else {
+            "stated"
+        };
+        lines.push(match self.units {
+            Units::Factor(_) | Units::Auto => format!(
+                "units: {} m per unit ({how}); up axis {:?}",
+                self.metres_per_unit, self.up_axis
+            ),
+            named => format!(
+                "units: {} ({how}); up axis {:?}",
+                named.label(),
+                self.up_axis
+            ),
+        });
+        for (joint, used) in &self.zero_length_skipped {
+            lines.push(format!(
+                "{joint}: its mapped joint sits on its parent, so it follows {used}"
+            ));
+        }
         if (self.standing_height_after_m - self.standing_height_before_m).abs() > 1e-4 {
             lines.push(format!(
                 "rescaled from a standing height of {:.3} m to {:.3} m",

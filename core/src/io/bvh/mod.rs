@@ -16,7 +16,7 @@ pub use convert::{
 };
 pub use error::{BvhError, BvhErrorKind, BvhImportError, ConvertError};
 pub use parse::{BvhFile, BvhJoint, Channel, parse};
-pub use write::{write_clip, write_file, write_to};
+pub use write::{ExportOptions, from_clip, to_text, write_clip, write_file, write_to};
 
 use crate::motion::{Clip, ClipMeta};
 

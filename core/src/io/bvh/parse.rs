@@ -161,9 +161,9 @@ pub fn parse(text: &str) -> Result<BvhFile, BvhError> {
     }
 
     lexer.expect_keyword("Frames:")?;
-    let (line, token) = lexer.expect_token("the frame count")?;
+    let (frames_line, token) = lexer.expect_token("the frame count")?;
     let frames: u64 = token.parse().map_err(|_not_a_count| BvhError {
-        line,
+        line: frames_line,
         kind: BvhErrorKind::BadNumber {
             what: "the frame count",
             found: token.to_owned(),
@@ -171,7 +171,7 @@ pub fn parse(text: &str) -> Result<BvhFile, BvhError> {
     })?;
     if frames == 0 {
         return Err(BvhError {
-            line,
+            line: frames_line,
             kind: BvhErrorKind::NoFrames(0),
         });
     }
@@ -187,7 +187,7 @@ pub fn parse(text: &str) -> Result<BvhFile, BvhError> {
     lexer.expect_end_of_line()?;
 
     let too_large = || BvhError {
-        line,
+        line: frames_line,
         kind: BvhErrorKind::TooLarge {
             frames,
             channels: channel_total,
@@ -388,22 +388,30 @@ struct Lexer<'a> {
     text: &'a str,
     pos: usize,
     line: u32,
+    /// Line of the last token read: where a truncated file is reported.
+    token_line: u32,
 }
 
 impl<'a> Lexer<'a> {
     fn new(text: &'a str) -> Self {
         // A UTF-8 byte order mark is not part of the first keyword.
         let pos = if text.starts_with('\u{feff}') { 3 } else { 0 };
-        Self { text, pos, line: 1 }
+        Self {
+            text,
+            pos,
+            line: 1,
+            token_line: 1,
+        }
     }
 
     fn remaining(&self) -> usize {
         self.text.len() - self.pos
     }
 
+    /// An error at the last token read (for running out of tokens).
     fn error(&self, kind: BvhErrorKind) -> BvhError {
         BvhError {
-            line: self.line,
+            line: self.token_line,
             kind,
         }
     }
@@ -426,7 +434,11 @@ impl<'a> Lexer<'a> {
         {
             self.pos += 1;
         }
-        (self.pos > start).then(|| (self.line, &self.text[start..self.pos]))
+        if self.pos == start {
+            return None;
+        }
+        self.token_line = self.line;
+        Some((self.line, &self.text[start..self.pos]))
     }
 
     fn expect_token(&mut self, expected: &'static str) -> Result<(u32, &'a str), BvhError> {
