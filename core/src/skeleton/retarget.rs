@@ -155,13 +155,15 @@ impl RetargetMap {
     /// bvh_anim's 19-joint mocapbank skeleton (Hips Chest Chest2, Left/Right Collar Shoulder
     /// Elbow Wrist, Neck Head, Left/Right Hip Knee Ankle; hands and feet are End Sites).
     ///
-    /// SpineShoulder is halfway between the shoulder joints; the canonical Neck follows the Head
-    /// joint (top of the neck) and the canonical Head is halfway to the head's End Site.
+    /// The hip joints sit level with `Hips`, so SpineBase is raised halfway to `Chest` (as for
+    /// [`Self::cmu_poser`]). SpineShoulder is halfway between the shoulder joints; the canonical
+    /// Neck follows the Head joint (top of the neck) and the canonical Head is halfway to the
+    /// head's End Site.
     pub fn mocapbank() -> Self {
         Self::from_points(
             "mocapbank",
             [
-                "Hips",
+                "Hips+Chest",
                 "Chest2",
                 "LeftShoulder+RightShoulder",
                 "Head",

@@ -13,7 +13,11 @@
 //! Blender's BVH importer (File ▸ Import ▸ Motion Capture) reads the default export at its own
 //! defaults: Scale 1.0 (one BVH unit is one Blender unit, a metre), Forward −Z and Up Y, which turn
 //! the file's Y up into Blender's Z up and the file's +Z, where the dancer faces, into Blender's
-//! −Y, so the dancer stands at real size and faces the Front view.
+//! −Y, so the dancer stands at real size and faces the Front view: a file point (x, y, z) lands at
+//! Blender (x, −z, y). Checked with Blender 3.4 in background mode on an exported CMU clip: every
+//! joint where this mapping puts it, to 0.1 mm, the rest pose's feet pointing to −Y and its left
+//! hand on +X. Blender keeps its scene rate (24 fps) and maps one BVH frame to one scene frame
+//! unless the importer's "Scale FPS" or "Update Scene FPS" option is on.
 
 use glam::{EulerRot, Quat, Vec3};
 
