@@ -1,5 +1,6 @@
 //! The command line: `choreo [--db PATH] <group> <command>`, one subcommand group per file.
 
+pub mod compose;
 pub mod db;
 
 use std::io::Write;
@@ -31,6 +32,8 @@ pub enum Command {
     /// The motion database: import, list, show, export, check, build the sample database.
     #[command(subcommand)]
     Db(db::DbCommand),
+    /// Compose a dance: bake a project to .bvh or .glb, or build one from a path and clips.
+    Compose(compose::ComposeArgs),
 }
 
 impl Cli {
@@ -53,6 +56,7 @@ impl Cli {
 pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
     match &cli.command {
         Some(Command::Db(command)) => db::run(cli, command, out),
+        Some(Command::Compose(args)) => compose::run(cli, args, out),
         None => session_summary(cli, out),
     }
 }

@@ -15,6 +15,7 @@ pub mod blend;
 pub mod composition;
 pub mod foot_contact;
 pub mod path;
+pub mod project;
 pub mod quality;
 #[cfg(test)]
 mod real_tests;

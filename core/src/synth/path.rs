@@ -468,6 +468,37 @@ mod tests {
     }
 
     #[test]
+    fn headings_add_up_around_loops() {
+        // Two turns of a circle of radius 1.5 m, anticlockwise seen from above (+Y): the heading
+        // decreases by 2π per turn (heading = atan2(x, z)) and never jumps.
+        let loops: Vec<Vec2> = (0..=400)
+            .map(|k| {
+                let a = 2.0 * std::f32::consts::TAU * k as f32 / 400.0;
+                Vec2::new(1.5 * a.cos(), 1.5 * a.sin())
+            })
+            .collect();
+        let fine = PathParams {
+            scale_factor_per_m: 2.0,
+            ..PathParams::default()
+        };
+        let path = FloorPath::fit(&loops, &fine).unwrap();
+        let steps = 500;
+        let mut previous = path.sample(0.0).heading_rad;
+        for k in 1..=steps {
+            let heading = path
+                .sample(path.length_m() * k as f32 / steps as f32)
+                .heading_rad;
+            assert!((heading - previous).abs() < 0.2, "jump at step {k}");
+            previous = heading;
+        }
+        let turned = previous - path.sample(0.0).heading_rad;
+        assert!(
+            (turned.abs() - 2.0 * std::f32::consts::TAU).abs() < 0.2,
+            "{turned}"
+        );
+    }
+
+    #[test]
     fn editing_a_control_point_is_local() {
         let line: Vec<Vec2> = (0..=40).map(|k| Vec2::new(0.0, k as f32 * 0.5)).collect();
         let mut path = FloorPath::fit(&line, &PathParams::default()).unwrap();

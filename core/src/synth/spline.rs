@@ -314,8 +314,10 @@ pub struct ArcLengthTable {
     chord_lengths_m: Vec<f32>,
     /// Arc length at each table parameter `k / (spans · CHORDS_PER_SPAN)`; starts at 0.
     arc_m: Vec<f32>,
-    /// Heading of each chord (`atan2(x, z)`), unwrapped along the curve so it has no 2π jumps:
-    /// a curve that loops twice ends 4π from where it started.
+    /// Heading of each chord (`atan2(x, z)`, in (−π, π]).
+    chord_heading_raw_rad: Vec<f32>,
+    /// The same unwrapped along the curve so it has no 2π jumps: a curve that loops twice ends
+    /// 4π from where it started.
     chord_heading_rad: Vec<f32>,
 }
 
@@ -326,6 +328,7 @@ impl ArcLengthTable {
         let mut table = Self {
             chord_lengths_m: vec![0.0; chords],
             arc_m: vec![0.0; chords + 1],
+            chord_heading_raw_rad: vec![0.0; chords],
             chord_heading_rad: vec![0.0; chords],
         };
         table.update(spline, 0..spline.span_count());
@@ -343,11 +346,11 @@ impl ArcLengthTable {
             let next = spline.point((chord + 1) as f32 / chords);
             let step = next - previous;
             self.chord_lengths_m[chord] = step.length();
-            // Raw heading for now; unwrapped below. Zero-length chords take their predecessor's.
-            self.chord_heading_rad[chord] = if step.length() > 1e-7 {
+            // Zero-length chords take their predecessor's heading.
+            self.chord_heading_raw_rad[chord] = if step.length() > 1e-7 {
                 step.x.atan2(step.y)
             } else if chord > 0 {
-                self.chord_heading_rad[chord - 1]
+                self.chord_heading_raw_rad[chord - 1]
             } else {
                 0.0
             };
@@ -355,11 +358,14 @@ impl ArcLengthTable {
         }
         for chord in first_chord..self.chord_lengths_m.len() {
             self.arc_m[chord + 1] = self.arc_m[chord] + self.chord_lengths_m[chord];
-            if chord > 0 {
-                let before = self.chord_heading_rad[chord - 1];
-                let raw = self.chord_heading_rad[chord];
-                self.chord_heading_rad[chord] = before + super::travel::wrap_angle(raw - before);
-            }
+            let raw = self.chord_heading_raw_rad[chord];
+            self.chord_heading_rad[chord] = match chord.checked_sub(1) {
+                Some(previous) => {
+                    let before = self.chord_heading_rad[previous];
+                    before + super::travel::wrap_angle(raw - before)
+                }
+                None => raw,
+            };
         }
     }
 

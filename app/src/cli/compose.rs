@@ -1,0 +1,424 @@
+//! `choreo compose …`: bake a project to BVH or glTF, or build a project from a path and clips.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context as _, bail};
+use choreo_core::character::{Character as SkinnedCharacter, gltf_character, mannequin};
+use choreo_core::db::MotionDb;
+use choreo_core::io::{bvh, gltf};
+use choreo_core::synth::quality::{Measured, Quality, naive_concatenation, velocity_jump_p95};
+use choreo_core::synth::{
+    Baker, Character, ClipRef, Composition, FloorPath, PathParams, PlacedClip, SeamKind, Trim,
+    project,
+};
+use clap::{Args, Subcommand};
+use glam::Vec2;
+use serde::Deserialize;
+
+use super::Cli;
+
+/// `choreo compose`: bake a project, or `choreo compose new` to make one.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct ComposeArgs {
+    #[command(subcommand)]
+    pub command: Option<ComposeCommand>,
+    /// The project file (.choreo) to bake.
+    #[arg(required = true)]
+    pub project: Option<PathBuf>,
+    /// Where to write the dance: .bvh (canonical skeleton) or .glb (animated skinned character).
+    #[arg(long, required = true)]
+    pub out: Option<PathBuf>,
+    /// For .glb: a skinned glTF character to retarget onto instead of the project's character.
+    #[arg(long, value_name = "GLB")]
+    pub character: Option<PathBuf>,
+    /// Also measure the dance against naive concatenation of the same clips.
+    #[arg(long)]
+    pub quality: bool,
+}
+
+/// `choreo compose` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum ComposeCommand {
+    /// Build a project from a drawn path and clips with start times.
+    New(NewArgs),
+}
+
+/// Options of `choreo compose new`.
+#[derive(Debug, Args)]
+pub struct NewArgs {
+    /// The drawn path: JSON `{"points_m": [[x, z], …]}` (floor metres; a bare array of points
+    /// works too), optionally with `"scale_factor_per_m"` (S_f of eq. 12, default 0.41).
+    #[arg(long, value_name = "JSON")]
+    pub path: PathBuf,
+    /// A clip and its start time, `CLIP@START_S` or `CLIP@START_S:IN_S-OUT_S` with a trim
+    /// (source seconds); CLIP is a database id or name. Repeat for each clip.
+    #[arg(long = "clip", value_name = "SPEC", required = true)]
+    pub clips: Vec<String>,
+    /// The project file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The project's name [default: the output file's stem].
+    #[arg(long)]
+    pub name: Option<String>,
+    /// The stage preset.
+    #[arg(long, default_value = "studio")]
+    pub stage: String,
+}
+
+/// Runs `choreo compose …`.
+pub fn run(cli: &Cli, args: &ComposeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let db_path = cli.db_path()?;
+    let db = super::open_read_only(&db_path)?;
+    match (&args.command, &args.project, &args.out) {
+        (Some(ComposeCommand::New(new)), _, _) => create(&db, new, out),
+        (None, Some(project), Some(target)) => bake(&db, project, target, args, out),
+        _ => bail!("give a project and --out, or `choreo compose new`"),
+    }
+}
+
+/// The drawn path file.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum PathFile {
+    Object {
+        points_m: Vec<[f32; 2]>,
+        #[serde(default)]
+        scale_factor_per_m: Option<f32>,
+    },
+    Points(Vec<[f32; 2]>),
+}
+
+/// Reads a drawn path file and fits it.
+pub fn read_path(path: &Path) -> anyhow::Result<FloorPath> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let file: PathFile = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: expected {{\"points_m\": [[x, z], …]}} or [[x, z], …]",
+            path.display()
+        )
+    })?;
+    let (points, scale) = match file {
+        PathFile::Object {
+            points_m,
+            scale_factor_per_m,
+        } => (points_m, scale_factor_per_m),
+        PathFile::Points(points) => (points, None),
+    };
+    let mut params = PathParams::default();
+    if let Some(scale) = scale {
+        params.scale_factor_per_m = scale;
+    }
+    let points: Vec<Vec2> = points.into_iter().map(Vec2::from_array).collect();
+    FloorPath::fit(&points, &params).with_context(|| format!("fitting the path {}", path.display()))
+}
+
+/// One `--clip` value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClipSpec {
+    pub clip: String,
+    pub start_s: f32,
+    pub trim: Trim,
+}
+
+/// Parses `CLIP@START_S` or `CLIP@START_S:IN_S-OUT_S`.
+pub fn parse_clip_spec(text: &str) -> anyhow::Result<ClipSpec> {
+    let Some((clip, timing)) = text.rsplit_once('@') else {
+        bail!("{text:?}: expected CLIP@START_S, e.g. 05_06@2.5 or 05_06@2.5:0-4");
+    };
+    let (start, trim) = match timing.split_once(':') {
+        Some((start, trim)) => (start, Some(trim)),
+        None => (timing, None),
+    };
+    let number = |s: &str, what: &str| -> anyhow::Result<f32> {
+        let value: f32 = s
+            .trim()
+            .parse()
+            .with_context(|| format!("{text:?}: {what} {s:?} is not a number of seconds"))?;
+        if !value.is_finite() {
+            bail!("{text:?}: {what} must be finite");
+        }
+        Ok(value)
+    };
+    let start_s = number(start, "start")?;
+    let trim = match trim {
+        None => Trim::default(),
+        Some(trim) => {
+            let Some((in_s, out_s)) = trim.split_once('-') else {
+                bail!("{text:?}: expected a trim IN_S-OUT_S after ':'");
+            };
+            Trim {
+                in_s: number(in_s, "trim in")?,
+                out_s: Some(number(out_s, "trim out")?),
+            }
+        }
+    };
+    if clip.trim().is_empty() {
+        bail!("{text:?}: no clip before '@'");
+    }
+    Ok(ClipSpec {
+        clip: clip.trim().to_owned(),
+        start_s,
+        trim,
+    })
+}
+
+fn create(db: &MotionDb, args: &NewArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let path = read_path(&args.path)?;
+    let name = args.name.clone().unwrap_or_else(|| {
+        args.out.file_stem().map_or_else(
+            || String::from("dance"),
+            |s| s.to_string_lossy().into_owned(),
+        )
+    });
+    let mut composition = Composition::new(name, path);
+    composition.stage = args.stage.clone();
+    for text in &args.clips {
+        let spec = parse_clip_spec(text)?;
+        let summary = db
+            .find_clip(&spec.clip)
+            .with_context(|| format!("finding clip {:?} in {}", spec.clip, db.path().display()))?;
+        let clip = db
+            .load_clip(summary.clip_id)
+            .with_context(|| format!("loading clip {}", summary.clip_id))?;
+        let mut placed = PlacedClip::new(
+            ClipRef {
+                clip_id: summary.clip_id,
+                content_hash: summary.content_hash_hex(),
+            },
+            Arc::new(clip),
+            spec.start_s,
+        );
+        placed.trim = spec.trim;
+        composition.add_clip(placed);
+    }
+    composition
+        .validate()
+        .with_context(|| format!("composing {}", args.out.display()))?;
+    project::save(&args.out, &composition)
+        .with_context(|| format!("saving {}", args.out.display()))?;
+    writeln!(out, "wrote {}", args.out.display())?;
+    summary(&composition, out)
+}
+
+fn bake(
+    db: &MotionDb,
+    project_path: &Path,
+    target: &Path,
+    args: &ComposeArgs,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let composition = project::load(project_path, db)
+        .with_context(|| format!("opening the project {}", project_path.display()))?;
+    let started = Instant::now();
+    let mut baker = Baker::new();
+    let bake = baker
+        .bake(&composition)
+        .with_context(|| format!("composing {}", project_path.display()))?
+        .clone();
+    let bake_s = started.elapsed().as_secs_f64();
+    summary(&composition, out)?;
+    let pins = bake.pin_report();
+    writeln!(
+        out,
+        "baked {} frames in {:.1} ms; feet pinned on {} foot-frames ({} out of reach)",
+        bake.clip.frame_count(),
+        bake_s * 1e3,
+        pins.pinned,
+        pins.unreached
+    )?;
+    let extension = target
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("bvh") => bvh::write_file(target, &bake.clip)
+            .with_context(|| format!("writing {}", target.display()))?,
+        Some("glb") => {
+            let character = character_for(&composition, project_path, args, &bake.clip.skeleton)?;
+            gltf::write_glb(target, &bake.clip, &character)
+                .with_context(|| format!("writing {}", target.display()))?;
+            writeln!(out, "character: {}", character.name)?;
+        }
+        _ => bail!("{}: the output must end in .bvh or .glb", target.display()),
+    }
+    writeln!(out, "wrote {}", target.display())?;
+    if args.quality {
+        let analyses = baker.analyses(&composition);
+        let p95 = velocity_jump_p95(composition.clips().iter().map(|p| p.clip.as_ref()));
+        let path = composition.path();
+        let ours = Measured::from_bake(&bake, &composition).quality(path, p95);
+        let naive = naive_concatenation(&composition, &analyses)?.quality(path, p95);
+        quality_table(&[("naive concatenation", &naive), ("Choreo", &ours)], out)?;
+    }
+    Ok(())
+}
+
+/// The character a .glb export uses: `--character`, else the project's (a glTF path relative to
+/// the project file), else the mannequin.
+fn character_for(
+    composition: &Composition,
+    project_path: &Path,
+    args: &ComposeArgs,
+    skeleton: &choreo_core::skeleton::Skeleton,
+) -> anyhow::Result<SkinnedCharacter> {
+    let file = match (&args.character, &composition.character) {
+        (Some(path), _) => Some(path.clone()),
+        (None, Character::Gltf { path }) => Some(
+            project_path
+                .parent()
+                .map_or_else(|| path.clone(), |dir| dir.join(path)),
+        ),
+        (None, Character::Mannequin) => None,
+    };
+    match file {
+        Some(path) => gltf_character::load(&path)
+            .with_context(|| format!("loading the character {}", path.display())),
+        None => mannequin::mannequin(skeleton).context("building the mannequin"),
+    }
+}
+
+/// Clips, seams and path of a composition.
+fn summary(composition: &Composition, out: &mut dyn Write) -> anyhow::Result<()> {
+    writeln!(
+        out,
+        "{}: {} clips, {:.1} s, path {:.1} m with {} control points, stage {}",
+        composition.name,
+        composition.clips().len(),
+        composition.duration_s(),
+        composition.path().length_m(),
+        composition.path().control_points_m().len(),
+        composition.stage
+    )?;
+    let seams = composition.seams();
+    for (index, placed) in composition.clips().iter().enumerate() {
+        let frames = placed.source_frames();
+        let seam = index
+            .checked_sub(1)
+            .and_then(|k| seams.get(k))
+            .map(|s| match s.kind {
+                SeamKind::Gap => format!("blend {:.2} s over a gap", s.blend_duration_s()),
+                SeamKind::Overlap => format!("blend {:.2} s over an overlap", s.blend_duration_s()),
+                SeamKind::Cut => String::from("cut"),
+            })
+            .unwrap_or_default();
+        writeln!(
+            out,
+            "  {:>6.2}–{:>6.2} s  {:<16} clip {:<4} source {:.2}–{:.2} s  {}",
+            placed.start_s,
+            placed.end_s(),
+            placed.clip.meta.name,
+            placed.clip_ref.clip_id,
+            frames.start as f32 / placed.clip.fps,
+            frames.end as f32 / placed.clip.fps,
+            seam
+        )?;
+    }
+    Ok(())
+}
+
+/// The quality table (path adherence, seam continuity, foot skate).
+pub fn quality_table(rows: &[(&str, &Quality)], out: &mut dyn Write) -> anyhow::Result<()> {
+    writeln!(
+        out,
+        "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12}",
+        "", "path mean", "path max", "seam mean", "seam max", "skate"
+    )?;
+    writeln!(
+        out,
+        "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12}",
+        "", "m", "m", "× p95", "× p95", "cm/contact"
+    )?;
+    for (name, q) in rows {
+        writeln!(
+            out,
+            "{:<24} {:>10.3} {:>10.3} {:>10.2} {:>10.2} {:>12.2}",
+            name,
+            q.path_distance_mean_m,
+            q.path_distance_max_m,
+            q.seam_jump_ratio_mean(),
+            q.seam_jump_ratio_max(),
+            q.skate_cm_per_contact
+        )?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clip_specs_parse() {
+        assert_eq!(
+            parse_clip_spec("05_06@2.5").unwrap(),
+            ClipSpec {
+                clip: String::from("05_06"),
+                start_s: 2.5,
+                trim: Trim::default()
+            }
+        );
+        assert_eq!(
+            parse_clip_spec("a@b@1:0.5-3").unwrap(),
+            ClipSpec {
+                clip: String::from("a@b"),
+                start_s: 1.0,
+                trim: Trim {
+                    in_s: 0.5,
+                    out_s: Some(3.0)
+                }
+            }
+        );
+        for bad in ["05_06", "05_06@x", "@1", "05_06@1:2", "05_06@nan"] {
+            assert!(parse_clip_spec(bad).is_err(), "{bad}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod example_tests {
+    use super::*;
+    use clap::Parser as _;
+
+    /// The shipped example project bakes from the shipped sample database, to both formats.
+    #[test]
+    fn the_example_project_composes_to_bvh_and_glb() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let project = root.join("sample-db/example.choreo");
+        let db = root.join(super::super::SAMPLE_DB_RELATIVE);
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["dance.bvh", "dance.glb"] {
+            let target = dir.path().join(name);
+            let cli = Cli::parse_from([
+                "choreo",
+                "--db",
+                db.to_str().unwrap(),
+                "compose",
+                project.to_str().unwrap(),
+                "--out",
+                target.to_str().unwrap(),
+                "--quality",
+            ]);
+            let mut out = Vec::new();
+            super::super::run(&cli, &mut out).unwrap();
+            let report = String::from_utf8(out).unwrap();
+            assert!(report.contains("5 clips"), "{report}");
+            assert!(report.contains("naive concatenation"), "{report}");
+            assert!(std::fs::metadata(&target).unwrap().len() > 10_000);
+        }
+        let (clip, _) = bvh::import_file(
+            &dir.path().join("dance.bvh"),
+            &bvh::ImportOptions::default(),
+        )
+        .unwrap();
+        assert!(
+            (clip.duration_s() - 30.9).abs() < 0.1,
+            "{}",
+            clip.duration_s()
+        );
+    }
+}

@@ -1,0 +1,539 @@
+//! Project files (`.choreo`): a composition saved as versioned JSON.
+//!
+//! ```json
+//! {
+//!   "format": "choreo-project",
+//!   "version": 1,
+//!   "name": "Along the river",
+//!   "path": {
+//!     "drawn_points_m": [[0.0, 0.0], [0.1, 0.4]],
+//!     "control_points_m": [[0.0, 0.0], [0.3, 1.2], [1.0, 2.0], [1.5, 2.2]],
+//!     "params": { "scale_factor_per_m": 0.41, "smoothing_window": 8, "sample_spacing_m": 0.05 }
+//!   },
+//!   "clips": [
+//!     { "clip_id": 12, "content_hash": "9f3c…", "name": "05_06", "start_s": 0.0,
+//!       "trim_in_s": 0.0, "trim_out_s": 7.0 }
+//!   ],
+//!   "stage": "studio",
+//!   "character": { "kind": "mannequin" }
+//! }
+//! ```
+//!
+//! Points are floor `[x, z]` in metres. Clips are referenced by database id *and* content hash:
+//! a clip whose id now holds other content (or nothing) is looked up by its hash, so a project
+//! survives a rebuilt database; only when no clip has that content does loading fail, naming the
+//! file and the clip. Files from a newer version are refused with both versions named. Saving
+//! writes a temporary file in the same folder, syncs it and renames it over the target, so a
+//! crash leaves either the old file or the new one, never half of one.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use super::composition::{Character, ClipRef, Composition, PlacedClip, Trim};
+use super::path::{FloorPath, PathError, PathParams};
+use crate::db::{ClipId, DbError, MotionDb};
+use crate::motion::Clip;
+
+/// The `format` tag of project files.
+pub const PROJECT_FORMAT: &str = "choreo-project";
+/// The newest project file version this build reads and the one it writes.
+pub const PROJECT_VERSION: u32 = 1;
+
+/// Why a project could not be saved or loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ProjectError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: line {line}, column {column}: {message}")]
+    Syntax {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("{path}: not a Choreo project (format {found:?}, expected {PROJECT_FORMAT:?})")]
+    NotAProject { path: PathBuf, found: String },
+    #[error(
+        "{path}: written by a newer Choreo (project version {version}; this build reads up to {PROJECT_VERSION}); update Choreo to open it"
+    )]
+    NewerVersion { path: PathBuf, version: u64 },
+    #[error("{path}: {field}: {message}")]
+    Field {
+        path: PathBuf,
+        field: String,
+        message: String,
+    },
+    #[error(
+        "{path}: clips[{index}] (\"{name}\", clip {clip_id}, content {content_hash}) is not in the database {database}: no clip has that content"
+    )]
+    MissingClip {
+        path: PathBuf,
+        index: usize,
+        name: String,
+        clip_id: i64,
+        content_hash: String,
+        database: PathBuf,
+    },
+    #[error("{path}: reading clips[{index}] from the database: {source}")]
+    Database {
+        path: PathBuf,
+        index: usize,
+        #[source]
+        source: DbError,
+    },
+}
+
+/// The file's contents, as written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProjectFile {
+    pub format: String,
+    pub version: u32,
+    pub name: String,
+    pub path: PathFile,
+    pub clips: Vec<ClipEntry>,
+    pub stage: String,
+    pub character: Character,
+}
+
+/// The drawn path and its fitted control points.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PathFile {
+    pub drawn_points_m: Vec<[f32; 2]>,
+    pub control_points_m: Vec<[f32; 2]>,
+    pub params: PathParams,
+}
+
+/// One placed clip.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClipEntry {
+    pub clip_id: i64,
+    /// Content hash (hex) of the clip as the database reported it.
+    pub content_hash: String,
+    /// The clip's name when saved (shown in errors; the database's name wins on load).
+    pub name: String,
+    pub start_s: f32,
+    #[serde(default)]
+    pub trim_in_s: f32,
+    #[serde(default)]
+    pub trim_out_s: Option<f32>,
+}
+
+fn points(values: &[Vec2]) -> Vec<[f32; 2]> {
+    values.iter().map(|p| p.to_array()).collect()
+}
+
+impl ProjectFile {
+    /// The file contents of a composition.
+    pub fn from_composition(composition: &Composition) -> Self {
+        let path = composition.path();
+        Self {
+            format: String::from(PROJECT_FORMAT),
+            version: PROJECT_VERSION,
+            name: composition.name.clone(),
+            path: PathFile {
+                drawn_points_m: points(path.drawn_points_m()),
+                control_points_m: points(path.control_points_m()),
+                params: *path.params(),
+            },
+            clips: composition
+                .clips()
+                .iter()
+                .map(|p| ClipEntry {
+                    clip_id: p.clip_ref.clip_id.0,
+                    content_hash: p.clip_ref.content_hash.clone(),
+                    name: p.clip.meta.name.clone(),
+                    start_s: p.start_s,
+                    trim_in_s: p.trim.in_s,
+                    trim_out_s: p.trim.out_s,
+                })
+                .collect(),
+            stage: composition.stage.clone(),
+            character: composition.character.clone(),
+        }
+    }
+
+    /// Reads and checks a project file (format, version, field values) without resolving clips.
+    pub fn load(path: &Path) -> Result<Self, ProjectError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ProjectError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses project JSON; `path` names the file in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ProjectError> {
+        let syntax = |error: serde_json::Error| ProjectError::Syntax {
+            path: path.to_path_buf(),
+            line: error.line(),
+            column: error.column(),
+            message: error.to_string(),
+        };
+        // Format and version first: a newer file may not fit this build's structs at all.
+        let value: serde_json::Value = serde_json::from_str(text).map_err(syntax)?;
+        let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
+        if format != PROJECT_FORMAT {
+            return Err(ProjectError::NotAProject {
+                path: path.to_path_buf(),
+                found: format.to_owned(),
+            });
+        }
+        let version = value.get("version").and_then(serde_json::Value::as_u64);
+        match version {
+            Some(v) if v > u64::from(PROJECT_VERSION) => {
+                return Err(ProjectError::NewerVersion {
+                    path: path.to_path_buf(),
+                    version: v,
+                });
+            }
+            Some(_) => {}
+            None => {
+                return Err(ProjectError::Field {
+                    path: path.to_path_buf(),
+                    field: String::from("version"),
+                    message: String::from("missing or not a whole number"),
+                });
+            }
+        }
+        let file: Self = serde_json::from_str(text).map_err(syntax)?;
+        file.check(path)?;
+        Ok(file)
+    }
+
+    /// Field-level checks serde cannot do: finite numbers, enough control points.
+    fn check(&self, path: &Path) -> Result<(), ProjectError> {
+        let field = |field: String, message: &str| ProjectError::Field {
+            path: path.to_path_buf(),
+            field,
+            message: message.to_owned(),
+        };
+        for (name, list) in [
+            ("path.drawn_points_m", &self.path.drawn_points_m),
+            ("path.control_points_m", &self.path.control_points_m),
+        ] {
+            if let Some(i) = list.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+                return Err(field(format!("{name}[{i}]"), "not a finite point"));
+            }
+        }
+        if self.path.control_points_m.len() < 4 {
+            return Err(field(
+                String::from("path.control_points_m"),
+                "a cubic B-spline needs at least 4 control points",
+            ));
+        }
+        for (i, clip) in self.clips.iter().enumerate() {
+            let finite = clip.start_s.is_finite()
+                && clip.trim_in_s.is_finite()
+                && clip.trim_out_s.is_none_or(f32::is_finite);
+            if !finite {
+                return Err(field(format!("clips[{i}]"), "a time is not finite"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The fitted path.
+    pub fn floor_path(&self) -> Result<FloorPath, PathError> {
+        let to_vec = |list: &[[f32; 2]]| list.iter().map(|&p| Vec2::from_array(p)).collect();
+        FloorPath::from_control_points(
+            to_vec(&self.path.drawn_points_m),
+            to_vec(&self.path.control_points_m),
+            &self.path.params,
+        )
+    }
+
+    /// Builds the composition, fetching each clip with `fetch(index, entry)`; `file` names the
+    /// project in errors.
+    pub fn resolve(
+        &self,
+        file: &Path,
+        mut fetch: impl FnMut(usize, &ClipEntry) -> Result<(ClipRef, Arc<Clip>), ProjectError>,
+    ) -> Result<Composition, ProjectError> {
+        let path = self.floor_path().map_err(|e| ProjectError::Field {
+            path: file.to_path_buf(),
+            field: String::from("path"),
+            message: e.to_string(),
+        })?;
+        let mut composition = Composition::new(self.name.clone(), path);
+        composition.stage = self.stage.clone();
+        composition.character = self.character.clone();
+        for (index, entry) in self.clips.iter().enumerate() {
+            let (clip_ref, clip) = fetch(index, entry)?;
+            let mut placed = PlacedClip::new(clip_ref, clip, entry.start_s);
+            placed.trim = Trim {
+                in_s: entry.trim_in_s,
+                out_s: entry.trim_out_s,
+            };
+            composition.add_clip(placed);
+        }
+        Ok(composition)
+    }
+
+    /// Builds the composition with clips from a motion database: by id when the id still holds
+    /// the same content, else by content hash; fails naming the clip when neither finds it.
+    pub fn resolve_in(&self, file: &Path, db: &MotionDb) -> Result<Composition, ProjectError> {
+        let mut listing = None;
+        self.resolve(file, |index, entry| {
+            let database_error = |source| ProjectError::Database {
+                path: file.to_path_buf(),
+                index,
+                source,
+            };
+            let by_id = db
+                .clip_summary(ClipId(entry.clip_id))
+                .ok()
+                .filter(|s| s.content_hash_hex() == entry.content_hash);
+            let summary = match by_id {
+                Some(summary) => summary,
+                None => {
+                    if listing.is_none() {
+                        listing = Some(db.clips().map_err(database_error)?);
+                    }
+                    let found = listing
+                        .iter()
+                        .flatten()
+                        .find(|s| s.content_hash_hex() == entry.content_hash)
+                        .cloned();
+                    found.ok_or_else(|| ProjectError::MissingClip {
+                        path: file.to_path_buf(),
+                        index,
+                        name: entry.name.clone(),
+                        clip_id: entry.clip_id,
+                        content_hash: entry.content_hash.clone(),
+                        database: db.path().to_path_buf(),
+                    })?
+                }
+            };
+            let clip = db.load_clip(summary.clip_id).map_err(database_error)?;
+            Ok((
+                ClipRef {
+                    clip_id: summary.clip_id,
+                    content_hash: entry.content_hash.clone(),
+                },
+                Arc::new(clip),
+            ))
+        })
+    }
+
+    /// Writes the file atomically: a temporary file in the same folder, fsync, rename.
+    pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
+        let io = |source| ProjectError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let folder = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let pretty =
+            serde_json::to_string_pretty(self).map_err(|e| io(std::io::Error::other(e)))?;
+        let mut text = compact_pairs(&pretty);
+        text.push('\n');
+        let mut temp = tempfile::Builder::new()
+            .prefix(".choreo-save-")
+            .tempfile_in(&folder)
+            .map_err(io)?;
+        temp.write_all(text.as_bytes()).map_err(io)?;
+        temp.as_file().sync_all().map_err(io)?;
+        temp.persist(path).map_err(|e| io(e.error))?;
+        // The rename itself is durable once the folder is synced (where the OS allows opening
+        // folders; elsewhere the rename is still atomic).
+        if let Ok(dir) = std::fs::File::open(&folder) {
+            dir.sync_all().ok();
+        }
+        Ok(())
+    }
+}
+
+/// Puts `[x, z]` pairs on one line: pretty JSON gives every number its own line, which makes a
+/// drawn path of hundreds of points unreadable.
+fn compact_pairs(pretty: &str) -> String {
+    let lines: Vec<&str> = pretty.lines().collect();
+    let is_number = |line: &str| line.trim().trim_end_matches(',').parse::<f64>().is_ok();
+    let mut out = String::with_capacity(pretty.len());
+    let mut i = 0;
+    while i < lines.len() {
+        let pair = i + 3 < lines.len()
+            && lines[i].trim() == "["
+            && is_number(lines[i + 1])
+            && is_number(lines[i + 2])
+            && lines[i + 3].trim().trim_end_matches(',') == "]";
+        if pair {
+            out.push_str(lines[i]);
+            out.push_str(lines[i + 1].trim());
+            out.push(' ');
+            out.push_str(lines[i + 2].trim());
+            out.push_str(lines[i + 3].trim());
+            i += 4;
+        } else {
+            out.push_str(lines[i]);
+            i += 1;
+        }
+        out.push('\n');
+    }
+    out.pop();
+    out
+}
+
+/// Saves a composition as a project file (atomically).
+pub fn save(path: &Path, composition: &Composition) -> Result<(), ProjectError> {
+    ProjectFile::from_composition(composition).save(path)
+}
+
+/// Loads a project file and its clips from a motion database.
+pub fn load(path: &Path, db: &MotionDb) -> Result<Composition, ProjectError> {
+    ProjectFile::load(path)?.resolve_in(path, db)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::test_clips::clip_from_track;
+
+    fn composition() -> Composition {
+        let drawn: Vec<Vec2> = (0..50)
+            .map(|k| Vec2::new(0.1 * k as f32, 0.02 * (k * k) as f32))
+            .collect();
+        let path = FloorPath::fit(&drawn, &PathParams::default()).unwrap();
+        let mut c = Composition::new("round trip", path);
+        let clip = Arc::new(clip_from_track(2.0, |t| Vec2::new(t, 0.0), |_| 0.0));
+        let mut placed = PlacedClip::new(
+            ClipRef {
+                clip_id: ClipId(7),
+                content_hash: String::from("ab12"),
+            },
+            clip,
+            1.5,
+        );
+        placed.trim = Trim {
+            in_s: 0.25,
+            out_s: Some(1.75),
+        };
+        c.add_clip(placed);
+        c.character = Character::Gltf {
+            path: PathBuf::from("robot.glb"),
+        };
+        c.stage = String::from("theatre");
+        c
+    }
+
+    #[test]
+    fn save_then_load_round_trips() {
+        let mut composition = composition();
+        let moved = composition.path().control_points_m()[2] + Vec2::new(0.2, -0.1);
+        composition.set_control_point(2, moved).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("dance.choreo");
+        save(&file, &composition).unwrap();
+        // Saving over an existing file replaces it and leaves no temporary files behind.
+        save(&file, &composition).unwrap();
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(names.len(), 1);
+        let loaded = ProjectFile::load(&file).unwrap();
+        let clips = composition.clips().to_vec();
+        let back = loaded
+            .resolve(&file, |index, entry| {
+                assert_eq!(entry.name, clips[index].clip.meta.name);
+                Ok((clips[index].clip_ref.clone(), clips[index].clip.clone()))
+            })
+            .unwrap();
+        assert_eq!(back.clips(), composition.clips());
+        assert_eq!(
+            back.path().control_points_m(),
+            composition.path().control_points_m()
+        );
+        assert_eq!(
+            back.path().drawn_points_m(),
+            composition.path().drawn_points_m()
+        );
+        assert_eq!(back.path().length_m(), composition.path().length_m());
+        assert_eq!(
+            (&back.name, &back.stage, &back.character),
+            (
+                &composition.name,
+                &composition.stage,
+                &composition.character
+            )
+        );
+        assert!(back == composition, "paths differ");
+    }
+
+    #[test]
+    fn newer_versions_and_bad_fields_are_refused_clearly() {
+        let file = Path::new("dance.choreo");
+        let text = serde_json::to_string(&ProjectFile::from_composition(&composition())).unwrap();
+        let newer = text.replace("\"version\":1", "\"version\":7");
+        let error = ProjectFile::parse(&newer, file).unwrap_err().to_string();
+        assert_eq!(
+            error,
+            "dance.choreo: written by a newer Choreo (project version 7; this build reads up to 1); update Choreo to open it"
+        );
+        let error = ProjectFile::parse(
+            "{\"format\": \"choreo-project\",\n \"version\": 1,\n oops",
+            file,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            error.starts_with("dance.choreo: line 3, column 2:"),
+            "{error}"
+        );
+        let error = ProjectFile::parse("{\"format\": \"something\"}", file)
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("not a Choreo project"), "{error}");
+        let few = text.replace("\"stage\":\"theatre\"", "\"stage\":\"theatre\"");
+        let mut value: serde_json::Value = serde_json::from_str(&few).unwrap();
+        value["path"]["control_points_m"] = serde_json::json!([[0.0, 0.0], [1.0, 1.0]]);
+        let error = ProjectFile::parse(&value.to_string(), file)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            error,
+            "dance.choreo: path.control_points_m: a cubic B-spline needs at least 4 control points"
+        );
+    }
+
+    #[test]
+    fn missing_clips_name_the_file_and_the_clip() {
+        let shared = crate::shared_data::locate().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let db_path = dir.path().join("tiny.sqlite");
+        let mut db = MotionDb::create(&db_path).unwrap();
+        let bvh = shared.join("mocap/cmu-charleston/93_04.bvh");
+        let (clip, _) = crate::io::bvh::import_file(
+            &bvh,
+            &crate::io::bvh::ImportOptions::for_shared_file(&bvh),
+        )
+        .unwrap();
+        let imported = db.import_clip(&clip).unwrap().clip_id();
+        let summary = db.clip_summary(imported).unwrap();
+        let mut file = ProjectFile::from_composition(&composition());
+        // The right content under a stale id resolves by hash; unknown content fails clearly.
+        file.clips[0].clip_id = 999;
+        file.clips[0].content_hash = summary.content_hash_hex();
+        let project = dir.path().join("dance.choreo");
+        let composition = file.resolve_in(&project, &db).unwrap();
+        assert_eq!(composition.clips()[0].clip_ref.clip_id, summary.clip_id);
+        assert_eq!(composition.clips()[0].clip.meta.name, "93_04");
+        file.clips[0].content_hash = String::from("00ff");
+        file.clips[0].name = String::from("lost dance");
+        let error = file.resolve_in(&project, &db).unwrap_err().to_string();
+        assert_eq!(
+            error,
+            format!(
+                "{}: clips[0] (\"lost dance\", clip 999, content 00ff) is not in the database {}: no clip has that content",
+                project.display(),
+                db_path.display()
+            )
+        );
+    }
+}
