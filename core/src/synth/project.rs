@@ -490,8 +490,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(error.contains("not a Choreo project"), "{error}");
-        let few = text.replace("\"stage\":\"theatre\"", "\"stage\":\"theatre\"");
-        let mut value: serde_json::Value = serde_json::from_str(&few).unwrap();
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
         value["path"]["control_points_m"] = serde_json::json!([[0.0, 0.0], [1.0, 1.0]]);
         let error = ProjectFile::parse(&value.to_string(), file)
             .unwrap_err()
