@@ -344,3 +344,51 @@ fn a_killed_import_leaves_only_whole_clips() {
         stdout(&output)
     );
 }
+
+#[test]
+fn the_bundled_sample_is_the_default_and_choreo_db_overrides_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root");
+    let sample = root.join("sample-db/choreo.sqlite");
+    let before = std::fs::read(&sample).unwrap();
+    // From a subfolder of the checkout, without --db: the sample database, read-only.
+    let output = Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .args(["db", "list", "--category", "latin"])
+        .current_dir(root.join("app"))
+        .env_remove("CHOREO_DB")
+        .output()
+        .unwrap();
+    assert_success(&output);
+    let text = stdout(&output);
+    assert!(
+        text.lines().last().unwrap().starts_with("28 clips, "),
+        "{text}"
+    );
+    assert!(text.contains("60_01") && text.contains("61_15"), "{text}");
+    assert_eq!(
+        std::fs::read(&sample).unwrap(),
+        before,
+        "listing changed the sample"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("mine.sqlite");
+    let chicken = mocap("cmu-chicken-dance");
+    assert_success(&choreo(
+        &db,
+        &["db", "import", path_str(&chicken), "--category", "party"],
+    ));
+    let output = Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .args(["db", "list"])
+        .current_dir(root)
+        .env("CHOREO_DB", &db)
+        .output()
+        .unwrap();
+    assert_success(&output);
+    let text = stdout(&output);
+    assert!(
+        text.lines().last().unwrap().starts_with("1 clip, "),
+        "{text}"
+    );
+}

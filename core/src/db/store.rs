@@ -35,12 +35,16 @@ pub enum OpenMode {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClipSummary {
     pub clip_id: ClipId,
+    /// Display name, e.g. "05_02".
     pub name: String,
     pub category: Category,
+    /// Where the motion came from (file, capture session).
     pub source: String,
+    /// Terms of use, as stated by the data's provider.
     pub licence: String,
     /// What import did to the data, one line per step.
     pub notes: String,
+    /// Frames per second.
     pub fps: f32,
     pub frame_count: u32,
     /// Estimated standing height of the dancer, metres.
@@ -79,6 +83,7 @@ pub struct StoredFeatures {
     pub clip_id: ClipId,
     pub category: Category,
     pub frame_count: u32,
+    /// Frames per second.
     pub fps: f32,
     /// `columns[dim * frame_count + frame]`, `FEATURE_DIMS` dimensions in
     /// [`crate::motion::features::PostureFeatures::to_array`] order.
@@ -97,7 +102,9 @@ impl StoredFeatures {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DbStats {
     pub clip_count: u32,
+    /// Frames over all clips.
     pub frame_count: u64,
+    /// Duration over all clips, seconds.
     pub duration_s: f64,
     /// Size of the database file (without a WAL file), bytes.
     pub file_bytes: u64,
@@ -524,7 +531,8 @@ impl MotionDb {
             }
         }
         let mut stmt = self.conn.prepare(
-            "SELECT c.clip_id, c.fps, c.frame_count, c.bone_lengths_m, c.content_hash, f.frames
+            "SELECT c.clip_id, c.fps, c.frame_count, c.bone_lengths_m, c.content_hash, f.frames,
+                 c.standing_height_m
              FROM clips c JOIN clip_frames f USING (clip_id) ORDER BY c.clip_id",
         )?;
         let mut rows = stmt.query([])?;
@@ -543,6 +551,16 @@ impl MotionDb {
                 report.problems.push(format!(
                     "clip {clip_id}: content hash does not match its frames"
                 ));
+            }
+            let height_m: f32 = row.get(6)?;
+            if let Ok(skeleton) = skeleton_from_blob(bones) {
+                let expected_m = skeleton.standing_height_m();
+                if (expected_m - height_m).abs() > 1e-4 {
+                    report.problems.push(format!(
+                        "clip {clip_id}: standing height {height_m} m does not match its bone \
+                         lengths ({expected_m} m)"
+                    ));
+                }
             }
             if let Err(problem) = self.check_clip_features(clip_id) {
                 report.problems.push(format!("clip {clip_id}: {problem}"));

@@ -634,6 +634,12 @@ fn check_finds_tampered_blobs() {
         .unwrap();
     db.conn
         .execute(
+            "UPDATE clips SET standing_height_m = 1.0 WHERE clip_id = ?1",
+            [b.0],
+        )
+        .unwrap();
+    db.conn
+        .execute(
             "UPDATE clip_features SET columns = x'00' WHERE clip_id = ?1",
             [b.0],
         )
@@ -649,6 +655,12 @@ fn check_finds_tampered_blobs() {
         problems
             .iter()
             .any(|p| p.starts_with(&format!("clip {b}:")) && p.contains("bytes")),
+        "{problems:?}"
+    );
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.starts_with(&format!("clip {b}: standing height"))),
         "{problems:?}"
     );
 }
