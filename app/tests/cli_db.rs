@@ -392,3 +392,41 @@ fn the_bundled_sample_is_the_default_and_choreo_db_overrides_it() {
         "{text}"
     );
 }
+
+#[test]
+fn clips_can_be_recategorised_and_deleted() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("choreo.sqlite");
+    let charleston = mocap("cmu-charleston");
+    assert_success(&choreo(
+        &db,
+        &["db", "import", path_str(&charleston), "--category", "other"],
+    ));
+    let output = choreo(&db, &["db", "set-category", "93_08", "Lindy Hop"]);
+    assert_success(&output);
+    assert!(
+        stdout(&output).ends_with(": Other → Lindy Hop\n"),
+        "{}",
+        stdout(&output)
+    );
+    let output = choreo(&db, &["db", "list", "--category", "lindy hop"]);
+    assert_success(&output);
+    assert!(stdout(&output).contains("93_08"), "{}", stdout(&output));
+    let output = choreo(&db, &["db", "delete", "93_04"]);
+    assert_success(&output);
+    assert!(
+        stdout(&output).starts_with("deleted clip "),
+        "{}",
+        stdout(&output)
+    );
+    let output = choreo(&db, &["db", "show", "93_04"]);
+    assert!(!output.status.success());
+    assert!(
+        stderr(&output).contains("no clip named or numbered \"93_04\""),
+        "{}",
+        stderr(&output)
+    );
+    let opened = MotionDb::open(&db, OpenMode::ReadOnly).unwrap();
+    assert_eq!(opened.clips().unwrap().len(), 2);
+    assert!(opened.check().unwrap().is_ok());
+}

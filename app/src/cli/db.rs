@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context as _, bail};
 use choreo_core::db::sample::{self, SAMPLE_CREATED_UNIX_S};
-use choreo_core::db::{ClipSummary, ImportFileError, MotionDb};
+use choreo_core::db::{ClipSummary, ImportFileError, MotionDb, OpenMode};
 use choreo_core::io::bvh::{self, ImportOptions, Units};
 use choreo_core::motion::{Category, Clip};
 use clap::{Args, Subcommand};
@@ -38,6 +38,18 @@ pub enum DbCommand {
         clip: String,
         /// The BVH file to write.
         out: PathBuf,
+    },
+    /// Move a clip to another category (a new name makes a user category).
+    SetCategory {
+        /// Clip id or name.
+        clip: String,
+        /// The new category.
+        category: String,
+    },
+    /// Delete a clip with its frames and features.
+    Delete {
+        /// Clip id or name.
+        clip: String,
     },
     /// Check the database: SQLite integrity, blob sizes, content hashes, features.
     Check,
@@ -129,6 +141,10 @@ pub fn run(cli: &Cli, command: &DbCommand, out: &mut dyn Write) -> anyhow::Resul
             clip,
             out: bvh_path,
         } => export(&cli.db_path()?, clip, bvh_path, out),
+        DbCommand::SetCategory { clip, category } => {
+            set_category(&cli.db_path()?, clip, &Category::parse(category), out)
+        }
+        DbCommand::Delete { clip } => delete(&cli.db_path()?, clip, out),
         DbCommand::Check => check(&cli.db_path()?, out),
         DbCommand::BuildSample { out: sample_path } => build_sample(sample_path, out),
     }
@@ -316,6 +332,45 @@ fn export(db_path: &Path, clip: &str, bvh_path: &Path, out: &mut dyn Write) -> a
         clip.frame_count(),
         clip.fps
     )?;
+    Ok(())
+}
+
+fn open_writable(db_path: &Path) -> anyhow::Result<MotionDb> {
+    MotionDb::open(db_path, OpenMode::ReadWrite)
+        .with_context(|| format!("opening the motion database {}", db_path.display()))
+}
+
+fn set_category(
+    db_path: &Path,
+    clip: &str,
+    category: &Category,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let mut db = open_writable(db_path)?;
+    let summary = db
+        .find_clip(clip)
+        .with_context(|| format!("finding clip {clip:?} in {}", db_path.display()))?;
+    db.set_category(summary.clip_id, category)
+        .with_context(|| format!("changing the category of clip {}", summary.clip_id))?;
+    writeln!(
+        out,
+        "clip {} {}: {} → {}",
+        summary.clip_id,
+        summary.name,
+        summary.category.label(),
+        category.label()
+    )?;
+    Ok(())
+}
+
+fn delete(db_path: &Path, clip: &str, out: &mut dyn Write) -> anyhow::Result<()> {
+    let mut db = open_writable(db_path)?;
+    let summary = db
+        .find_clip(clip)
+        .with_context(|| format!("finding clip {clip:?} in {}", db_path.display()))?;
+    db.delete_clip(summary.clip_id)
+        .with_context(|| format!("deleting clip {}", summary.clip_id))?;
+    writeln!(out, "deleted clip {} {}", summary.clip_id, summary.name)?;
     Ok(())
 }
 

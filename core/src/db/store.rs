@@ -205,6 +205,8 @@ impl MotionDb {
                     OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
                 )
                 .map_err(|e| schema::classify(path, e))?;
+                // Wait for a writer's commit rather than failing (rollback-journal files lock).
+                conn.busy_timeout(std::time::Duration::from_secs(5))?;
                 conn.pragma_update(None, "query_only", true)?;
                 Ok(Self::from_connection(conn, path, mode))
             }
