@@ -301,6 +301,8 @@ fn a_killed_import_leaves_only_whole_clips() {
         .arg("--db")
         .arg(&db)
         .args(["db", "import", path_str(&salsa), "--category", "latin"])
+        // One reader thread: clips arrive two at a time however many cores this machine has.
+        .env("RAYON_NUM_THREADS", "1")
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()

@@ -286,10 +286,12 @@ impl MotionDb {
                 let outcome = prepared.and_then(|p| Ok(self.store_prepared(p)?));
                 let path = path.clone();
                 match outcome {
-                    Ok(ImportOutcome::Inserted(clip_id)) => report.imported.push(ImportedFile {
-                        path: path.clone(),
-                        clip_id,
-                    }),
+                    Ok(ImportOutcome::Inserted(clip_id)) => {
+                        report.imported.push(ImportedFile {
+                            path: path.clone(),
+                            clip_id,
+                        });
+                    }
                     Ok(ImportOutcome::Duplicate(clip_id)) => {
                         report.duplicates.push(ImportedFile {
                             path: path.clone(),
