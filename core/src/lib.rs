@@ -10,6 +10,7 @@ pub mod character;
 pub mod db;
 pub mod io;
 pub mod motion;
+pub mod search;
 pub mod shared_data;
 pub mod skeleton;
 pub mod synth;

@@ -1,0 +1,92 @@
+//! Online motion search by posture (paper "Online motion search", eq. 11).
+//!
+//! A person strikes a pose (or moves for `N_f` frames) and the search finds the windows of `N_f`
+//! frames in the database's clips that hold it:
+//!
+//! - [`FeatureTable`]: every frame's 21 search floats ([`PostureFeatures`]: five end-effector
+//!   vectors from SpineBase in standing heights and two torso normals), one `f32` column per
+//!   dimension over all clips on one frame axis.
+//! - [`score`]: the eq. 11 score `S = D_v + D_n` summed over the window with a triangular taper,
+//!   after the closed-form alignment `T(θ, x̄, z̄)`; [`SearchWeights`], [`Align`], the 0–100 %
+//!   similarity.
+//! - [`WindowTable`]: the query-independent window sums, quantised to 16 bits, that make a
+//!   single-posture query one pass of dot products; exact `f64` re-ranking keeps the top k exact.
+//! - [`search`]: top-k windows that do not overlap each other by more than a set fraction, ties
+//!   broken by (clip id, start frame), optionally by category and also mirrored.
+//! - [`pose_json`]: the pose file format (21 joint positions in metres).
+//!
+//! [`PostureFeatures`]: crate::motion::features::PostureFeatures
+
+mod kernel;
+pub mod pose_json;
+mod query;
+pub mod score;
+mod table;
+#[cfg(test)]
+mod tests;
+mod topk;
+mod windows;
+
+use std::path::PathBuf;
+
+pub use query::{Mirror, Query, SearchHit, SearchOptions, search};
+pub use score::{Align, Alignment, SearchWeights};
+pub use table::{
+    COLUMN_PAD_FRAMES, ClipRange, FeatureTable, FeatureTableBuilder, clip_feature_columns,
+};
+pub use windows::{WINDOW_DIMS, WindowTable, window_count};
+
+/// The database's identifier of a clip.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+pub struct ClipId(pub i64);
+
+impl std::fmt::Display for ClipId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+/// Why a search or a table could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum SearchError {
+    #[error("no clip {0} in the search table")]
+    NoSuchClip(ClipId),
+    #[error("clip {clip_id} has {frame_count} frames; frame {frame} is out of range")]
+    FrameOutOfRange {
+        clip_id: ClipId,
+        frame: u32,
+        frame_count: u32,
+    },
+    #[error("clip {clip_id}: expected a positive multiple of 21 feature values, got {actual}")]
+    FeatureCount { clip_id: ClipId, actual: usize },
+    #[error("clip {clip_id}, frame {frame}: non-finite feature value")]
+    NonFiniteFeatureAt { clip_id: ClipId, frame: u32 },
+    #[error("clip {clip_id}: non-finite feature value")]
+    NonFiniteFeature { clip_id: ClipId },
+    #[error("clip {clip_id} should start at table frame {expected_first_frame} and not be empty")]
+    BadClipRange {
+        clip_id: ClipId,
+        expected_first_frame: u64,
+    },
+    #[error("{0} frames do not fit a search table (at most 2^32 − 1)")]
+    TooManyFrames(u64),
+    #[error("{path:?}: expected {expected_bytes} bytes of feature columns, found {actual_bytes}")]
+    ColumnFileSize {
+        path: PathBuf,
+        expected_bytes: u64,
+        actual_bytes: u64,
+    },
+    #[error("{path:?}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("a sequence query needs {expected} postures (the window length), got {actual}")]
+    SequenceLength { expected: usize, actual: usize },
+    #[error("query posture {frame} has a non-finite feature value")]
+    NonFiniteQuery { frame: usize },
+    #[error("{0}")]
+    BadOption(String),
+}

@@ -1,0 +1,497 @@
+//! Queries and their execution: a single posture (the kiosk) or a posture sequence of `N_f`
+//! frames, over all clips or some categories, optionally also mirrored.
+
+use rayon::prelude::*;
+
+use super::kernel::{self, SequenceCoefficients};
+use super::score::{
+    Align, Alignment, PostureTerms, QueryTotals, SearchWeights, WindowSums, facing_yaw_rad,
+    mirrored_about_yaw, similarity_pct, taper_weights,
+};
+use super::table::FeatureTable;
+use super::topk::{Candidate, TopK, select_in_clip};
+use super::windows::{ENERGY_DIM, FoldedTerms, WINDOW_DIMS, window_count, window_features};
+use super::{ClipId, SearchError};
+use crate::motion::Category;
+use crate::motion::features::{FEATURE_DIMS, PostureFeatures, VECTOR_COUNT};
+
+/// What to look for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Query {
+    /// One posture (a person striking a pose); it is compared with every frame of a window.
+    Posture(PostureFeatures),
+    /// `N_f` postures of a person moving, frame `j` compared with window frame `j`.
+    Sequence(Vec<PostureFeatures>),
+}
+
+/// Whether to also search for the left/right-swapped query.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Mirror {
+    /// The query as given.
+    #[default]
+    Off,
+    /// The query and its mirror image (about the body's own sagittal plane); each window keeps
+    /// the better of the two and says which.
+    Both,
+}
+
+/// How to search.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SearchOptions {
+    /// `N_f`: frames per window (default 60, two seconds at 30 fps).
+    pub window_frames: u32,
+    /// How many windows to return (default 10).
+    pub top_k: usize,
+    /// Two returned windows of one clip share at most this fraction of their frames (default
+    /// 0.25: windows start at least 45 frames apart at `N_f = 60`).
+    pub max_overlap_ratio: f32,
+    /// Only clips of these categories; empty for all.
+    pub categories: Vec<Category>,
+    pub mirror: Mirror,
+    pub align: Align,
+    pub weights: SearchWeights,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        Self {
+            window_frames: 60,
+            top_k: 10,
+            max_overlap_ratio: 0.25,
+            categories: Vec::new(),
+            mirror: Mirror::Off,
+            align: Align::Yaw,
+            weights: SearchWeights::default(),
+        }
+    }
+}
+
+impl SearchOptions {
+    /// Windows of one clip whose starts are closer than this overlap too much.
+    pub fn min_gap_frames(&self) -> usize {
+        let allowed = f64::from(self.window_frames) * (1.0 - f64::from(self.max_overlap_ratio));
+        (allowed.ceil() as usize).max(1)
+    }
+
+    fn validate(&self) -> Result<(), SearchError> {
+        if self.window_frames == 0 {
+            return Err(SearchError::BadOption(
+                "window length must be at least 1 frame".to_owned(),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.max_overlap_ratio) {
+            return Err(SearchError::BadOption(format!(
+                "max overlap ratio {} must lie in [0, 1]",
+                self.max_overlap_ratio
+            )));
+        }
+        self.weights.validate().map_err(SearchError::BadOption)
+    }
+}
+
+/// One result: a window of a clip.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SearchHit {
+    pub clip_id: ClipId,
+    /// First frame of the window in the clip.
+    pub start_frame: u32,
+    /// Frames in the window (`N_f`); the query posture is best matched around
+    /// `start_frame + window_frames / 2`.
+    pub window_frames: u32,
+    /// The eq. 11 window score (0 = identical; see [`super::score`]).
+    pub score: f64,
+    /// 0–100 % (see [`similarity_pct`]).
+    pub similarity_pct: f32,
+    /// Whether the mirrored query matched (with [`Mirror::Both`]).
+    pub mirrored: bool,
+    /// The alignment applied to the database window.
+    pub alignment: Alignment,
+}
+
+/// Runs a query: the `top_k` best windows, best first, ties broken by (clip id, start frame).
+///
+/// A single posture scans the quantised window table ([`FeatureTable::window_table`], built on
+/// first use) and re-ranks with exact features the clips whose best window could be in the top k;
+/// a sequence correlates the query with the `f32` frame columns of every clip.
+pub fn search(
+    table: &FeatureTable,
+    query: &Query,
+    options: &SearchOptions,
+) -> Result<Vec<SearchHit>, SearchError> {
+    options.validate()?;
+    let variants = query_variants(query, options)?;
+    let heap = match query {
+        Query::Posture(_) => search_posture(table, &variants, options)?,
+        Query::Sequence(_) => search_sequence(table, &variants, options)?,
+    };
+    Ok(heap
+        .into_sorted()
+        .into_iter()
+        .map(|c| SearchHit {
+            clip_id: c.clip_id,
+            start_frame: c.start_frame,
+            window_frames: options.window_frames,
+            score: c.score,
+            similarity_pct: similarity_pct(c.score, &options.weights),
+            mirrored: c.mirrored,
+            alignment: c.alignment,
+        })
+        .collect())
+}
+
+/// The query (and its mirror) as per-frame terms.
+struct Variant {
+    terms: Vec<PostureTerms>,
+    totals: QueryTotals,
+    mirrored: bool,
+}
+
+fn query_variants(query: &Query, options: &SearchOptions) -> Result<Vec<Variant>, SearchError> {
+    let weights = &options.weights;
+    let postures: Vec<PostureFeatures> = match query {
+        Query::Posture(p) => vec![*p],
+        Query::Sequence(frames) => {
+            if frames.len() != options.window_frames as usize {
+                return Err(SearchError::SequenceLength {
+                    expected: options.window_frames as usize,
+                    actual: frames.len(),
+                });
+            }
+            frames.clone()
+        }
+    };
+    if let Some(frame) = postures
+        .iter()
+        .position(|p| !p.to_array().iter().all(|v| v.is_finite()))
+    {
+        return Err(SearchError::NonFiniteQuery { frame });
+    }
+    let taper = match query {
+        Query::Posture(_) => vec![1.0],
+        Query::Sequence(_) => taper_weights(options.window_frames),
+    };
+    let make = |postures: &[PostureFeatures], mirrored| {
+        let terms: Vec<PostureTerms> = postures
+            .iter()
+            .zip(&taper)
+            .map(|(p, &t)| PostureTerms::new(p, weights, t))
+            .collect();
+        let totals = QueryTotals::from_terms(&terms, weights);
+        Variant {
+            terms,
+            totals,
+            mirrored,
+        }
+    };
+    let mut variants = vec![make(&postures, false)];
+    if options.mirror == Mirror::Both {
+        // One mirror plane for the whole sequence: the facing at its middle frame.
+        let yaw_rad = facing_yaw_rad(&postures[postures.len() / 2]);
+        let mirrored: Vec<_> = postures
+            .iter()
+            .map(|p| mirrored_about_yaw(p, yaw_rad))
+            .collect();
+        variants.push(make(&mirrored, true));
+    }
+    Ok(variants)
+}
+
+fn eligible_clips<'a>(
+    table: &'a FeatureTable,
+    options: &'a SearchOptions,
+) -> impl ParallelIterator<Item = (usize, usize)> + 'a {
+    table
+        .clips()
+        .par_iter()
+        .enumerate()
+        .filter(|(_, c)| options.categories.is_empty() || options.categories.contains(&c.category))
+        .filter_map(|(i, c)| {
+            let windows = window_count(c.frame_count, options.window_frames) as usize;
+            (windows > 0).then_some((i, windows))
+        })
+}
+
+/// Scratch buffers of one worker.
+#[derive(Default)]
+struct Scratch {
+    frames: Vec<f32>,
+    prefix: Vec<[f64; WINDOW_DIMS]>,
+    features: Vec<f64>,
+    scores: Vec<f64>,
+    best_variant: Vec<u8>,
+    correlations: [Vec<f32>; 3],
+}
+
+fn search_posture(
+    table: &FeatureTable,
+    variants: &[Variant],
+    options: &SearchOptions,
+) -> Result<TopK, SearchError> {
+    let k = options.top_k;
+    let windows_table = table.window_table(options.window_frames, &options.weights)?;
+    let folded: Vec<FoldedTerms> = variants
+        .iter()
+        .map(|v| windows_table.fold(&v.terms[0], &v.totals))
+        .collect();
+    let bound = variants
+        .iter()
+        .map(|v| windows_table.score_error_bound(&v.terms[0], &v.totals, options.align))
+        .fold(0.0, f64::max);
+
+    // Phase 1: every clip's smallest quantised score.
+    let minima: Vec<(usize, f64)> = eligible_clips(table, options)
+        .map_init(Vec::new, |out, (index, windows)| {
+            let min = windows_table.score_clip(index, windows, &folded, options.align, out);
+            (index, f64::from(min))
+        })
+        .collect();
+    // Each clip's best window is the first it contributes, so the k-th smallest upper bound of
+    // the clips' minima bounds the k-th result; a clip whose lower bound exceeds it has nothing
+    // to contribute.
+    let mut upper: Vec<f64> = minima.iter().map(|&(_, m)| m + bound).collect();
+    let threshold = if k == 0 || upper.len() < k {
+        f64::INFINITY
+    } else {
+        *upper.select_nth_unstable_by(k - 1, f64::total_cmp).1
+    };
+    let candidates: Vec<usize> = minima
+        .iter()
+        .filter(|&&(_, m)| m - bound <= threshold)
+        .map(|&(i, _)| i)
+        .collect();
+
+    // Phase 2: exact scores of the candidate clips.
+    let min_gap = options.min_gap_frames();
+    candidates
+        .par_iter()
+        .try_fold(
+            || (Scratch::default(), TopK::new(k)),
+            |(mut scratch, mut heap), &index| {
+                exact_posture_clip(
+                    table,
+                    index,
+                    variants,
+                    options,
+                    min_gap,
+                    &mut scratch,
+                    &mut heap,
+                )?;
+                Ok((scratch, heap))
+            },
+        )
+        .map(|r| r.map(|(_, heap)| heap))
+        .try_reduce(|| TopK::new(k), |a, b| Ok(a.merge(b)))
+}
+
+fn exact_posture_clip(
+    table: &FeatureTable,
+    index: usize,
+    variants: &[Variant],
+    options: &SearchOptions,
+    min_gap: usize,
+    scratch: &mut Scratch,
+    heap: &mut TopK,
+) -> Result<(), SearchError> {
+    let clip = &table.clips()[index];
+    let n = clip.frame_count as usize;
+    let Scratch {
+        frames,
+        prefix,
+        features,
+        scores,
+        best_variant,
+        ..
+    } = scratch;
+    let columns = table.clip_columns(index, frames)?;
+    window_features(
+        &columns,
+        n,
+        options.window_frames,
+        &options.weights,
+        prefix,
+        features,
+    );
+    let windows = features.len() / WINDOW_DIMS;
+    let sums = |t: usize, v: &Variant| {
+        posture_window_sums(features, windows, t, &v.terms[0], &options.weights)
+    };
+    scores.clear();
+    best_variant.clear();
+    for t in 0..windows {
+        let (best, score) = variants
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (i, sums(t, v).score(&v.totals, options.align).0))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .unwrap_or((0, f64::INFINITY));
+        scores.push(score);
+        best_variant.push(best as u8);
+    }
+    select_in_clip(scores, clip.clip_id, min_gap, heap, |t, score| {
+        let v = &variants[usize::from(best_variant[t])];
+        Candidate {
+            score,
+            clip_id: clip.clip_id,
+            start_frame: t as u32,
+            mirrored: v.mirrored,
+            alignment: sums(t, v).score(&v.totals, options.align).1,
+        }
+    });
+    Ok(())
+}
+
+/// The window sums of window `t` for a single-posture query from exact window features.
+fn posture_window_sums(
+    features: &[f64],
+    windows: usize,
+    t: usize,
+    terms: &PostureTerms,
+    weights: &SearchWeights,
+) -> WindowSums {
+    let f = |d: usize| features[d * windows + t];
+    let mut sums = WindowSums {
+        kappa: f(ENERGY_DIM),
+        ..WindowSums::default()
+    };
+    for d in 0..FEATURE_DIMS {
+        let x = f(d);
+        sums.a += f64::from(terms.cos[d]) * x;
+        sums.b += f64::from(terms.sin[d]) * x;
+        sums.kappa -= f64::from(terms.vertical[d]) * x;
+    }
+    sums.centroid_xz = window_centroid(features, windows, t, weights);
+    sums
+}
+
+/// `G` of window `t`: `Σ w_i` times the window-mean x and z of each vector.
+fn window_centroid(
+    features: &[f64],
+    windows: usize,
+    t: usize,
+    weights: &SearchWeights,
+) -> [f64; 2] {
+    let mut g = [0.0; 2];
+    for i in 0..VECTOR_COUNT {
+        let w = f64::from(weights.vectors[i]);
+        g[0] += w * features[3 * i * windows + t];
+        g[1] += w * features[(3 * i + 2) * windows + t];
+    }
+    g
+}
+
+fn sequence_coefficients(terms: &[PostureTerms]) -> SequenceCoefficients {
+    terms
+        .iter()
+        .map(|t| {
+            std::array::from_fn(|slot| {
+                let (x, y, z) = (3 * slot, 3 * slot + 1, 3 * slot + 2);
+                [t.cos[x], t.cos[z], t.sin[x], t.sin[z], t.vertical[y]]
+            })
+        })
+        .collect()
+}
+
+fn search_sequence(
+    table: &FeatureTable,
+    variants: &[Variant],
+    options: &SearchOptions,
+) -> Result<TopK, SearchError> {
+    let k = options.top_k;
+    let min_gap = options.min_gap_frames();
+    let coefficients: Vec<SequenceCoefficients> = variants
+        .iter()
+        .map(|v| sequence_coefficients(&v.terms))
+        .collect();
+    eligible_clips(table, options)
+        .try_fold(
+            || (Scratch::default(), TopK::new(k)),
+            |(mut scratch, mut heap), (index, windows)| {
+                sequence_clip(
+                    table,
+                    index,
+                    windows,
+                    variants,
+                    &coefficients,
+                    options,
+                    min_gap,
+                    &mut scratch,
+                    &mut heap,
+                )?;
+                Ok((scratch, heap))
+            },
+        )
+        .map(|r| r.map(|(_, heap)| heap))
+        .try_reduce(|| TopK::new(k), |a, b| Ok(a.merge(b)))
+}
+
+#[expect(
+    clippy::too_many_arguments,
+    reason = "one worker step; all borrowed context"
+)]
+fn sequence_clip(
+    table: &FeatureTable,
+    index: usize,
+    windows: usize,
+    variants: &[Variant],
+    coefficients: &[SequenceCoefficients],
+    options: &SearchOptions,
+    min_gap: usize,
+    scratch: &mut Scratch,
+    heap: &mut TopK,
+) -> Result<(), SearchError> {
+    let clip = &table.clips()[index];
+    let Scratch {
+        frames,
+        prefix,
+        features,
+        scores,
+        best_variant,
+        correlations,
+    } = scratch;
+    let columns = table.clip_columns(index, frames)?;
+    // The window energies and centroids do not depend on the query frames.
+    window_features(
+        &columns,
+        clip.frame_count as usize,
+        options.window_frames,
+        &options.weights,
+        prefix,
+        features,
+    );
+    scores.clear();
+    scores.resize(windows, f64::INFINITY);
+    best_variant.clear();
+    best_variant.resize(windows, 0);
+    let mut all_sums: Vec<Vec<WindowSums>> = Vec::with_capacity(variants.len());
+    for (vi, (variant, coefficients)) in variants.iter().zip(coefficients).enumerate() {
+        kernel::correlate_sequence(&columns, windows, coefficients, correlations);
+        let [a, b, y] = &*correlations;
+        let sums: Vec<WindowSums> = (0..windows)
+            .map(|t| WindowSums {
+                kappa: features[ENERGY_DIM * windows + t] - f64::from(y[t]),
+                a: f64::from(a[t]),
+                b: f64::from(b[t]),
+                centroid_xz: window_centroid(features, windows, t, &options.weights),
+            })
+            .collect();
+        for (t, s) in sums.iter().enumerate() {
+            let score = s.score(&variant.totals, options.align).0;
+            if score < scores[t] {
+                scores[t] = score;
+                best_variant[t] = vi as u8;
+            }
+        }
+        all_sums.push(sums);
+    }
+    select_in_clip(scores, clip.clip_id, min_gap, heap, |t, score| {
+        let vi = usize::from(best_variant[t]);
+        Candidate {
+            score,
+            clip_id: clip.clip_id,
+            start_frame: t as u32,
+            mirrored: variants[vi].mirrored,
+            alignment: all_sums[vi][t].score(&variants[vi].totals, options.align).1,
+        }
+    });
+    Ok(())
+}

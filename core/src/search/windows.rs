@@ -1,0 +1,371 @@
+//! Taper-weighted window features and their 16-bit quantised table.
+//!
+//! For a single-posture query the query is the same at every frame of a window, so every linear
+//! part of the window's score is the query's coefficients times the taper-weighted mean of the
+//! window's features, `F̄_t = Σ_j τ_j f_{t+j}`, and the only non-linear database term,
+//! `Σ_j τ_j Σ_i w_i |v_i|²`, is a per-window number too. These [`WINDOW_DIMS`] values per window
+//! do not depend on the query, so [`WindowTable`] computes them once per window length and vector
+//! weights, and a query is one pass of dot products over them: no per-query windowing at all.
+//!
+//! The table stores them as `u16` over each dimension's range (about 2·10⁻⁵ body heights a step),
+//! half the bytes of `f32`. Quantisation moves a score by at most a bound computed per query
+//! ([`WindowTable::score_error_bound`]); the query re-ranks the clips that could hold a top-k
+//! window with exact `f64` features, so the result is exactly that of the unquantised scores.
+
+use super::score::{Align, PostureTerms, QueryTotals, SearchWeights, taper_boxes};
+use super::table::{ClipColumns, FeatureTable};
+use super::{SearchError, kernel};
+use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
+
+/// Values per window: the 21 taper-weighted mean features, then `Σ τ Σ w_i |v_i|²`.
+pub const WINDOW_DIMS: usize = FEATURE_DIMS + 1;
+
+/// Index of the energy dimension.
+pub(crate) const ENERGY_DIM: usize = FEATURE_DIMS;
+
+/// Zero windows after each quantised column, so kernels can read whole lane blocks.
+pub(crate) const WINDOW_PAD: usize = 16;
+
+/// The number of windows of `window_frames` in a clip of `frame_count` frames (0 if shorter).
+pub fn window_count(frame_count: u32, window_frames: u32) -> u32 {
+    (frame_count + 1).saturating_sub(window_frames)
+}
+
+/// Exact (`f64`) window features of one clip, dimension-major: `out[d * windows + t]`.
+///
+/// The taper is the convolution of two boxes, so each window sum is two differences of running
+/// sums (all dimensions advance together, which keeps the additions independent).
+pub(crate) fn window_features(
+    columns: &ClipColumns<'_>,
+    frame_count: usize,
+    window_frames: u32,
+    weights: &SearchWeights,
+    scratch: &mut Vec<[f64; WINDOW_DIMS]>,
+    out: &mut Vec<f64>,
+) {
+    let windows = window_count(frame_count as u32, window_frames) as usize;
+    out.clear();
+    out.resize(WINDOW_DIMS * windows, 0.0);
+    if windows == 0 {
+        return;
+    }
+    let (first_box, second_box) = taper_boxes(window_frames);
+    let norm = 1.0 / (first_box * second_box) as f64;
+    // prefix[i] = Σ_{f < i} x_f; then box[u] = prefix[u + a] − prefix[u] and the window sum is
+    // Σ_{p < b} box[t + p], again a difference of running sums of `box`.
+    scratch.clear();
+    scratch.resize(frame_count + 1, [0.0; WINDOW_DIMS]);
+    let mut running = [0.0f64; WINDOW_DIMS];
+    let vector_weights = weights.vectors.map(f64::from);
+    for f in 0..frame_count {
+        let mut energy = 0.0;
+        for d in 0..FEATURE_DIMS {
+            let x = f64::from(columns[d][f]);
+            running[d] += x;
+            if d < 3 * VECTOR_COUNT {
+                energy += vector_weights[d / 3] * x * x;
+            }
+        }
+        running[ENERGY_DIM] += energy;
+        scratch[f + 1] = running;
+    }
+    let boxes = frame_count + 1 - first_box;
+    // In place: scratch[u] becomes the running sum of box values before u.
+    let mut box_running = [0.0f64; WINDOW_DIMS];
+    let mut previous = scratch[0];
+    for u in 0..boxes {
+        let ahead = scratch[u + first_box];
+        let start = previous;
+        previous = scratch[u + 1];
+        scratch[u] = box_running;
+        for d in 0..WINDOW_DIMS {
+            box_running[d] += ahead[d] - start[d];
+        }
+    }
+    scratch[boxes] = box_running;
+    for t in 0..windows {
+        let (hi, lo) = (scratch[t + second_box], scratch[t]);
+        for d in 0..WINDOW_DIMS {
+            out[d * windows + t] = (hi[d] - lo[d]) * norm;
+        }
+    }
+}
+
+/// Query coefficients folded with a quantised table's offsets and steps: `f32` values the kernel
+/// applies to raw `u16` codes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct FoldedTerms {
+    /// Per slot (5 vectors, 2 normals): `[cos·x, cos·z, sin·x, sin·z, −vertical·y]` per step.
+    pub slot: [[f32; 5]; 7],
+    /// `w_i` per step for the x and z of each vector (the centroid `G`).
+    pub centroid: [[f32; 2]; VECTOR_COUNT],
+    /// Energy coefficient (its step).
+    pub energy: f32,
+    /// Constants of `κ`, `a`, `b`, `G_x`, `G_z` from the offsets.
+    pub constant: [f32; 5],
+    /// The query's `H` (x, z) and `1 / W`.
+    pub query_centroid: [f32; 2],
+    pub inv_vector_total: f32,
+}
+
+/// The quantised per-window features of a [`FeatureTable`] for one window length and vector
+/// weights.
+pub struct WindowTable {
+    window_frames: u32,
+    vector_weights: [f32; VECTOR_COUNT],
+    /// First window of each clip on the window axis.
+    clip_first_window: Vec<usize>,
+    window_count: usize,
+    /// `codes[d * stride + w]`, `stride = window_count + WINDOW_PAD`.
+    codes: Vec<u16>,
+    stride: usize,
+    offset: [f64; WINDOW_DIMS],
+    step: [f64; WINDOW_DIMS],
+    /// Largest |value| of each dimension.
+    max_abs: [f64; WINDOW_DIMS],
+}
+
+impl std::fmt::Debug for WindowTable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WindowTable")
+            .field("window_frames", &self.window_frames)
+            .field("window_count", &self.window_count)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Clips processed per parallel batch while building (bounds the memory held at once).
+const BUILD_BATCH_CLIPS: usize = 256;
+
+impl WindowTable {
+    /// Computes and quantises the window features of every clip.
+    pub(crate) fn build(
+        table: &FeatureTable,
+        window_frames: u32,
+        weights: &SearchWeights,
+    ) -> Result<Self, SearchError> {
+        use rayon::prelude::*;
+        if window_frames == 0 {
+            return Err(SearchError::BadOption(
+                "window length must be at least 1 frame".to_owned(),
+            ));
+        }
+        let clips = table.clips();
+        let mut clip_first_window = Vec::with_capacity(clips.len());
+        let mut window_total = 0usize;
+        for clip in clips {
+            clip_first_window.push(window_total);
+            window_total += window_count(clip.frame_count, window_frames) as usize;
+        }
+        // Window means are convex combinations of frames, so each frame range holds them; the
+        // energy lies between 0 and Σ w_i max |v_i|².
+        let mut offset = [0.0; WINDOW_DIMS];
+        let mut step = [0.0; WINDOW_DIMS];
+        let mut max_abs = [0.0; WINDOW_DIMS];
+        let mut energy_max = 0.0;
+        for (d, &[lo, hi]) in table.ranges().iter().enumerate() {
+            let (lo, hi) = (f64::from(lo), f64::from(hi));
+            offset[d] = lo;
+            step[d] = (hi - lo) / f64::from(u16::MAX);
+            max_abs[d] = lo.abs().max(hi.abs());
+            if d < 3 * VECTOR_COUNT {
+                energy_max += f64::from(weights.vectors[d / 3]) * max_abs[d] * max_abs[d];
+            }
+        }
+        offset[ENERGY_DIM] = 0.0;
+        step[ENERGY_DIM] = energy_max / f64::from(u16::MAX);
+        max_abs[ENERGY_DIM] = energy_max;
+
+        let stride = window_total + WINDOW_PAD;
+        let mut codes = vec![0u16; WINDOW_DIMS * stride];
+        let mut batch_start = 0;
+        while batch_start < clips.len() {
+            let batch_end = (batch_start + BUILD_BATCH_CLIPS).min(clips.len());
+            let blocks: Vec<Vec<u16>> = (batch_start..batch_end)
+                .into_par_iter()
+                .map_init(
+                    || (Vec::new(), Vec::new(), Vec::new()),
+                    |(frames, prefix, features), index| {
+                        let columns = table.clip_columns(index, frames)?;
+                        let n = clips[index].frame_count as usize;
+                        window_features(&columns, n, window_frames, weights, prefix, features);
+                        Ok(quantise(features, &offset, &step))
+                    },
+                )
+                .collect::<Result<_, SearchError>>()?;
+            for (index, block) in (batch_start..batch_end).zip(blocks) {
+                let windows = block.len() / WINDOW_DIMS;
+                let first = clip_first_window[index];
+                for d in 0..WINDOW_DIMS {
+                    codes[d * stride + first..d * stride + first + windows]
+                        .copy_from_slice(&block[d * windows..(d + 1) * windows]);
+                }
+            }
+            batch_start = batch_end;
+        }
+        Ok(Self {
+            window_frames,
+            vector_weights: weights.vectors,
+            clip_first_window,
+            window_count: window_total,
+            codes,
+            stride,
+            offset,
+            step,
+            max_abs,
+        })
+    }
+
+    /// Whether this table serves queries with this window length and weights.
+    pub(crate) fn matches(&self, window_frames: u32, weights: &SearchWeights) -> bool {
+        self.window_frames == window_frames
+            && self
+                .vector_weights
+                .iter()
+                .zip(weights.vectors)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+
+    /// Window length in frames.
+    pub fn window_frames(&self) -> u32 {
+        self.window_frames
+    }
+
+    /// Windows over all clips.
+    pub fn window_count(&self) -> usize {
+        self.window_count
+    }
+
+    /// Bytes of quantised features a full scan reads.
+    pub fn scan_bytes(&self) -> usize {
+        self.window_count * WINDOW_DIMS * std::mem::size_of::<u16>()
+    }
+
+    /// The quantised codes, dimension-major (for bandwidth baselines).
+    pub fn codes(&self) -> &[u16] {
+        &self.codes
+    }
+
+    /// The codes of clip `index`'s windows, one slice per dimension, each padded by
+    /// [`WINDOW_PAD`] windows.
+    pub(crate) fn clip_codes(&self, index: usize, windows: usize) -> [&[u16]; WINDOW_DIMS] {
+        let first = self.clip_first_window[index];
+        std::array::from_fn(|d| {
+            &self.codes[d * self.stride + first..d * self.stride + first + windows + WINDOW_PAD]
+        })
+    }
+
+    /// Folds a posture query's terms with the offsets and steps.
+    pub(crate) fn fold(&self, terms: &PostureTerms, totals: &QueryTotals) -> FoldedTerms {
+        let mut folded = FoldedTerms::default();
+        let mut constant = [0.0f64; 5];
+        constant[0] = totals.constant + self.offset[ENERGY_DIM];
+        for slot in 0..7 {
+            let (x, y, z) = (3 * slot, 3 * slot + 1, 3 * slot + 2);
+            let coefficients = [
+                (f64::from(terms.cos[x]), x, 1),
+                (f64::from(terms.cos[z]), z, 1),
+                (f64::from(terms.sin[x]), x, 2),
+                (f64::from(terms.sin[z]), z, 2),
+                (-f64::from(terms.vertical[y]), y, 0),
+            ];
+            for (k, (c, d, part)) in coefficients.into_iter().enumerate() {
+                folded.slot[slot][k] = (c * self.step[d]) as f32;
+                constant[part] += c * self.offset[d];
+            }
+            if slot < VECTOR_COUNT {
+                let w = f64::from(self.vector_weights[slot]);
+                folded.centroid[slot] = [(w * self.step[x]) as f32, (w * self.step[z]) as f32];
+                constant[3] += w * self.offset[x];
+                constant[4] += w * self.offset[z];
+            }
+        }
+        folded.energy = self.step[ENERGY_DIM] as f32;
+        folded.constant = constant.map(|c| c as f32);
+        folded.query_centroid = totals.centroid_xz.map(|c| c as f32);
+        folded.inv_vector_total = totals.inv_vector_total as f32;
+        folded
+    }
+
+    /// The largest amount by which quantisation (and the kernel's `f32` arithmetic) can move a
+    /// window's score for this query, given its terms.
+    pub(crate) fn score_error_bound(
+        &self,
+        terms: &PostureTerms,
+        totals: &QueryTotals,
+        align: Align,
+    ) -> f64 {
+        let half = self.step.map(|s| 0.5 * s);
+        let mut e_a = 0.0;
+        let mut e_b = 0.0;
+        let mut e_kappa = half[ENERGY_DIM];
+        let mut magnitude = totals.constant.abs() + self.max_abs[ENERGY_DIM];
+        for d in 0..FEATURE_DIMS {
+            let (c, s, v) = (
+                f64::from(terms.cos[d]).abs(),
+                f64::from(terms.sin[d]).abs(),
+                f64::from(terms.vertical[d]).abs(),
+            );
+            e_a += c * half[d];
+            e_b += s * half[d];
+            e_kappa += v * half[d];
+            magnitude += (c + s + v) * self.max_abs[d];
+        }
+        let error = match align {
+            Align::Off => e_kappa + e_a,
+            Align::Yaw => e_kappa + e_a.hypot(e_b),
+            Align::YawShift => {
+                let inv_w = totals.inv_vector_total;
+                let [hx, hz] = totals.centroid_xz.map(f64::abs);
+                let (mut e_gx, mut e_gz, mut gx_max, mut gz_max) = (0.0, 0.0, 0.0, 0.0);
+                for i in 0..VECTOR_COUNT {
+                    let w = f64::from(self.vector_weights[i]);
+                    e_gx += w * half[3 * i];
+                    e_gz += w * half[3 * i + 2];
+                    gx_max += w * self.max_abs[3 * i];
+                    gz_max += w * self.max_abs[3 * i + 2];
+                }
+                let e_g2 = inv_w * ((2.0 * gx_max + e_gx) * e_gx + (2.0 * gz_max + e_gz) * e_gz);
+                let e_a2 = e_a + 2.0 * inv_w * (hx * e_gx + hz * e_gz);
+                let e_b2 = e_b + 2.0 * inv_w * (hx * e_gz + hz * e_gx);
+                magnitude += inv_w * (hx * hx + hz * hz + gx_max * gx_max + gz_max * gz_max)
+                    + 2.0 * inv_w * (hx + hz) * (gx_max + gz_max);
+                e_kappa + e_g2 + e_a2.hypot(e_b2)
+            }
+        };
+        // f32 rounding in the kernel: a few dozen operations on values of this magnitude.
+        error * 1.001 + 1e-5 * (1.0 + magnitude)
+    }
+
+    /// Scores the windows of clip `index` with the quantised features (see
+    /// [`kernel::score_quantised`]); returns the smallest score.
+    pub(crate) fn score_clip(
+        &self,
+        index: usize,
+        windows: usize,
+        terms: &[FoldedTerms],
+        align: Align,
+        out: &mut Vec<f32>,
+    ) -> f32 {
+        let codes = self.clip_codes(index, windows);
+        kernel::score_quantised(&codes, windows, terms, align, out)
+    }
+}
+
+/// Quantises dimension-major window features to codes, same layout.
+fn quantise(features: &[f64], offset: &[f64; WINDOW_DIMS], step: &[f64; WINDOW_DIMS]) -> Vec<u16> {
+    let windows = features.len() / WINDOW_DIMS;
+    let mut codes = vec![0u16; features.len()];
+    for d in 0..WINDOW_DIMS {
+        let inv = if step[d] > 0.0 { 1.0 / step[d] } else { 0.0 };
+        for (code, &x) in codes[d * windows..(d + 1) * windows]
+            .iter_mut()
+            .zip(&features[d * windows..(d + 1) * windows])
+        {
+            *code = ((x - offset[d]) * inv)
+                .round()
+                .clamp(0.0, f64::from(u16::MAX)) as u16;
+        }
+    }
+    codes
+}
