@@ -24,29 +24,19 @@ pub mod score;
 mod table;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_real;
 mod topk;
 mod windows;
 
 use std::path::PathBuf;
 
+pub use crate::db::ClipId;
+
 pub use query::{Mirror, Query, SearchHit, SearchOptions, search};
 pub use score::{Align, Alignment, SearchWeights};
-pub use table::{
-    COLUMN_PAD_FRAMES, ClipRange, FeatureTable, FeatureTableBuilder, clip_feature_columns,
-};
+pub use table::{COLUMN_PAD_FRAMES, ClipRange, FeatureTable, FeatureTableBuilder};
 pub use windows::{WINDOW_DIMS, WindowTable, window_count};
-
-/// The database's identifier of a clip.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
-)]
-pub struct ClipId(pub i64);
-
-impl std::fmt::Display for ClipId {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}", self.0)
-    }
-}
 
 /// Why a search or a table could not be made.
 #[derive(Debug, thiserror::Error)]

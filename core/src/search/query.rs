@@ -5,8 +5,8 @@ use rayon::prelude::*;
 
 use super::kernel::{self, SequenceCoefficients};
 use super::score::{
-    Align, Alignment, PostureTerms, QueryTotals, SearchWeights, WindowSums, facing_yaw_rad,
-    mirrored_about_yaw, similarity_pct, taper_weights,
+    Align, Alignment, PostureTerms, QueryTotals, SearchWeights, Taper, WindowSums, facing_yaw_rad,
+    mirrored_about_yaw, similarity_pct,
 };
 use super::table::FeatureTable;
 use super::topk::{Candidate, TopK, select_in_clip};
@@ -40,6 +40,12 @@ pub enum Mirror {
 pub struct SearchOptions {
     /// `N_f`: frames per window (default 60, two seconds at 30 fps).
     pub window_frames: u32,
+    /// A single posture is compared with the central this many frames of each window, weighted
+    /// by a triangle ([`Taper`]; default 5: 1, 2, 3, 2, 1 over ±2 frames): the clip returned holds
+    /// the posture at its centre. A longer taper favours windows where the pose is held (and finds
+    /// the source of a posture less often: 92 % top-5 at 9 frames, 70 % at 15 on the shared clips
+    /// with 3.5 cm noise). Sequences use the whole window.
+    pub posture_taper_frames: u32,
     /// How many windows to return (default 10).
     pub top_k: usize,
     /// Two returned windows of one clip share at most this fraction of their frames (default
@@ -56,6 +62,7 @@ impl Default for SearchOptions {
     fn default() -> Self {
         Self {
             window_frames: 60,
+            posture_taper_frames: 5,
             top_k: 10,
             max_overlap_ratio: 0.25,
             categories: Vec::new(),
@@ -67,6 +74,16 @@ impl Default for SearchOptions {
 }
 
 impl SearchOptions {
+    /// The taper of single-posture queries.
+    pub fn posture_taper(&self) -> Taper {
+        Taper::new(self.window_frames, self.posture_taper_frames)
+    }
+
+    /// The taper of sequence queries: the whole window.
+    pub fn sequence_taper(&self) -> Taper {
+        Taper::new(self.window_frames, self.window_frames)
+    }
+
     /// Windows of one clip whose starts are closer than this overlap too much.
     pub fn min_gap_frames(&self) -> usize {
         let allowed = f64::from(self.window_frames) * (1.0 - f64::from(self.max_overlap_ratio));
@@ -90,7 +107,7 @@ impl SearchOptions {
 }
 
 /// One result: a window of a clip.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SearchHit {
     pub clip_id: ClipId,
     /// First frame of the window in the clip.
@@ -168,7 +185,7 @@ fn query_variants(query: &Query, options: &SearchOptions) -> Result<Vec<Variant>
     }
     let taper = match query {
         Query::Posture(_) => vec![1.0],
-        Query::Sequence(_) => taper_weights(options.window_frames),
+        Query::Sequence(_) => options.sequence_taper().weights(),
     };
     let make = |postures: &[PostureFeatures], mirrored| {
         let terms: Vec<PostureTerms> = postures
@@ -228,7 +245,7 @@ fn search_posture(
     options: &SearchOptions,
 ) -> Result<TopK, SearchError> {
     let k = options.top_k;
-    let windows_table = table.window_table(options.window_frames, &options.weights)?;
+    let windows_table = table.window_table(options.posture_taper(), &options.weights)?;
     let folded: Vec<FoldedTerms> = variants
         .iter()
         .map(|v| windows_table.fold(&v.terms[0], &v.totals))
@@ -306,7 +323,7 @@ fn exact_posture_clip(
     window_features(
         &columns,
         n,
-        options.window_frames,
+        options.posture_taper(),
         &options.weights,
         prefix,
         features,
@@ -453,7 +470,7 @@ fn sequence_clip(
     window_features(
         &columns,
         clip.frame_count as usize,
-        options.window_frames,
+        options.sequence_taper(),
         &options.weights,
         prefix,
         features,

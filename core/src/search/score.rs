@@ -13,7 +13,7 @@
 //!
 //! `u`, `v` are the five end-effector vectors (in standing heights), `m`, `n` the two torso
 //! normals, `w_i` the vector weights, `ω_k` the normal weights and `τ_j` the taper
-//! ([`taper_weights`], summing to 1). So `D_v` is the paper's weighted squared vector distance and
+//! ([`Taper`], summing to 1). So `D_v` is the paper's weighted squared vector distance and
 //! `D_n = Σ ω_k (1 − cos ∠(m_k, n_k))`, the weighted angular difference through the dot product
 //! (0 for the same direction, 1 at 90°, 2 opposite).
 //!
@@ -125,23 +125,52 @@ impl Alignment {
     }
 }
 
-/// The taper `τ_j`, `j = 0 … N_f − 1`: a triangle peaking at the centre, `τ_j ∝ min(j + 1, N_f − j)`,
-/// normalised to sum to 1 (for `N_f = 60`: 1, 2, …, 30, 30, …, 2, 1 over 930).
+/// The window taper `τ_j`, `j = 0 … N_f − 1`: a triangle over the central `taper_frames` frames
+/// `T` of the window, peaking at its centre and zero outside, normalised to sum to 1. With
+/// `T = N_f = 60` it is 1, 2, …, 30, 30, …, 2, 1 over 930; with `N_f = 60, T = 9` it is
+/// 1, 2, 3, 4, 5, 4, 3, 2, 1 over 25 on frames 25–33.
 ///
-/// It is the convolution of two boxes of `⌈N_f / 2⌉` and `⌊N_f / 2⌋ + 1` frames, which is what
-/// lets a window sum be taken from two running sums instead of `N_f` products.
-pub fn taper_weights(window_frames: u32) -> Vec<f64> {
-    let n = window_frames as usize;
-    let (first, second) = taper_boxes(window_frames);
-    let total = (first * second) as f64;
-    (0..n).map(|j| (j + 1).min(n - j) as f64 / total).collect()
+/// A triangle is the convolution of two boxes (of `⌈T / 2⌉` and `⌊T / 2⌋ + 1` frames), which lets
+/// a window sum be taken from two running sums instead of `T` products.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Taper {
+    pub window_frames: u32,
+    /// `T`, between 1 and `window_frames`.
+    pub taper_frames: u32,
 }
 
-/// The two box lengths whose convolution is the taper (their product is the taper's raw sum).
-pub(crate) fn taper_boxes(window_frames: u32) -> (usize, usize) {
-    let n = window_frames as usize;
-    let first = n.div_ceil(2);
-    (first, n + 1 - first)
+impl Taper {
+    /// A taper over the central `taper_frames` of a window (clamped to `1 ..= window_frames`).
+    pub fn new(window_frames: u32, taper_frames: u32) -> Self {
+        Self {
+            window_frames,
+            taper_frames: taper_frames.clamp(1, window_frames.max(1)),
+        }
+    }
+
+    /// The first window frame with a non-zero weight.
+    pub fn offset(&self) -> usize {
+        (self.window_frames - self.taper_frames) as usize / 2
+    }
+
+    /// The two box lengths whose convolution is the triangle (their product is its raw sum).
+    pub(crate) fn boxes(&self) -> (usize, usize) {
+        let t = self.taper_frames as usize;
+        let first = t.div_ceil(2);
+        (first, t + 1 - first)
+    }
+
+    /// `τ_j` for the whole window.
+    pub fn weights(&self) -> Vec<f64> {
+        let (first, second) = self.boxes();
+        let total = (first * second) as f64;
+        let t = self.taper_frames as usize;
+        let mut out = vec![0.0; self.window_frames as usize];
+        for (j, w) in out[self.offset()..self.offset() + t].iter_mut().enumerate() {
+            *w = (j + 1).min(t - j) as f64 / total;
+        }
+        out
+    }
 }
 
 /// Maps a score to the 0–100 % similarity the UI shows: `100 · 2^(−S / S½)` with
@@ -333,18 +362,42 @@ mod tests {
 
     #[test]
     fn taper_peaks_in_the_middle_and_sums_to_one() {
-        for n in [1, 2, 3, 59, 60, 61] {
-            let t = taper_weights(n);
-            assert_eq!(t.len(), n as usize);
-            assert!((t.iter().sum::<f64>() - 1.0).abs() < 1e-12, "n = {n}");
-            let (a, b) = taper_boxes(n);
-            assert_eq!(a + b - 1, n as usize, "boxes convolve to the window");
-            for j in 0..t.len() {
-                assert!((t[j] - t[t.len() - 1 - j]).abs() < 1e-15, "symmetric");
-            }
+        for (n, t) in [
+            (1, 1),
+            (2, 2),
+            (3, 3),
+            (59, 59),
+            (60, 60),
+            (61, 61),
+            (60, 9),
+            (60, 10),
+            (7, 1),
+        ] {
+            let taper = Taper::new(n, t);
+            let w = taper.weights();
+            assert_eq!(w.len(), n as usize);
+            assert!(
+                (w.iter().sum::<f64>() - 1.0).abs() < 1e-12,
+                "n = {n}, t = {t}"
+            );
+            let (a, b) = taper.boxes();
+            assert_eq!(a + b - 1, t as usize, "boxes convolve to the taper");
+            assert_eq!(w.iter().filter(|&&x| x > 0.0).count(), t as usize);
+            let peak = w.iter().copied().fold(0.0, f64::max);
+            assert!(
+                w[n as usize / 2] == peak || w[(n as usize - 1) / 2] == peak,
+                "peak at the centre"
+            );
         }
-        let t = taper_weights(60);
-        assert!((t[0] * 930.0 - 1.0).abs() < 1e-12 && (t[29] * 930.0 - 30.0).abs() < 1e-12);
+        let w = Taper::new(60, 60).weights();
+        assert!((w[0] * 930.0 - 1.0).abs() < 1e-12 && (w[29] * 930.0 - 30.0).abs() < 1e-12);
+        let w = Taper::new(60, 9).weights();
+        assert!(
+            w[24] == 0.0
+                && (w[25] * 25.0 - 1.0).abs() < 1e-12
+                && (w[29] * 25.0 - 5.0).abs() < 1e-12
+        );
+        assert_eq!(Taper::new(60, 100).taper_frames, 60);
     }
 
     #[test]

@@ -14,11 +14,12 @@ use std::sync::Arc;
 use parking_lot::Mutex;
 use rayon::prelude::*;
 
+use super::score::Taper;
 use super::windows::WindowTable;
 use super::{ClipId, SearchError, SearchWeights};
-use crate::motion::Category;
-use crate::motion::Clip;
+use crate::db::StoredFeatures;
 use crate::motion::features::{FEATURE_DIMS, PostureFeatures};
+use crate::motion::{Category, Clip};
 
 /// Zero frames after each column, so a kernel may read up to this many frames past a clip's end.
 pub const COLUMN_PAD_FRAMES: usize = 64;
@@ -81,11 +82,20 @@ impl FeatureTable {
         let clips: Vec<_> = clips.into_iter().collect();
         let columns: Vec<Vec<f32>> = clips
             .par_iter()
-            .map(|(_, clip)| clip_feature_columns(clip))
+            .map(|(_, clip)| crate::db::codec::feature_columns(clip))
             .collect();
         let mut builder = FeatureTableBuilder::default();
         for ((clip_id, clip), columns) in clips.iter().zip(&columns) {
             builder.push(*clip_id, clip.meta.category.clone(), clip.fps, columns)?;
+        }
+        Ok(builder.finish())
+    }
+
+    /// A table of the features the database stores (`MotionDb::feature_columns`).
+    pub fn from_stored(stored: Vec<StoredFeatures>) -> Result<Self, SearchError> {
+        let mut builder = FeatureTableBuilder::default();
+        for clip in stored {
+            builder.push(clip.clip_id, clip.category, clip.fps, &clip.columns)?;
         }
         Ok(builder.finish())
     }
@@ -232,26 +242,26 @@ impl FeatureTable {
         }
     }
 
-    /// The quantised window table for this window length and these vector weights, built on first
-    /// use and kept for later queries.
+    /// The quantised window table for this taper and these vector weights, built on first use and
+    /// kept for later queries.
     pub fn window_table(
         &self,
-        window_frames: u32,
+        taper: Taper,
         weights: &SearchWeights,
     ) -> Result<Arc<WindowTable>, SearchError> {
         if let Some(table) = self
             .windows
             .lock()
             .iter()
-            .find(|t| t.matches(window_frames, weights))
+            .find(|t| t.matches(taper, weights))
         {
             return Ok(Arc::clone(table));
         }
         // Built outside the lock: a second thread asking for the same table builds its own copy
         // rather than waiting; only one is kept.
-        let table = Arc::new(WindowTable::build(self, window_frames, weights)?);
+        let table = Arc::new(WindowTable::build(self, taper, weights)?);
         let mut cache = self.windows.lock();
-        if let Some(existing) = cache.iter().find(|t| t.matches(window_frames, weights)) {
+        if let Some(existing) = cache.iter().find(|t| t.matches(taper, weights)) {
             return Ok(Arc::clone(existing));
         }
         cache.push(Arc::clone(&table));
@@ -278,20 +288,6 @@ impl FeatureTable {
         }
         Ok(ranges)
     }
-}
-
-/// Per-frame features of a clip, dimension-major (`columns[dim * frame_count + frame]`).
-pub fn clip_feature_columns(clip: &Clip) -> Vec<f32> {
-    let frame_count = clip.frame_count();
-    let height_m = clip.skeleton.standing_height_m();
-    let mut columns = vec![0.0; FEATURE_DIMS * frame_count];
-    for frame in 0..frame_count {
-        let features = PostureFeatures::from_positions(&clip.joint_positions(frame), height_m);
-        for (dim, value) in features.to_array().into_iter().enumerate() {
-            columns[dim * frame_count + frame] = value;
-        }
-    }
-    columns
 }
 
 /// Checks that clip ranges tile the frame axis in order; returns the total frame count.
@@ -348,12 +344,12 @@ impl FeatureTableBuilder {
                 frame: frame as u32,
             });
         }
-        let first_frame = u32::try_from(self.frame_count)
-            .map_err(|_| SearchError::TooManyFrames(self.frame_count as u64))?;
         let total = self.frame_count + frame_count;
         if u32::try_from(total).is_err() {
             return Err(SearchError::TooManyFrames(total as u64));
         }
+        // Fits: it is below `total`.
+        let first_frame = self.frame_count as u32;
         for (d, column) in self.columns.iter_mut().enumerate() {
             column.extend_from_slice(&columns[d * frame_count..(d + 1) * frame_count]);
         }

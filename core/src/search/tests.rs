@@ -1,11 +1,16 @@
 //! The reference search (straight loops over decoded frames) and the tests that hold the fast
 //! path to it.
 
+#![expect(
+    clippy::needless_range_loop,
+    reason = "the reference indexes like the paper's sums"
+)]
+
 use glam::{DQuat, DVec3, Quat, Vec3};
 use rand::rngs::StdRng;
 use rand::{Rng as _, SeedableRng as _};
 
-use super::score::{facing_yaw_rad, mirrored_about_yaw, taper_weights};
+use super::score::{Taper, facing_yaw_rad, mirrored_about_yaw};
 use super::*;
 use crate::motion::features::PostureFeatures;
 use crate::motion::{Category, Clip, ClipMeta};
@@ -38,10 +43,12 @@ fn d(v: Vec3) -> DVec3 {
 pub(crate) fn reference_window_score(
     query: &[PostureFeatures],
     window: &[PostureFeatures],
+    taper: Taper,
     weights: &SearchWeights,
     align: Align,
 ) -> f64 {
-    let taper = taper_weights(window.len() as u32);
+    let taper_weights = taper.weights();
+    let taper = &taper_weights;
     let q = |j: usize| {
         if query.len() == 1 {
             &query[0]
@@ -80,18 +87,18 @@ pub(crate) fn reference_window_score(
             (yaw, (h - DQuat::from_rotation_y(yaw) * g) / w_total)
         }
     };
-    window_score_at(query, window, weights, yaw, shift)
+    window_score_at(query, window, taper, weights, yaw, shift)
 }
 
 /// The score of a window under a given rotation and shift.
 pub(crate) fn window_score_at(
     query: &[PostureFeatures],
     window: &[PostureFeatures],
+    taper: &[f64],
     weights: &SearchWeights,
     yaw_rad: f64,
     shift: DVec3,
 ) -> f64 {
-    let taper = taper_weights(window.len() as u32);
     let r = DQuat::from_rotation_y(yaw_rad);
     let mut score = 0.0;
     for (j, f) in window.iter().enumerate() {
@@ -121,6 +128,10 @@ pub(crate) fn reference_search(
     options: &SearchOptions,
 ) -> Vec<RefHit> {
     let n_f = options.window_frames as usize;
+    let taper = match query {
+        Query::Posture(_) => options.posture_taper(),
+        Query::Sequence(_) => options.sequence_taper(),
+    };
     let original: Vec<PostureFeatures> = match query {
         Query::Posture(p) => vec![*p],
         Query::Sequence(s) => s.clone(),
@@ -148,7 +159,7 @@ pub(crate) fn reference_search(
             let window = &clip.frames[t..t + n_f];
             let mut best = (f64::INFINITY, false);
             for (q, mirrored) in &variants {
-                let s = reference_window_score(q, window, &options.weights, options.align);
+                let s = reference_window_score(q, window, taper, &options.weights, options.align);
                 if s < best.0 {
                     best = (s, *mirrored);
                 }
@@ -327,6 +338,7 @@ fn fast_search_equals_the_reference_on_random_databases() {
             let aligns = [Align::Off, Align::Yaw, Align::YawShift];
             let options = SearchOptions {
                 window_frames: [1, 7, 30, 60][rng.random_range(0..4)],
+                posture_taper_frames: [1, 4, 9, 60][rng.random_range(0..4)],
                 top_k: [1, 5, 10, 25][rng.random_range(0..4)],
                 max_overlap_ratio: [0.0, 0.25, 0.5, 1.0][rng.random_range(0..4)],
                 categories: if round % 3 == 2 {
@@ -397,17 +409,19 @@ fn closed_form_alignment_is_optimal() {
         let window = &clip.frames[..n];
         let source = clip.frames[rng.random_range(0..n)];
         let query = vec![perturbed(&mut rng, &source, 0.1)];
-        let yaw_only = reference_window_score(&query, window, &weights, Align::Yaw);
-        let full = reference_window_score(&query, window, &weights, Align::YawShift);
-        let off = reference_window_score(&query, window, &weights, Align::Off);
+        let taper = Taper::new(n as u32, n as u32);
+        let tw = taper.weights();
+        let yaw_only = reference_window_score(&query, window, taper, &weights, Align::Yaw);
+        let full = reference_window_score(&query, window, taper, &weights, Align::YawShift);
+        let off = reference_window_score(&query, window, taper, &weights, Align::Off);
         assert!(full <= yaw_only + 1e-12 && yaw_only <= off + 1e-12);
         // No angle on a fine grid, and no nearby shift, does better.
         for step in 0..720 {
             let yaw = f64::from(step) * std::f64::consts::PI / 360.0;
-            let at = window_score_at(&query, window, &weights, yaw, DVec3::ZERO);
+            let at = window_score_at(&query, window, &tw, &weights, yaw, DVec3::ZERO);
             assert!(at >= yaw_only - 1e-12, "yaw {yaw}: {at} < {yaw_only}");
             for shift in [DVec3::X, DVec3::NEG_X, DVec3::Z, DVec3::NEG_Z] {
-                let at = window_score_at(&query, window, &weights, yaw, 0.01 * shift);
+                let at = window_score_at(&query, window, &tw, &weights, yaw, 0.01 * shift);
                 assert!(at >= full - 1e-12);
             }
         }
@@ -445,6 +459,7 @@ fn fast_scores_match_the_window_definition_and_the_alignment_reproduces_them() {
             let at = window_score_at(
                 &[posture],
                 window,
+                &options.posture_taper().weights(),
                 &options.weights,
                 f64::from(a.yaw_rad),
                 shift,
@@ -464,7 +479,8 @@ fn quantised_scores_stay_within_their_bound() {
     let mut rng = StdRng::seed_from_u64(5);
     let db = random_database(&mut rng, 6);
     let weights = SearchWeights::default();
-    let windows = db.table.window_table(30, &weights).unwrap();
+    let taper = Taper::new(30, 11);
+    let windows = db.table.window_table(taper, &weights).unwrap();
     for align in [Align::Off, Align::Yaw, Align::YawShift] {
         let clip = &db.clips[1];
         let posture = perturbed(&mut rng, &clip.frames[3], 0.05);
@@ -479,8 +495,13 @@ fn quantised_scores_stay_within_their_bound() {
             let mut out = Vec::new();
             windows.score_clip(index, n, &[folded], align, &mut out);
             for t in 0..n {
-                let exact =
-                    reference_window_score(&[posture], &clip.frames[t..t + 30], &weights, align);
+                let exact = reference_window_score(
+                    &[posture],
+                    &clip.frames[t..t + 30],
+                    taper,
+                    &weights,
+                    align,
+                );
                 let error = (f64::from(out[t]) - exact).abs();
                 worst = worst.max(error);
                 assert!(

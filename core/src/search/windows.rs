@@ -12,7 +12,7 @@
 //! ([`WindowTable::score_error_bound`]); the query re-ranks the clips that could hold a top-k
 //! window with exact `f64` features, so the result is exactly that of the unquantised scores.
 
-use super::score::{Align, PostureTerms, QueryTotals, SearchWeights, taper_boxes};
+use super::score::{Align, PostureTerms, QueryTotals, SearchWeights, Taper};
 use super::table::{ClipColumns, FeatureTable};
 use super::{SearchError, kernel};
 use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
@@ -31,25 +31,27 @@ pub fn window_count(frame_count: u32, window_frames: u32) -> u32 {
     (frame_count + 1).saturating_sub(window_frames)
 }
 
-/// Exact (`f64`) window features of one clip, dimension-major: `out[d * windows + t]`.
+/// Exact (`f64`) window features of one clip, dimension-major: `out[d * windows + t]`, with the
+/// taper's weights.
 ///
 /// The taper is the convolution of two boxes, so each window sum is two differences of running
 /// sums (all dimensions advance together, which keeps the additions independent).
 pub(crate) fn window_features(
     columns: &ClipColumns<'_>,
     frame_count: usize,
-    window_frames: u32,
+    taper: Taper,
     weights: &SearchWeights,
     scratch: &mut Vec<[f64; WINDOW_DIMS]>,
     out: &mut Vec<f64>,
 ) {
-    let windows = window_count(frame_count as u32, window_frames) as usize;
+    let windows = window_count(frame_count as u32, taper.window_frames) as usize;
     out.clear();
     out.resize(WINDOW_DIMS * windows, 0.0);
     if windows == 0 {
         return;
     }
-    let (first_box, second_box) = taper_boxes(window_frames);
+    let (first_box, second_box) = taper.boxes();
+    let offset = taper.offset();
     let norm = 1.0 / (first_box * second_box) as f64;
     // prefix[i] = Σ_{f < i} x_f; then box[u] = prefix[u + a] − prefix[u] and the window sum is
     // Σ_{p < b} box[t + p], again a difference of running sums of `box`.
@@ -84,7 +86,7 @@ pub(crate) fn window_features(
     }
     scratch[boxes] = box_running;
     for t in 0..windows {
-        let (hi, lo) = (scratch[t + second_box], scratch[t]);
+        let (hi, lo) = (scratch[t + offset + second_box], scratch[t + offset]);
         for d in 0..WINDOW_DIMS {
             out[d * windows + t] = (hi[d] - lo[d]) * norm;
         }
@@ -111,7 +113,7 @@ pub(crate) struct FoldedTerms {
 /// The quantised per-window features of a [`FeatureTable`] for one window length and vector
 /// weights.
 pub struct WindowTable {
-    window_frames: u32,
+    taper: Taper,
     vector_weights: [f32; VECTOR_COUNT],
     /// First window of each clip on the window axis.
     clip_first_window: Vec<usize>,
@@ -128,7 +130,7 @@ pub struct WindowTable {
 impl std::fmt::Debug for WindowTable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("WindowTable")
-            .field("window_frames", &self.window_frames)
+            .field("taper", &self.taper)
             .field("window_count", &self.window_count)
             .finish_non_exhaustive()
     }
@@ -141,10 +143,11 @@ impl WindowTable {
     /// Computes and quantises the window features of every clip.
     pub(crate) fn build(
         table: &FeatureTable,
-        window_frames: u32,
+        taper: Taper,
         weights: &SearchWeights,
     ) -> Result<Self, SearchError> {
         use rayon::prelude::*;
+        let window_frames = taper.window_frames;
         if window_frames == 0 {
             return Err(SearchError::BadOption(
                 "window length must be at least 1 frame".to_owned(),
@@ -188,7 +191,7 @@ impl WindowTable {
                     |(frames, prefix, features), index| {
                         let columns = table.clip_columns(index, frames)?;
                         let n = clips[index].frame_count as usize;
-                        window_features(&columns, n, window_frames, weights, prefix, features);
+                        window_features(&columns, n, taper, weights, prefix, features);
                         Ok(quantise(features, &offset, &step))
                     },
                 )
@@ -204,7 +207,7 @@ impl WindowTable {
             batch_start = batch_end;
         }
         Ok(Self {
-            window_frames,
+            taper,
             vector_weights: weights.vectors,
             clip_first_window,
             window_count: window_total,
@@ -216,9 +219,9 @@ impl WindowTable {
         })
     }
 
-    /// Whether this table serves queries with this window length and weights.
-    pub(crate) fn matches(&self, window_frames: u32, weights: &SearchWeights) -> bool {
-        self.window_frames == window_frames
+    /// Whether this table serves queries with this taper and weights.
+    pub(crate) fn matches(&self, taper: Taper, weights: &SearchWeights) -> bool {
+        self.taper == taper
             && self
                 .vector_weights
                 .iter()
@@ -226,9 +229,9 @@ impl WindowTable {
                 .all(|(a, b)| a.to_bits() == b.to_bits())
     }
 
-    /// Window length in frames.
-    pub fn window_frames(&self) -> u32 {
-        self.window_frames
+    /// The window length and taper.
+    pub fn taper(&self) -> Taper {
+        self.taper
     }
 
     /// Windows over all clips.
@@ -300,15 +303,15 @@ impl WindowTable {
         let mut e_b = 0.0;
         let mut e_kappa = half[ENERGY_DIM];
         let mut magnitude = totals.constant.abs() + self.max_abs[ENERGY_DIM];
-        for d in 0..FEATURE_DIMS {
+        for (d, &h) in half.iter().enumerate().take(FEATURE_DIMS) {
             let (c, s, v) = (
                 f64::from(terms.cos[d]).abs(),
                 f64::from(terms.sin[d]).abs(),
                 f64::from(terms.vertical[d]).abs(),
             );
-            e_a += c * half[d];
-            e_b += s * half[d];
-            e_kappa += v * half[d];
+            e_a += c * h;
+            e_b += s * h;
+            e_kappa += v * h;
             magnitude += (c + s + v) * self.max_abs[d];
         }
         let error = match align {

@@ -1,0 +1,208 @@
+//! Search on the real shared dance clips: exactness against the reference, and retrieval of
+//! postures perturbed as a depth sensor would see them.
+
+use std::sync::OnceLock;
+
+use glam::{Quat, Vec3};
+use rand::rngs::StdRng;
+use rand::{Rng as _, SeedableRng as _};
+use rand_distr::{Distribution as _, Normal};
+use rayon::prelude::*;
+
+use super::tests::{Database, assert_same_hits, database_from_clips, reference_search};
+use super::*;
+use crate::io::bvh::{self, ImportOptions};
+use crate::motion::features::PostureFeatures;
+use crate::motion::{Category, Clip, fk};
+use crate::shared_data;
+use crate::skeleton::JOINT_COUNT;
+
+/// Every shared clip at 30 fps with its folder's import preset, ids in file order.
+fn real_clips() -> &'static [(ClipId, Clip)] {
+    static CLIPS: OnceLock<Vec<(ClipId, Clip)>> = OnceLock::new();
+    CLIPS.get_or_init(|| {
+        let dir = shared_data::locate().expect("shared data folder beside the repository");
+        let files = shared_data::bvh_files_under(&dir.join("mocap")).expect("readable mocap");
+        assert!(
+            files.len() >= 51,
+            "the 51 shared clips, found {}",
+            files.len()
+        );
+        files
+            .par_iter()
+            .enumerate()
+            .map(|(i, path)| {
+                let (mut clip, _) = bvh::import_file(path, &ImportOptions::for_shared_file(path))
+                    .unwrap_or_else(|e| panic!("{e}"));
+                let folder = path
+                    .parent()
+                    .and_then(|p| p.file_name())
+                    .and_then(|n| n.to_str());
+                clip.meta.category = match folder {
+                    Some("cmu-salsa") => Category::Latin,
+                    Some("cmu-modern") => Category::Modern,
+                    _ => Category::Other,
+                };
+                (ClipId(i as i64 + 1), clip)
+            })
+            .collect()
+    })
+}
+
+fn real_database() -> &'static Database {
+    static DB: OnceLock<Database> = OnceLock::new();
+    DB.get_or_init(|| database_from_clips(real_clips()))
+}
+
+#[test]
+fn fast_search_equals_the_reference_on_the_real_clips() {
+    let db = real_database();
+    assert!(
+        db.table.frame_count() > 20_000,
+        "{} frames",
+        db.table.frame_count()
+    );
+    let mut rng = StdRng::seed_from_u64(42);
+    let mut queries = 0;
+    for round in 0..8 {
+        let options = SearchOptions {
+            window_frames: if round < 6 { 60 } else { 20 },
+            mirror: if round % 2 == 0 {
+                Mirror::Off
+            } else {
+                Mirror::Both
+            },
+            align: [Align::Yaw, Align::YawShift, Align::Off][round % 3],
+            categories: if round == 4 {
+                vec![Category::Latin]
+            } else {
+                Vec::new()
+            },
+            ..SearchOptions::default()
+        };
+        let source = &db.clips[rng.random_range(0..db.clips.len())];
+        let frame = rng.random_range(0..source.frames.len());
+        let query = Query::Posture(source.frames[frame]);
+        let fast = search(&db.table, &query, &options).unwrap();
+        assert_eq!(fast.len(), 10);
+        let reference = reference_search(&db.clips, &query, &options);
+        assert_same_hits(&fast, &reference, &format!("real round {round}"));
+        queries += 1;
+        if round < 2 {
+            let n = options.window_frames as usize;
+            let start = rng.random_range(0..=source.frames.len() - n);
+            let sequence = Query::Sequence(source.frames[start..start + n].to_vec());
+            let fast = search(&db.table, &sequence, &options).unwrap();
+            let reference = reference_search(&db.clips, &sequence, &options);
+            assert_same_hits(&fast, &reference, &format!("real sequence round {round}"));
+            assert_eq!(
+                (fast[0].clip_id, fast[0].start_frame),
+                (source.clip_id, start as u32)
+            );
+            queries += 1;
+        }
+    }
+    assert_eq!(queries, 10);
+}
+
+/// Where a sensed posture's standing height comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Height {
+    /// Estimated from the bones of the noisy posture itself (a single sensor frame).
+    Measured,
+    /// The person's true height (given in the pose file).
+    Known,
+}
+
+/// A posture of a real clip as a depth sensor would report it: the same joint rotations on a
+/// body of another size (0.6× to 1.25×: a child to a tall adult), turned to a random facing and
+/// moved on the floor, each joint displaced by Gaussian noise of `noise_m` RMS.
+fn sensed_posture(
+    rng: &mut StdRng,
+    clip: &Clip,
+    frame: usize,
+    noise_m: f32,
+    height: Height,
+) -> PostureFeatures {
+    let body = clip.skeleton.scaled(rng.random_range(0.6..1.25));
+    let mut positions = [Vec3::ZERO; JOINT_COUNT];
+    fk::positions(
+        &body,
+        clip.root_positions_m[frame],
+        clip.pose(frame),
+        &mut positions,
+    );
+    let turn = Quat::from_rotation_y(rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
+    let shift = Vec3::new(rng.random_range(-2.0..2.0), 0.0, rng.random_range(1.0..4.0));
+    let per_axis = Normal::new(0.0, noise_m / 3f32.sqrt()).unwrap();
+    for p in &mut positions {
+        let noise = Vec3::new(
+            per_axis.sample(rng),
+            per_axis.sample(rng),
+            per_axis.sample(rng),
+        );
+        *p = turn * *p + shift + noise;
+    }
+    match height {
+        Height::Measured => PostureFeatures::from_positions_measured(&positions),
+        Height::Known => PostureFeatures::from_positions(&positions, body.standing_height_m()),
+    }
+}
+
+#[test]
+fn sensed_postures_find_their_source_window() {
+    let db = real_database();
+    let clips = real_clips();
+    let queries_per_level = 100;
+    let levels_m = [0.0, 0.02, 0.035, 0.05];
+    let configs = [
+        (Align::Yaw, Height::Measured),
+        (Align::YawShift, Height::Measured),
+        (Align::Off, Height::Measured),
+        (Align::Yaw, Height::Known),
+    ];
+    let mut report =
+        String::from("noise (cm RMS) | align | height | top-1 | top-5\n---|---|---|---|---\n");
+    let mut failures = Vec::new();
+    for &noise_m in &levels_m {
+        for &(align, height) in &configs {
+            let options = SearchOptions {
+                align,
+                ..SearchOptions::default()
+            };
+            let half = options.window_frames as usize / 2;
+            // Same postures for every configuration, so the rows compare like with like.
+            let mut rng = StdRng::seed_from_u64((noise_m * 1000.0) as u64);
+            let (mut top1, mut top5) = (0, 0);
+            for _ in 0..queries_per_level {
+                let (clip_id, clip) = &clips[rng.random_range(0..clips.len())];
+                let frame = rng.random_range(half..clip.frame_count() - half);
+                let posture = sensed_posture(&mut rng, clip, frame, noise_m, height);
+                let hits = search(&db.table, &Query::Posture(posture), &options).unwrap();
+                // The source window: same clip, centred within a quarter window of the frame.
+                let found = hits.iter().position(|h| {
+                    h.clip_id == *clip_id
+                        && (h.start_frame as usize + half).abs_diff(frame) <= half / 2
+                });
+                top1 += usize::from(found == Some(0));
+                top5 += usize::from(found.is_some_and(|i| i < 5));
+            }
+            let pct = |n: usize| 100.0 * n as f64 / queries_per_level as f64;
+            report += &format!(
+                "{:.1} | {align:?} | {height:?} | {:.0} % | {:.0} %\n",
+                noise_m * 100.0,
+                pct(top1),
+                pct(top5)
+            );
+            let required = align != Align::Off && (height == Height::Known || noise_m <= 0.035);
+            if required && pct(top5) < 90.0 {
+                failures.push(format!("{align:?} {height:?} at {noise_m} m"));
+            }
+        }
+    }
+    println!("{report}");
+    assert!(
+        failures.is_empty(),
+        "top-5 below 90 %: {failures:?}\n{report}"
+    );
+}
