@@ -252,7 +252,7 @@ fn options_and_skeletons_that_cannot_work_are_errors() {
     assert_eq!(
         err,
         ImportStrError::Convert(ConvertError::NoRetargetMap {
-            preset: "mocapbank",
+            preset: "mocapbank".to_owned(),
             missing: vec!["LeftWrist".to_owned()],
         })
     );

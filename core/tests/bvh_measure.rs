@@ -101,6 +101,28 @@ fn import_all_shared_clips_and_report() {
             max_m * 1e3,
             trip_m * 1e3
         );
+        // Frame-to-frame turn of each local rotation at 30 fps: Euler wraps in the source would
+        // show as near-360° spins; what is left are the source's own one-frame flips.
+        let mut turns_deg: Vec<f32> = indices
+            .iter()
+            .flat_map(|&i| {
+                let clip = &serial[i].0;
+                (1..clip.frame_count()).flat_map(move |f| {
+                    clip.pose(f)
+                        .iter()
+                        .zip(clip.pose(f - 1))
+                        .map(|(a, b)| a.angle_between(*b).to_degrees())
+                })
+            })
+            .collect();
+        turns_deg.sort_by(f32::total_cmp);
+        let at = |q: f64| turns_deg[((turns_deg.len() - 1) as f64 * q) as usize];
+        println!(
+            "  local rotation turn per 30 fps frame: median {:.2}°, 99.9 % {:.1}°, max {:.1}°",
+            at(0.5),
+            at(0.999),
+            at(1.0)
+        );
         let (_, first) = &serial[indices[0]];
         let per_joint: Vec<String> = choreo_core::skeleton::Joint::ALL
             .iter()

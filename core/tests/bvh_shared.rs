@@ -1,6 +1,7 @@
 //! BVH import, export and retargeting on every shared clip (`../shared/data/mocap`).
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use choreo_core::io::bvh::{self, ImportOptions, ImportReport};
 use choreo_core::motion::{Clip, ClipMeta, ik};
@@ -20,16 +21,20 @@ fn shared_bvh_files() -> Vec<PathBuf> {
     files
 }
 
-/// Every shared clip imported with its folder's preset, in parallel.
-fn import_all() -> Vec<(PathBuf, Clip, ImportReport)> {
-    shared_bvh_files()
-        .into_par_iter()
-        .map(|path| {
-            let (clip, report) = bvh::import_file(&path, &ImportOptions::for_shared_file(&path))
-                .unwrap_or_else(|e| panic!("{e}"));
-            (path, clip, report)
-        })
-        .collect()
+/// Every shared clip imported with its folder's preset, in parallel, once for all tests here.
+fn import_all() -> &'static [(PathBuf, Clip, ImportReport)] {
+    static IMPORTED: OnceLock<Vec<(PathBuf, Clip, ImportReport)>> = OnceLock::new();
+    IMPORTED.get_or_init(|| {
+        shared_bvh_files()
+            .into_par_iter()
+            .map(|path| {
+                let (clip, report) =
+                    bvh::import_file(&path, &ImportOptions::for_shared_file(&path))
+                        .unwrap_or_else(|e| panic!("{e}"));
+                (path, clip, report)
+            })
+            .collect()
+    })
 }
 
 fn folder(path: &Path) -> &str {
@@ -88,8 +93,9 @@ fn every_shared_clip_imports_and_round_trips_through_bvh() {
 
 #[test]
 fn frame_counts_and_durations_match_the_files() {
+    let mut checked = 0;
     for (path, clip, report) in import_all() {
-        let text = std::fs::read_to_string(&path).unwrap();
+        let text = std::fs::read_to_string(path).unwrap();
         let file = bvh::parse(&text).unwrap();
         let declared: usize = text
             .lines()
@@ -108,9 +114,39 @@ fn frame_counts_and_durations_match_the_files() {
             "{}: {source_span_s} s vs {span_s} s",
             path.display()
         );
-        let expected_skip = usize::from(folder(&path) == "cmu-modern");
+        let expected_skip = usize::from(folder(path) == "cmu-modern");
         assert_eq!(report.frames_skipped, expected_skip);
+        // The folders' index.tsv list CMU's frame count and duration (s, 2 decimals) per file.
+        if let Some((frames, duration_s)) = index_entry(path) {
+            assert_eq!(file.frame_count, frames, "{}", path.display());
+            assert!(
+                (file.duration_s() - duration_s).abs() < 0.006,
+                "{}: {} s vs {duration_s} s",
+                path.display(),
+                file.duration_s()
+            );
+            checked += 1;
+        }
     }
+    // All but cmu-salsa, which has no index.
+    assert_eq!(checked, 23);
+}
+
+/// (frames, duration_s) of a file in its folder's index.tsv, if the folder has one.
+fn index_entry(path: &Path) -> Option<(usize, f64)> {
+    let index = std::fs::read_to_string(path.with_file_name("index.tsv")).ok()?;
+    let name = path.file_name()?.to_str()?;
+    let header: Vec<&str> = index.lines().next()?.split('\t').collect();
+    let column = |title: &str| header.iter().position(|h| *h == title);
+    let (frames, duration) = (column("frames")?, column("duration_s")?);
+    let row: Vec<&str> = index
+        .lines()
+        .map(|l| l.split('\t').collect::<Vec<_>>())
+        .find(|r| r.first() == Some(&name))?;
+    Some((
+        row.get(frames)?.parse().ok()?,
+        row.get(duration)?.parse().ok()?,
+    ))
 }
 
 #[test]
@@ -135,7 +171,7 @@ fn parsed_files_write_back_value_for_value() {
 fn standing_heights_are_reported_and_rescaling_works() {
     let imported = import_all();
     let mut by_folder: std::collections::BTreeMap<&str, Vec<(f32, f32)>> = Default::default();
-    for (path, clip, report) in &imported {
+    for (path, clip, report) in imported {
         assert!(
             (clip.skeleton.standing_height_m() - report.standing_height_after_m).abs() < 1e-6,
             "{}",

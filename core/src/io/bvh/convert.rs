@@ -380,12 +380,8 @@ fn choose_map(file: &BvhFile, stated: Option<&RetargetMap>) -> Result<RetargetMa
         return Ok(map.clone());
     }
     let names = name_index(file);
-    let mut closest: Option<(&'static str, Vec<String>)> = None;
-    for (preset, label) in
-        RetargetMap::presets()
-            .into_iter()
-            .zip(["kinect", "cmu-cgspeed", "cmu-poser", "mocapbank"])
-    {
+    let mut closest: Option<(String, Vec<String>)> = None;
+    for preset in RetargetMap::presets() {
         let mut missing: Vec<String> = preset
             .source_names()
             .into_iter()
@@ -400,10 +396,10 @@ fn choose_map(file: &BvhFile, stated: Option<&RetargetMap>) -> Result<RetargetMa
             .as_ref()
             .is_none_or(|(_, m)| missing.len() < m.len())
         {
-            closest = Some((label, missing));
+            closest = Some((preset.name, missing));
         }
     }
-    let (preset, missing) = closest.unwrap_or(("kinect", Vec::new()));
+    let (preset, missing) = closest.unwrap_or_default();
     Err(ConvertError::NoRetargetMap { preset, missing })
 }
 

@@ -58,7 +58,7 @@ pub enum ConvertError {
         "no retarget map fits the skeleton (closest: {preset}, missing source joints {missing:?})"
     )]
     NoRetargetMap {
-        preset: &'static str,
+        preset: String,
         missing: Vec<String>,
     },
     #[error("retarget map {map}: source joint {name:?} not found")]
