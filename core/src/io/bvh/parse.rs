@@ -212,7 +212,18 @@ pub fn parse(text: &str) -> Result<BvhFile, BvhError> {
         if frames_read > frame_count {
             continue;
         }
-        let found = values.split_ascii_whitespace().count();
+        // One pass: parse while counting; a wrong count wins over a bad token.
+        let (mut found, mut bad) = (0usize, None);
+        for token in values.split_ascii_whitespace() {
+            found += 1;
+            if found > channel_total || bad.is_some() {
+                continue;
+            }
+            match parse_value(token) {
+                Some(value) => motion.push(value),
+                None => bad = Some(token),
+            }
+        }
         if found != channel_total {
             return Err(BvhError {
                 line,
@@ -222,15 +233,14 @@ pub fn parse(text: &str) -> Result<BvhFile, BvhError> {
                 },
             });
         }
-        for token in values.split_ascii_whitespace() {
-            let value = parse_finite(token).ok_or_else(|| BvhError {
+        if let Some(token) = bad {
+            return Err(BvhError {
                 line,
                 kind: BvhErrorKind::BadNumber {
                     what: "a channel value",
                     found: token.to_owned(),
                 },
-            })?;
-            motion.push(value);
+            });
         }
     }
     if frames_read != frame_count {
@@ -366,6 +376,51 @@ fn parse_finite(token: &str) -> Option<f32> {
         return None;
     }
     token.parse::<f32>().ok().filter(|v| v.is_finite())
+}
+
+/// Powers of ten that f64 holds exactly.
+const EXACT_POWERS_OF_TEN: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// [`parse_finite`] with a fast path for the plain decimals that fill motion sections
+/// (`-103.167999`): digits gathered into an integer, divided by an exact power of ten in double
+/// precision (correctly rounded, Clinger's fast path), then rounded to f32. Rounding twice can
+/// only differ from rounding once when the double lands exactly on an f32 midpoint; those, and
+/// exponents or long mantissas, take the standard parser, so results are identical to it.
+fn parse_value(token: &str) -> Option<f32> {
+    let bytes = token.as_bytes();
+    let (negative, digits) = match bytes.first() {
+        Some(b'-') => (true, &bytes[1..]),
+        Some(b'+') => (false, &bytes[1..]),
+        _ => (false, bytes),
+    };
+    let (mut mantissa, mut count, mut fraction_digits, mut dot) = (0u64, 0u32, 0usize, false);
+    for &b in digits {
+        match b {
+            b'0'..=b'9' if count < 19 => {
+                mantissa = mantissa * 10 + u64::from(b - b'0');
+                count += 1;
+                fraction_digits += usize::from(dot);
+            }
+            b'.' if !dot => dot = true,
+            _ => return parse_finite(token),
+        }
+    }
+    if count == 0 || mantissa > 1 << 53 {
+        return parse_finite(token);
+    }
+    let Some(&scale) = EXACT_POWERS_OF_TEN.get(fraction_digits) else {
+        return parse_finite(token);
+    };
+    let value = mantissa as f64 / scale;
+    // An f64 whose 29 bits below f32 precision read 1000…0 is an f32 midpoint.
+    if value != 0.0 && value.to_bits() & ((1 << 29) - 1) == 1 << 28 {
+        return parse_finite(token);
+    }
+    let value = value as f32;
+    Some(if negative { -value } else { value })
 }
 
 /// [`parse_finite`] in double precision (for the frame time, whose digits set the frame rate).
@@ -554,6 +609,46 @@ mod tests {
     }
 
     #[test]
+    fn the_fast_path_agrees_with_the_standard_parser() {
+        use rand::{Rng as _, SeedableRng as _};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let mut tokens: Vec<String> = [
+            "0",
+            "-0",
+            "+7",
+            "-0.000000",
+            "120",
+            ".0083333",
+            "-103.167999",
+            "16777217",
+            "0.1",
+            "3.4028235e38",
+            "1e-45",
+            "9007199254740993",
+            "123456789012345678901",
+            "0.30000001192092896",
+            "1.00000005960464477539062",
+        ]
+        .map(str::to_owned)
+        .to_vec();
+        for _ in 0..20_000 {
+            let digits = rng.random_range(1..12);
+            let value: f64 = rng.random_range(-1000.0..1000.0);
+            tokens.push(format!("{value:.digits$}"));
+            tokens.push(format!("{}", rng.random::<f32>() * 360.0 - 180.0));
+        }
+        for token in &tokens {
+            let expected = token.parse::<f32>().ok().filter(|v| v.is_finite());
+            let fast = parse_value(token);
+            assert_eq!(
+                fast.map(f32::to_bits),
+                expected.map(f32::to_bits),
+                "{token}"
+            );
+        }
+    }
+
+    #[test]
     fn rejects_non_finite_tokens() {
         for token in [
             "nan", "NaN", "inf", "-inf", "infinity", "1e99", "0x10", "1,5", "",
@@ -561,6 +656,11 @@ mod tests {
             assert_eq!(parse_finite(token), None, "{token:?}");
         }
         assert_eq!(parse_finite("-.5e1"), Some(-5.0));
+        for token in [
+            "nan", "-inf", "1e99", "1,5", "", "-", ".", "1.2.3", "--1", "0x1",
+        ] {
+            assert_eq!(parse_value(token), None, "{token:?}");
+        }
         assert_eq!(parse_finite(".0083333"), Some(0.008_333_3));
     }
 }
