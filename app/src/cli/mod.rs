@@ -1,7 +1,9 @@
 //! The command line: `choreo [--db PATH] <group> <command>`, one subcommand group per file.
 
+pub mod bench;
 pub mod compose;
 pub mod db;
+pub mod search;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -34,6 +36,11 @@ pub enum Command {
     Db(db::DbCommand),
     /// Compose a dance: bake a project to .bvh or .glb, or build one from a path and clips.
     Compose(compose::ComposeArgs),
+    /// Find the dance windows that hold a posture (a pose file or a clip's frame) or a motion.
+    Search(search::SearchArgs),
+    /// Benchmarks (build with --release): each prints ratios against a baseline of the same run.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
 }
 
 impl Cli {
@@ -57,6 +64,8 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
     match &cli.command {
         Some(Command::Db(command)) => db::run(cli, command, out),
         Some(Command::Compose(args)) => compose::run(cli, args, out),
+        Some(Command::Search(args)) => search::run(cli, args, out),
+        Some(Command::Bench(command)) => bench::run(cli, command, out),
         None => session_summary(cli, out),
     }
 }

@@ -8,9 +8,11 @@ use super::score::{
     Align, Alignment, PostureTerms, QueryTotals, SearchWeights, Taper, WindowSums, facing_yaw_rad,
     mirrored_about_yaw, similarity_pct,
 };
-use super::table::FeatureTable;
+use super::table::{ClipColumns, FeatureTable};
 use super::topk::{Candidate, TopK, select_in_clip};
-use super::windows::{ENERGY_DIM, FoldedTerms, WINDOW_DIMS, window_count, window_features};
+use super::windows::{
+    ENERGY_DIM, FoldedTerms, WINDOW_DIMS, WindowTable, window_count, window_features,
+};
 use super::{ClipId, SearchError};
 use crate::motion::Category;
 use crate::motion::features::{FEATURE_DIMS, PostureFeatures, VECTOR_COUNT};
@@ -41,10 +43,11 @@ pub struct SearchOptions {
     /// `N_f`: frames per window (default 60, two seconds at 30 fps).
     pub window_frames: u32,
     /// A single posture is compared with the central this many frames of each window, weighted
-    /// by a triangle ([`Taper`]; default 5: 1, 2, 3, 2, 1 over ±2 frames): the clip returned holds
-    /// the posture at its centre. A longer taper favours windows where the pose is held (and finds
-    /// the source of a posture less often: 92 % top-5 at 9 frames, 70 % at 15 on the shared clips
-    /// with 3.5 cm noise). Sequences use the whole window.
+    /// by a triangle ([`Taper`]; default 3: weights 1, 2, 1 on the centre frame and its
+    /// neighbours), so the clip returned holds the posture at its centre. A longer taper favours
+    /// windows where the pose is held and finds the source of a posture less often (on the shared
+    /// clips with 3.5 cm sensor noise, top-5 falls from 94 % at 3 frames to about 80 % at 9 and
+    /// 70 % at 15). Sequences use the whole window.
     pub posture_taper_frames: u32,
     /// How many windows to return (default 10).
     pub top_k: usize,
@@ -62,7 +65,7 @@ impl Default for SearchOptions {
     fn default() -> Self {
         Self {
             window_frames: 60,
-            posture_taper_frames: 5,
+            posture_taper_frames: 3,
             top_k: 10,
             max_overlap_ratio: 0.25,
             categories: Vec::new(),
@@ -232,6 +235,7 @@ fn eligible_clips<'a>(
 #[derive(Default)]
 struct Scratch {
     frames: Vec<f32>,
+    quantised: Vec<f32>,
     prefix: Vec<[f64; WINDOW_DIMS]>,
     features: Vec<f64>,
     scores: Vec<f64>,
@@ -256,43 +260,51 @@ fn search_posture(
         .fold(0.0, f64::max);
 
     // Phase 1: every clip's smallest quantised score.
-    let minima: Vec<(usize, f64)> = eligible_clips(table, options)
+    let minima: Vec<(usize, usize, f64)> = eligible_clips(table, options)
         .map_init(Vec::new, |out, (index, windows)| {
             let min = windows_table.score_clip(index, windows, &folded, options.align, out);
-            (index, f64::from(min))
+            (index, windows, f64::from(min))
         })
         .collect();
     // Each clip's best window is the first it contributes, so the k-th smallest upper bound of
     // the clips' minima bounds the k-th result; a clip whose lower bound exceeds it has nothing
     // to contribute.
-    let mut upper: Vec<f64> = minima.iter().map(|&(_, m)| m + bound).collect();
+    let mut upper: Vec<f64> = minima.iter().map(|&(_, _, m)| m + bound).collect();
     let threshold = if k == 0 || upper.len() < k {
         f64::INFINITY
     } else {
         *upper.select_nth_unstable_by(k - 1, f64::total_cmp).1
     };
-    let candidates: Vec<usize> = minima
+    let candidates: Vec<(usize, usize)> = minima
         .iter()
-        .filter(|&&(_, m)| m - bound <= threshold)
-        .map(|&(i, _)| i)
+        .filter(|&&(_, _, m)| m - bound <= threshold)
+        .map(|&(i, windows, _)| (i, windows))
         .collect();
 
-    // Phase 2: exact scores of the candidate clips.
-    let min_gap = options.min_gap_frames();
+    // Phase 2: exact scores of the candidate clips' windows that could be in the top k.
+    let pass = PosturePass {
+        table,
+        windows_table: &windows_table,
+        variants,
+        folded: &folded,
+        bound,
+        threshold,
+        taper: options
+            .posture_taper()
+            .weights()
+            .into_iter()
+            .enumerate()
+            .filter(|&(_, w)| w > 0.0)
+            .collect(),
+        options,
+        min_gap: options.min_gap_frames(),
+    };
     candidates
         .par_iter()
         .try_fold(
             || (Scratch::default(), TopK::new(k)),
-            |(mut scratch, mut heap), &index| {
-                exact_posture_clip(
-                    table,
-                    index,
-                    variants,
-                    options,
-                    min_gap,
-                    &mut scratch,
-                    &mut heap,
-                )?;
+            |(mut scratch, mut heap), &(index, windows)| {
+                pass.exact_clip(index, windows, &mut scratch, &mut heap)?;
                 Ok((scratch, heap))
             },
         )
@@ -300,83 +312,127 @@ fn search_posture(
         .try_reduce(|| TopK::new(k), |a, b| Ok(a.merge(b)))
 }
 
-fn exact_posture_clip(
-    table: &FeatureTable,
-    index: usize,
-    variants: &[Variant],
-    options: &SearchOptions,
+/// What the exact phase of a single-posture query shares between clips.
+struct PosturePass<'a> {
+    table: &'a FeatureTable,
+    windows_table: &'a WindowTable,
+    variants: &'a [Variant],
+    folded: &'a [FoldedTerms],
+    /// Largest quantisation error of a score.
+    bound: f64,
+    /// No window scoring above this can be in the top k.
+    threshold: f64,
+    /// The taper's non-zero weights by window frame.
+    taper: Vec<(usize, f64)>,
+    options: &'a SearchOptions,
     min_gap: usize,
-    scratch: &mut Scratch,
-    heap: &mut TopK,
-) -> Result<(), SearchError> {
-    let clip = &table.clips()[index];
-    let n = clip.frame_count as usize;
-    let Scratch {
-        frames,
-        prefix,
-        features,
-        scores,
-        best_variant,
-        ..
-    } = scratch;
-    let columns = table.clip_columns(index, frames)?;
-    window_features(
-        &columns,
-        n,
-        options.posture_taper(),
-        &options.weights,
-        prefix,
-        features,
-    );
-    let windows = features.len() / WINDOW_DIMS;
-    let sums = |t: usize, v: &Variant| {
-        posture_window_sums(features, windows, t, &v.terms[0], &options.weights)
-    };
-    scores.clear();
-    best_variant.clear();
-    for t in 0..windows {
-        let (best, score) = variants
-            .iter()
-            .enumerate()
-            .map(|(i, v)| (i, sums(t, v).score(&v.totals, options.align).0))
-            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
-            .unwrap_or((0, f64::INFINITY));
-        scores.push(score);
-        best_variant.push(best as u8);
-    }
-    select_in_clip(scores, clip.clip_id, min_gap, heap, |t, score| {
-        let v = &variants[usize::from(best_variant[t])];
-        Candidate {
-            score,
-            clip_id: clip.clip_id,
-            start_frame: t as u32,
-            mirrored: v.mirrored,
-            alignment: sums(t, v).score(&v.totals, options.align).1,
-        }
-    });
-    Ok(())
 }
 
-/// The window sums of window `t` for a single-posture query from exact window features.
-fn posture_window_sums(
-    features: &[f64],
-    windows: usize,
+impl PosturePass<'_> {
+    /// Scores the windows of one clip whose quantised score leaves them a chance exactly (the
+    /// others can neither be taken nor, untaken, remove any other window), then selects.
+    fn exact_clip(
+        &self,
+        index: usize,
+        windows: usize,
+        scratch: &mut Scratch,
+        heap: &mut TopK,
+    ) -> Result<(), SearchError> {
+        let clip = &self.table.clips()[index];
+        let align = self.options.align;
+        self.windows_table
+            .score_clip(index, windows, self.folded, align, &mut scratch.quantised);
+        let columns = self.table.clip_columns(index, &mut scratch.frames)?;
+        let weights = &self.options.weights;
+        let best = |t: usize| -> (usize, f64, Alignment) {
+            let values = exact_window_values(&columns, t, &self.taper, weights);
+            self.variants
+                .iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    let (score, alignment) =
+                        posture_window_sums(&values, &v.terms[0], weights).score(&v.totals, align);
+                    (i, score, alignment)
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+                .unwrap_or((0, f64::INFINITY, Alignment::default()))
+        };
+        scratch.scores.clear();
+        scratch.best_variant.clear();
+        for t in 0..windows {
+            if f64::from(scratch.quantised[t]) - self.bound > self.threshold {
+                scratch.scores.push(f64::INFINITY);
+                scratch.best_variant.push(0);
+            } else {
+                let (variant, score, _) = best(t);
+                scratch.scores.push(score);
+                scratch.best_variant.push(variant as u8);
+            }
+        }
+        select_in_clip(
+            &mut scratch.scores,
+            clip.clip_id,
+            self.min_gap,
+            heap,
+            |t, score| {
+                let (variant, _, alignment) = best(t);
+                Candidate {
+                    score,
+                    clip_id: clip.clip_id,
+                    start_frame: t as u32,
+                    mirrored: self.variants[variant].mirrored,
+                    alignment,
+                }
+            },
+        );
+        Ok(())
+    }
+}
+
+/// The exact (`f64`) window features of window `t`: taper-weighted means of the 21 features and
+/// of `Σ w_i |v_i|²`.
+fn exact_window_values(
+    columns: &ClipColumns<'_>,
     t: usize,
+    taper: &[(usize, f64)],
+    weights: &SearchWeights,
+) -> [f64; WINDOW_DIMS] {
+    let mut values = [0.0; WINDOW_DIMS];
+    for &(j, w) in taper {
+        let f = t + j;
+        let mut energy = 0.0;
+        for d in 0..FEATURE_DIMS {
+            let x = f64::from(columns[d][f]);
+            values[d] += w * x;
+            if d < 3 * VECTOR_COUNT {
+                energy += f64::from(weights.vectors[d / 3]) * x * x;
+            }
+        }
+        values[ENERGY_DIM] += w * energy;
+    }
+    values
+}
+
+/// The window sums of a window for a single-posture query from its exact features.
+fn posture_window_sums(
+    values: &[f64; WINDOW_DIMS],
     terms: &PostureTerms,
     weights: &SearchWeights,
 ) -> WindowSums {
-    let f = |d: usize| features[d * windows + t];
     let mut sums = WindowSums {
-        kappa: f(ENERGY_DIM),
+        kappa: values[ENERGY_DIM],
         ..WindowSums::default()
     };
-    for d in 0..FEATURE_DIMS {
-        let x = f(d);
+    for (d, &x) in values.iter().enumerate().take(FEATURE_DIMS) {
         sums.a += f64::from(terms.cos[d]) * x;
         sums.b += f64::from(terms.sin[d]) * x;
         sums.kappa -= f64::from(terms.vertical[d]) * x;
     }
-    sums.centroid_xz = window_centroid(features, windows, t, weights);
+    for i in 0..VECTOR_COUNT {
+        let w = f64::from(weights.vectors[i]);
+        sums.centroid_xz[0] += w * values[3 * i];
+        sums.centroid_xz[1] += w * values[3 * i + 2];
+    }
     sums
 }
 
@@ -464,6 +520,7 @@ fn sequence_clip(
         scores,
         best_variant,
         correlations,
+        ..
     } = scratch;
     let columns = table.clip_columns(index, frames)?;
     // The window energies and centroids do not depend on the query frames.

@@ -173,6 +173,16 @@ impl FeatureTable {
         self.frame_count
     }
 
+    /// Dimension `dim` over all frames, for tables in memory (`None` for a column file).
+    pub fn column(&self, dim: usize) -> Option<&[f32]> {
+        match &self.store {
+            FrameStore::Memory(data) if dim < FEATURE_DIMS => {
+                Some(&data[dim * self.stride..dim * self.stride + self.frame_count])
+            }
+            _ => None,
+        }
+    }
+
     /// Index into [`FeatureTable::clips`] of a clip.
     pub fn clip_index(&self, clip_id: ClipId) -> Option<usize> {
         self.clips.iter().position(|c| c.clip_id == clip_id)

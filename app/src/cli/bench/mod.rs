@@ -1,0 +1,44 @@
+//! `choreo bench <name>`: benchmarks that print ratios against a baseline measured in the same run.
+
+pub mod search;
+
+use std::io::Write;
+
+use clap::Subcommand;
+
+use super::Cli;
+
+/// The benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Posture search at the paper's scale and at 100×, against the memory read bound and faiss.
+    Search(search::SearchBenchArgs),
+}
+
+/// Runs one benchmark, writing its report to `out`.
+pub fn run(cli: &Cli, command: &BenchCommand, out: &mut dyn Write) -> anyhow::Result<()> {
+    match command {
+        BenchCommand::Search(args) => search::run(cli, args, out),
+    }
+}
+
+/// The median of `values` (which it sorts); 0 for none.
+pub fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    match values.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => values[n / 2],
+        n => 0.5 * (values[n / 2 - 1] + values[n / 2]),
+    }
+}
+
+/// The 1-, 5- and 15-minute load averages (Linux), to judge how busy the machine was.
+pub fn load_average() -> Option<String> {
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    Some(
+        text.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" "),
+    )
+}
