@@ -1,5 +1,5 @@
-//! Search on the real shared dance clips: exactness against the reference, and retrieval of
-//! postures perturbed as a depth sensor would see them.
+//! Search on the sample database (the real shared dance clips): exactness against the reference,
+//! and retrieval of postures perturbed as a depth sensor would see them.
 
 use std::sync::OnceLock;
 
@@ -7,51 +7,64 @@ use glam::{Quat, Vec3};
 use rand::rngs::StdRng;
 use rand::{Rng as _, SeedableRng as _};
 use rand_distr::{Distribution as _, Normal};
-use rayon::prelude::*;
 
-use super::tests::{Database, assert_same_hits, database_from_clips, reference_search};
+use super::tests::{Database, RefClip, assert_same_hits, reference_search};
 use super::*;
-use crate::io::bvh::{self, ImportOptions};
-use crate::motion::features::PostureFeatures;
+use crate::db::{MotionDb, OpenMode};
+use crate::motion::features::{FEATURE_DIMS, PostureFeatures};
 use crate::motion::{Category, Clip, fk};
-use crate::shared_data;
 use crate::skeleton::JOINT_COUNT;
 
-/// Every shared clip at 30 fps with its folder's import preset, ids in file order.
+/// The committed sample database (every shared clip at 30 fps, by category).
+fn sample_db() -> MotionDb {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/choreo.sqlite");
+    MotionDb::open(&path, OpenMode::ReadOnly).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The sample database's clips, decoded.
 fn real_clips() -> &'static [(ClipId, Clip)] {
     static CLIPS: OnceLock<Vec<(ClipId, Clip)>> = OnceLock::new();
     CLIPS.get_or_init(|| {
-        let dir = shared_data::locate().expect("shared data folder beside the repository");
-        let files = shared_data::bvh_files_under(&dir.join("mocap")).expect("readable mocap");
+        let db = sample_db();
+        let clips: Vec<(ClipId, Clip)> = db
+            .clips()
+            .unwrap()
+            .into_iter()
+            .map(|c| (c.clip_id, db.load_clip(c.clip_id).unwrap()))
+            .collect();
         assert!(
-            files.len() >= 51,
+            clips.len() >= 51,
             "the 51 shared clips, found {}",
-            files.len()
+            clips.len()
         );
-        files
-            .par_iter()
-            .enumerate()
-            .map(|(i, path)| {
-                let (mut clip, _) = bvh::import_file(path, &ImportOptions::for_shared_file(path))
-                    .unwrap_or_else(|e| panic!("{e}"));
-                let folder = path
-                    .parent()
-                    .and_then(|p| p.file_name())
-                    .and_then(|n| n.to_str());
-                clip.meta.category = match folder {
-                    Some("cmu-salsa") => Category::Latin,
-                    Some("cmu-modern") => Category::Modern,
-                    _ => Category::Other,
-                };
-                (ClipId(i as i64 + 1), clip)
-            })
-            .collect()
+        clips
     })
 }
 
+/// The search table of the sample database's stored features, and those features decoded frame
+/// by frame for the reference.
 fn real_database() -> &'static Database {
     static DB: OnceLock<Database> = OnceLock::new();
-    DB.get_or_init(|| database_from_clips(real_clips()))
+    DB.get_or_init(|| {
+        let stored = sample_db().feature_columns().unwrap();
+        let clips = stored
+            .iter()
+            .map(|s| RefClip {
+                clip_id: s.clip_id,
+                category: s.category.clone(),
+                frames: (0..s.frame_count as usize)
+                    .map(|f| {
+                        let values: [f32; FEATURE_DIMS] = std::array::from_fn(|d| s.column(d)[f]);
+                        PostureFeatures::from_array(&values)
+                    })
+                    .collect(),
+            })
+            .collect();
+        Database {
+            table: FeatureTable::from_stored(stored).unwrap(),
+            clips,
+        }
+    })
 }
 
 #[test]
@@ -194,7 +207,7 @@ fn sensed_postures_find_their_source_window() {
                 pct(top1),
                 pct(top5)
             );
-            let required = align != Align::Off && (height == Height::Known || noise_m <= 0.035);
+            let required = align != Align::Off;
             if required && pct(top5) < 90.0 {
                 failures.push(format!("{align:?} {height:?} at {noise_m} m"));
             }
