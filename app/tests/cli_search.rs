@@ -37,8 +37,8 @@ fn hits(args: &[&str]) -> Vec<serde_json::Value> {
 
 fn clip_and_start(hit: &serde_json::Value) -> (String, u64) {
     (
-        hit["clip"].as_str().unwrap().to_owned(),
-        hit["start_frame"].as_u64().unwrap(),
+        hit["clip"].as_str().expect("a clip name").to_owned(),
+        hit["start_frame"].as_u64().expect("a start frame"),
     )
 }
 
