@@ -1,4 +1,4 @@
-// Skinned characters: the main pass and the sun's shadow pass.
+// Skinned characters, lit per pixel: the main pass and the sun's shadow pass.
 #include "common/lighting.wgsl"
 #include "common/skinning.wgsl"
 
@@ -41,6 +41,8 @@ fn vs_shadow(v: VertexIn) -> @builtin(position) vec4<f32> {
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
-    let radiance = shade(in.color, in.normal, in.world_pos, 0.35);
-    return vec4<f32>(finish(radiance, in.world_pos), 1.0);
+    let n = normalize(in.normal);
+    let light = irradiance(n, in.world_pos, 0.35);
+    let visibility = sun_visibility(sun_clip(in.world_pos, n));
+    return vec4<f32>(finish(radiance(in.color, light, visibility), fog_amount(in.world_pos)), 1.0);
 }

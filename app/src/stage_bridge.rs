@@ -5,7 +5,8 @@
 use egui_wgpu::{CallbackResources, CallbackTrait, ScreenDescriptor};
 
 use crate::stage::{
-    CharacterId, DancerPose, FloorGrid, OrbitCamera, StagePreset, StageRenderer, StageScene, ViewId,
+    CharacterId, DancerPose, EguiPass, FloorGrid, OrbitCamera, StageOptions, StagePreset,
+    StageRenderer, StageScene, ViewId,
 };
 
 /// Radians of orbit per point of drag.
@@ -21,10 +22,36 @@ pub struct StageView {
     pub grid: FloorGrid,
 }
 
-/// Creates the stage renderer and stores it in egui's callback resources; call once from the
-/// app's constructor with `eframe::CreationContext::wgpu_render_state`.
-pub fn register_stage(render_state: &egui_wgpu::RenderState) -> anyhow::Result<()> {
-    let renderer = StageRenderer::new(&render_state.device, render_state.target_format)?;
+/// Depth-buffer bits that let the stage draw straight into egui's pass.
+pub const STAGE_DEPTH_BUFFER_BITS: u8 = 32;
+
+/// Gives eframe's window the depth buffer the stage draws into directly: the fast path (no
+/// offscreen image, no copy). Without it the stage still works, rendered offscreen.
+pub fn configure_native_options(options: &mut eframe::NativeOptions) {
+    options.depth_buffer = STAGE_DEPTH_BUFFER_BITS;
+}
+
+/// The egui pass eframe renders with `options` (pass the same options the window was opened
+/// with).
+pub fn egui_pass(
+    render_state: &egui_wgpu::RenderState,
+    options: &eframe::NativeOptions,
+) -> EguiPass {
+    EguiPass {
+        color_format: render_state.target_format,
+        depth_format: egui_wgpu::depth_format_from_bits(
+            options.depth_buffer,
+            options.stencil_buffer,
+        ),
+        msaa_samples: u32::from(options.multisampling.max(1)),
+    }
+}
+
+/// Creates the stage renderer for `pass` and stores it in egui's callback resources; call once
+/// from the app's constructor with `eframe::CreationContext::wgpu_render_state`.
+pub fn register_stage(render_state: &egui_wgpu::RenderState, pass: EguiPass) -> anyhow::Result<()> {
+    let renderer =
+        StageRenderer::for_egui_pass(&render_state.device, pass, StageOptions::default())?;
     render_state
         .renderer
         .write()

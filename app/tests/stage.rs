@@ -1,7 +1,10 @@
 //! The stage inside a real eframe app, rendered headless with egui_kittest's wgpu renderer
 //! (lavapipe on CI): two dancers stand on the studio floor, cast shadows and appear in its mirror.
+//! egui_kittest's pass has no depth buffer (the stage renders offscreen and is copied in); the
+//! bench's offscreen renderer checks the direct path, into a pass with depth, gives the same image.
 
-use choreo_app::stage::{CharacterId, DancerPose, StagePreset};
+use choreo_app::cli::bench::OffscreenEgui;
+use choreo_app::stage::{CharacterId, DancerPose, EguiPass, OrbitCamera, StagePreset};
 use choreo_app::stage_bridge::{StageView, add_character, register_stage, stage_ui};
 use choreo_core::character::gltf_character;
 use choreo_core::skeleton::{Joint, Skeleton};
@@ -21,9 +24,19 @@ fn standing_root_height_m(skeleton: &Skeleton) -> f32 {
 }
 
 impl StageApp {
-    fn new(cc: &eframe::CreationContext<'_>) -> Self {
+    /// The app for an egui pass with `depth_format` (`None`: the stage renders offscreen).
+    fn new(cc: &eframe::CreationContext<'_>, depth_format: Option<wgpu::TextureFormat>) -> Self {
         let render_state = cc.wgpu_render_state.as_ref().expect("wgpu renderer");
-        register_stage(render_state).expect("stage renderer");
+        let pass = EguiPass {
+            color_format: render_state.target_format,
+            depth_format,
+            msaa_samples: 1,
+        };
+        Self::from_render_state(render_state, pass)
+    }
+
+    fn from_render_state(render_state: &egui_wgpu::RenderState, pass: EguiPass) -> Self {
+        register_stage(render_state, pass).expect("stage renderer");
         let robot_path = choreo_core::shared_data::locate()
             .expect("shared data folder")
             .join("characters/RobotExpressive.glb");
@@ -59,72 +72,139 @@ impl StageApp {
     }
 }
 
-impl eframe::App for StageApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+impl StageApp {
+    fn show(&mut self, ui: &mut egui::Ui) {
         egui::CentralPanel::default().show(ui, |ui| {
             self.stage_rect = stage_ui(ui, &mut self.view, self.dancers.clone()).rect;
         });
     }
 }
 
+impl eframe::App for StageApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.show(ui);
+    }
+}
+
 /// Where `world_m` lands in the window, in pixels (one pixel per point).
-fn window_px(app: &StageApp, world_m: Vec3) -> (i32, i32) {
-    let rect = app.stage_rect;
-    let clip = app
-        .view
-        .camera
-        .clip_from_world(rect.width() / rect.height())
-        * world_m.extend(1.0);
+fn window_px(rect: egui::Rect, camera: &OrbitCamera, world_m: Vec3) -> (i32, i32) {
+    let clip = camera.clip_from_world(rect.width() / rect.height()) * world_m.extend(1.0);
     let ndc = clip.truncate() / clip.w;
     let x = rect.left() + (ndc.x * 0.5 + 0.5) * rect.width();
     let y = rect.top() + (0.5 - ndc.y * 0.5) * rect.height();
     (x as i32, y as i32)
 }
 
-#[test]
-fn stage_shows_two_dancers_on_the_floor_and_in_the_mirror() {
-    let mut harness = Harness::builder()
-        .with_size(egui::vec2(800.0, 500.0))
-        .wgpu()
-        .build_eframe(|cc| StageApp::new(cc));
-    harness.run();
-    let image = harness.render().unwrap();
-    harness.snapshot("stage_two_dancers");
-    let height = standing_root_height_m(&Skeleton::default());
-    // Mean sRGB colour of the 7×7 pixels around where a world point projects.
-    let colour_at = |world_m: Vec3| {
-        let (x, y) = window_px(harness.state(), world_m);
+/// One rendered frame: the pixels, and where the stage and its camera were.
+struct Rendered {
+    width: u32,
+    rgba: Vec<u8>,
+    stage_rect: egui::Rect,
+    camera: OrbitCamera,
+}
+
+impl Rendered {
+    /// Mean sRGB colour of the 7×7 pixels around where `world_m` projects.
+    fn colour_at(&self, world_m: Vec3) -> Vec3 {
+        let (x, y) = window_px(self.stage_rect, &self.camera, world_m);
         let mut sum = Vec3::ZERO;
         for dy in -3..=3 {
             for dx in -3..=3 {
-                let p = image.get_pixel((x + dx) as u32, (y + dy) as u32);
+                let i = 4 * ((y + dy) as usize * self.width as usize + (x + dx) as usize);
+                let p = &self.rgba[i..i + 3];
                 sum += Vec3::new(f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
             }
         }
         sum / 49.0
-    };
+    }
+}
 
-    let mannequin_chest = colour_at(Vec3::new(-0.9, height + 0.3, 0.05));
+/// The app rendered by egui_kittest (egui's pass without depth: the stage renders offscreen).
+fn render_with_kittest() -> (Harness<'static, StageApp>, Rendered) {
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(800.0, 500.0))
+        .wgpu()
+        .build_eframe(|cc| StageApp::new(cc, None));
+    harness.run();
+    let image = harness.render().expect("rendered");
+    let rendered = Rendered {
+        width: image.width(),
+        rgba: image.into_raw(),
+        stage_rect: harness.state().stage_rect,
+        camera: harness.state().view.camera,
+    };
+    (harness, rendered)
+}
+
+/// The same scene through the bench's offscreen egui renderer, whose pass can have depth.
+fn render_offscreen(depth_format: Option<wgpu::TextureFormat>) -> Rendered {
+    let mut offscreen = OffscreenEgui::new([800, 500], depth_format).expect("wgpu device");
+    let mut app = StageApp::from_render_state(offscreen.render_state(), offscreen.egui_pass());
+    let mut rgba = Vec::new();
+    // Two frames, as kittest's `run` settles layout before rendering.
+    for _ in 0..2 {
+        offscreen
+            .frame_with_pixels(&mut |ui| app.show(ui), Some(&mut rgba))
+            .expect("frame");
+    }
+    Rendered {
+        width: 800,
+        rgba,
+        stage_rect: app.stage_rect,
+        camera: app.view.camera,
+    }
+}
+
+/// World points the tests look at: the dancers' chests, the floor, the mirror image.
+fn probes() -> [Vec3; 4] {
+    let height = standing_root_height_m(&Skeleton::default());
+    [
+        Vec3::new(-0.9, height + 0.3, 0.05),
+        Vec3::new(0.9, height + 0.3, 0.1),
+        Vec3::new(0.0, 0.0, 2.5),
+        // The mirror at z = −5 shows the mannequin again at z = −10.
+        Vec3::new(-0.9, height + 0.3, -10.05),
+    ]
+}
+
+fn assert_dancers_floor_and_mirror(rendered: &Rendered) {
+    let [mannequin, robot, floor, reflection] = probes().map(|p| rendered.colour_at(p));
     assert!(
-        mannequin_chest.x > 1.6 * mannequin_chest.y && mannequin_chest.x > 90.0,
-        "red mannequin chest: {mannequin_chest}"
+        mannequin.x > 1.6 * mannequin.y && mannequin.x > 90.0,
+        "red mannequin chest: {mannequin}"
     );
-    let robot_body = colour_at(Vec3::new(0.9, height + 0.3, 0.1));
-    assert!(
-        robot_body.x > 1.5 * robot_body.z,
-        "orange robot: {robot_body}"
-    );
-    let floor = colour_at(Vec3::new(0.0, 0.0, 2.5));
+    assert!(robot.x > 1.5 * robot.z, "orange robot: {robot}");
     assert!(
         floor.x > floor.z * 1.2 && floor.x > 70.0,
         "maple floor: {floor}"
     );
-    // The mirror at z = −5 shows the mannequin again at z = −10.
-    let reflection = colour_at(Vec3::new(-0.9, height + 0.3, -10.05));
     assert!(
         reflection.x > 1.4 * reflection.y,
         "mannequin in the mirror: {reflection}"
     );
+}
 
+#[test]
+fn stage_shows_two_dancers_on_the_floor_and_in_the_mirror() {
+    let (mut harness, rendered) = render_with_kittest();
+    assert_dancers_floor_and_mirror(&rendered);
     harness.snapshot("stage_two_dancers");
+}
+
+#[test]
+fn drawing_into_eguis_depth_pass_matches_the_offscreen_path() {
+    let offscreen = render_offscreen(None);
+    let direct = render_offscreen(Some(wgpu::TextureFormat::Depth32Float));
+    assert_dancers_floor_and_mirror(&direct);
+    let [.., mirror] = probes();
+    for probe in probes() {
+        let (a, b) = (offscreen.colour_at(probe), direct.colour_at(probe));
+        // The paths differ in where sRGB is encoded (hardware or shader), and so the mirror glass
+        // blends in linear or in encoded values.
+        let tolerance = if probe == mirror { 24.0 } else { 6.0 };
+        assert!(
+            (a - b).abs().max_element() < tolerance,
+            "{probe}: offscreen {a}, direct {b}"
+        );
+    }
 }

@@ -34,8 +34,9 @@ struct FrameUniform {
     floor_rect: vec4<f32>,
     // x: grid spacing (m); y: grid line opacity; z: floor gloss; w: number of spot lights.
     grid: vec4<f32>,
-    // x: brightness of the sun's disc in the sky (0 indoors); yzw: unused.
-    sky_params: vec4<f32>,
+    // x: brightness of the sun's disc in the sky (0 indoors); y: 1 to encode sRGB in the shader
+    // (non-sRGB target), else 0; z, w: floor cells along x and z.
+    params: vec4<f32>,
     spots: array<SpotLight, 4>,
 };
 

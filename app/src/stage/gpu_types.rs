@@ -35,7 +35,7 @@ pub struct FrameUniform {
     pub floor_b: [f32; 4],
     pub floor_rect: [f32; 4],
     pub grid: [f32; 4],
-    pub sky_params: [f32; 4],
+    pub params: [f32; 4],
     pub spots: [SpotLight; MAX_SPOT_LIGHTS],
 }
 

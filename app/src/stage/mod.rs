@@ -24,7 +24,7 @@ use choreo_core::skeleton::{JOINT_COUNT, Skeleton};
 use glam::{Quat, Vec3};
 
 pub use camera::OrbitCamera;
-pub use renderer::{PrepareStats, StageRenderer};
+pub use renderer::{EguiPass, PrepareStats, StageRenderer};
 pub use scenery::StagePreset;
 
 /// A character registered with a [`StageRenderer`]; the mannequin is always

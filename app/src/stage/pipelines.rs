@@ -5,8 +5,16 @@ use super::shaders;
 
 /// Colour format of the offscreen stage image (linear shading, sRGB storage).
 pub const STAGE_COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-/// Depth format of the stage and of the sun's shadow map.
+/// Depth format of the offscreen stage and of the sun's shadow map.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// The attachments of the pass the 3D scene is drawn in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct PassFormat {
+    pub color: wgpu::TextureFormat,
+    pub depth: wgpu::TextureFormat,
+    pub samples: u32,
+}
 
 /// The stage's bind group layouts.
 pub(super) struct Layouts {
@@ -51,17 +59,15 @@ impl Wound {
     }
 }
 
-/// Every pipeline of the stage.
+/// The pipelines of the 3D scene, for one pass format.
 pub(super) struct Pipelines {
     pub sky: wgpu::RenderPipeline,
+    pub depth_reset: wgpu::RenderPipeline,
     pub floor: Wound,
     pub scenery: Wound,
     pub glass: wgpu::RenderPipeline,
-    /// Skinned characters are drawn without culling (glTF files don't promise closed meshes), so
-    /// one pipeline serves both windings.
-    pub skinned: wgpu::RenderPipeline,
+    pub skinned: Wound,
     pub shadow: wgpu::RenderPipeline,
-    pub composite: wgpu::RenderPipeline,
 }
 
 fn uniform_entry(
@@ -163,10 +169,10 @@ struct PipelineSpec<'a> {
     label: &'a str,
     module: &'a wgpu::ShaderModule,
     vertex_entry: &'a str,
-    /// `None` for depth-only passes.
     fragment_entry: Option<&'a str>,
     buffers: &'a [Option<wgpu::VertexBufferLayout<'static>>],
     layouts: &'a [&'a wgpu::BindGroupLayout],
+    /// `None` for depth-only passes.
     color: Option<wgpu::ColorTargetState>,
     depth: Option<wgpu::DepthStencilState>,
     cull: Option<wgpu::Face>,
@@ -214,9 +220,13 @@ fn pipeline(device: &wgpu::Device, spec: &PipelineSpec<'_>) -> wgpu::RenderPipel
     })
 }
 
-fn depth_state(write: bool, compare: wgpu::CompareFunction) -> wgpu::DepthStencilState {
+fn depth_state(
+    format: wgpu::TextureFormat,
+    write: bool,
+    compare: wgpu::CompareFunction,
+) -> wgpu::DepthStencilState {
     wgpu::DepthStencilState {
-        format: DEPTH_FORMAT,
+        format,
         depth_write_enabled: Some(write),
         depth_compare: Some(compare),
         stencil: wgpu::StencilState::default(),
@@ -225,30 +235,21 @@ fn depth_state(write: bool, compare: wgpu::CompareFunction) -> wgpu::DepthStenci
 }
 
 impl Pipelines {
-    /// All pipelines; `target_format` is egui's (the composite writes into its pass) and
-    /// `samples` the stage's MSAA sample count.
-    pub fn new(
-        device: &wgpu::Device,
-        layouts: &Layouts,
-        target_format: wgpu::TextureFormat,
-        samples: u32,
-    ) -> anyhow::Result<Self> {
+    /// The scene's pipelines for a pass with these attachments.
+    pub fn new(device: &wgpu::Device, layouts: &Layouts, pass: PassFormat) -> anyhow::Result<Self> {
         let sky_module = shaders::module(device, "sky.wgsl")?;
         let floor_module = shaders::module(device, "floor.wgsl")?;
         let scenery_module = shaders::module(device, "scenery.wgsl")?;
         let skinned_module = shaders::module(device, "skinned.wgsl")?;
-        let composite_module = shaders::module(device, "composite.wgsl")?;
 
-        let opaque = Some(wgpu::ColorTargetState {
-            format: STAGE_COLOR_FORMAT,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        });
-        let blended = Some(wgpu::ColorTargetState {
-            format: STAGE_COLOR_FORMAT,
-            blend: Some(wgpu::BlendState::ALPHA_BLENDING),
-            write_mask: wgpu::ColorWrites::ALL,
-        });
+        let target = |blend, write_mask| {
+            Some(wgpu::ColorTargetState {
+                format: pass.color,
+                blend,
+                write_mask,
+            })
+        };
+        let opaque = target(None, wgpu::ColorWrites::ALL);
         let frame = [&layouts.frame];
         let skinned_layouts = [&layouts.frame, &layouts.dancers];
         let scenery_buffers = [Some(SceneryVertex::LAYOUT)];
@@ -261,10 +262,10 @@ impl Pipelines {
             buffers: &[],
             layouts: &frame,
             color: opaque.clone(),
-            depth: Some(depth_state(true, wgpu::CompareFunction::Less)),
+            depth: Some(depth_state(pass.depth, true, wgpu::CompareFunction::Less)),
             cull: Some(wgpu::Face::Back),
             winding: Winding::Direct,
-            samples,
+            samples: pass.samples,
         };
         let wound = |spec: PipelineSpec<'_>| Wound {
             direct: pipeline(device, &spec),
@@ -277,12 +278,31 @@ impl Pipelines {
             ),
         };
 
+        // Drawn last at the far plane: only pixels nothing else covered run it.
         let sky = pipeline(
             device,
             &PipelineSpec {
-                depth: Some(depth_state(false, wgpu::CompareFunction::Always)),
+                depth: Some(depth_state(
+                    pass.depth,
+                    false,
+                    wgpu::CompareFunction::LessEqual,
+                )),
                 cull: None,
                 ..base("stage sky", &sky_module, "vs_main", "fs_main")
+            },
+        );
+        let depth_reset = pipeline(
+            device,
+            &PipelineSpec {
+                color: target(None, wgpu::ColorWrites::empty()),
+                depth: Some(depth_state(pass.depth, true, wgpu::CompareFunction::Always)),
+                cull: None,
+                ..base(
+                    "stage depth reset",
+                    &sky_module,
+                    "vs_main",
+                    "fs_depth_reset",
+                )
             },
         );
         let floor = wound(base("stage floor", &floor_module, "vs_main", "fs_main"));
@@ -294,19 +314,23 @@ impl Pipelines {
             device,
             &PipelineSpec {
                 buffers: &scenery_buffers,
-                color: blended,
-                ..base("stage mirror glass", &scenery_module, "vs_main", "fs_glass")
+                color: target(
+                    Some(wgpu::BlendState::ALPHA_BLENDING),
+                    wgpu::ColorWrites::ALL,
+                ),
+                ..base(
+                    "stage mirror glass",
+                    &scenery_module,
+                    "vs_glass",
+                    "fs_glass",
+                )
             },
         );
-        let skinned = pipeline(
-            device,
-            &PipelineSpec {
-                buffers: &skinned_buffers,
-                layouts: &skinned_layouts,
-                cull: None,
-                ..base("stage dancers", &skinned_module, "vs_main", "fs_main")
-            },
-        );
+        let skinned = wound(PipelineSpec {
+            buffers: &skinned_buffers,
+            layouts: &skinned_layouts,
+            ..base("stage dancers", &skinned_module, "vs_main", "fs_main")
+        });
         let shadow = pipeline(
             device,
             &PipelineSpec {
@@ -324,47 +348,58 @@ impl Pipelines {
                         slope_scale: 2.0,
                         clamp: 0.0,
                     },
-                    ..depth_state(true, wgpu::CompareFunction::Less)
+                    ..depth_state(DEPTH_FORMAT, true, wgpu::CompareFunction::Less)
                 }),
-                cull: None,
-                winding: Winding::Direct,
-                samples: 1,
-            },
-        );
-        let composite = pipeline(
-            device,
-            &PipelineSpec {
-                label: "stage composite",
-                module: &composite_module,
-                vertex_entry: "vs_main",
-                // egui prefers a non-sRGB target and blends in gamma space: encode there.
-                fragment_entry: Some(if target_format.is_srgb() {
-                    "fs_linear"
-                } else {
-                    "fs_gamma"
-                }),
-                buffers: &[],
-                layouts: &[&layouts.composite],
-                color: Some(wgpu::ColorTargetState {
-                    format: target_format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                }),
-                // egui's pass: single-sampled, no depth attachment.
-                depth: None,
-                cull: None,
+                // Back faces only: the lit side never tests against itself, and half the
+                // triangles are dropped before rasterising.
+                cull: Some(wgpu::Face::Front),
                 winding: Winding::Direct,
                 samples: 1,
             },
         );
         Ok(Self {
             sky,
+            depth_reset,
             floor,
             scenery,
             glass,
             skinned,
             shadow,
-            composite,
         })
     }
+}
+
+/// The pipeline copying the offscreen stage image into egui's pass (which has no depth).
+pub(super) fn composite_pipeline(
+    device: &wgpu::Device,
+    layouts: &Layouts,
+    target_format: wgpu::TextureFormat,
+    samples: u32,
+) -> anyhow::Result<wgpu::RenderPipeline> {
+    let module = shaders::module(device, "composite.wgsl")?;
+    Ok(pipeline(
+        device,
+        &PipelineSpec {
+            label: "stage composite",
+            module: &module,
+            vertex_entry: "vs_main",
+            // egui prefers a non-sRGB target and blends in gamma space: encode there.
+            fragment_entry: Some(if target_format.is_srgb() {
+                "fs_linear"
+            } else {
+                "fs_gamma"
+            }),
+            buffers: &[],
+            layouts: &[&layouts.composite],
+            color: Some(wgpu::ColorTargetState {
+                format: target_format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            }),
+            depth: None,
+            cull: None,
+            winding: Winding::Direct,
+            samples,
+        },
+    ))
 }

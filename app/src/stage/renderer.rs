@@ -11,9 +11,16 @@ use wgpu::util::DeviceExt as _;
 use super::gpu_types::{
     DancerInstance, FrameUniform, MAX_SPOT_LIGHTS, SceneryVertex, SkinnedVertex, SpotLight,
 };
-use super::pipelines::{DEPTH_FORMAT, Layouts, Pipelines, STAGE_COLOR_FORMAT, Winding};
+use super::pipelines::{
+    DEPTH_FORMAT, Layouts, PassFormat, Pipelines, STAGE_COLOR_FORMAT, Winding, composite_pipeline,
+};
 use super::scenery::{Look, Scenery, StagePreset};
 use super::{CharacterId, FloorGrid, OrbitCamera, StageOptions, StageScene, ViewId};
+
+/// Edge of the floor's lighting cells (lit per vertex), in metres.
+const FLOOR_CELL_M: f32 = 0.25;
+/// Largest shadow map edge, in texels (fitted around the dancers, so 1024 gives about 5 mm).
+const MAX_SHADOW_MAP_PX: u32 = 1024;
 
 /// Views not prepared for this many frames are dropped with their textures.
 const VIEW_MAX_IDLE_FRAMES: u64 = 3;
@@ -49,22 +56,72 @@ struct GpuScenery {
     glass: Option<GpuMesh>,
 }
 
-/// One on-screen view's targets, buffers and the draws recorded for it.
-struct ViewResources {
-    size_px: [u32; 2],
+/// An offscreen colour + depth target, for an egui pass without depth.
+struct OffscreenTarget {
     /// Multisampled colour, when MSAA is on.
     msaa_color: Option<wgpu::TextureView>,
     depth: wgpu::TextureView,
+    /// The (resolved) image the composite samples.
+    color: wgpu::TextureView,
+    composite_group: wgpu::BindGroup,
+}
+
+/// One on-screen view's buffers, shadow map, optional offscreen target, and what to draw.
+struct ViewResources {
+    size_px: [u32; 2],
     frame: wgpu::Buffer,
     mirror_frame: wgpu::Buffer,
     frame_group: wgpu::BindGroup,
     mirror_frame_group: wgpu::BindGroup,
     shadow_frame_group: wgpu::BindGroup,
     shadow_map: wgpu::TextureView,
-    color: wgpu::TextureView,
-    composite_group: wgpu::BindGroup,
     dancers: DancerBuffers,
+    offscreen: Option<OffscreenTarget>,
+    preset: StagePreset,
+    /// Whether the mirror pass runs (a mirror exists and the eye is in front of it).
+    mirrored: bool,
+    batches: Vec<DrawBatch>,
     last_frame: u64,
+}
+
+/// How the scene reaches egui's pass.
+enum Output {
+    /// egui's pass has a depth buffer: the scene is drawn straight into it in `paint`.
+    Direct,
+    /// It doesn't: the scene is drawn into an offscreen target in `prepare` and copied into
+    /// egui's pass in `paint`.
+    Offscreen { composite: wgpu::RenderPipeline },
+}
+
+/// Where colours are sRGB-encoded on the way into the target.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Encoding {
+    /// An sRGB target: the hardware encodes.
+    Hardware,
+    /// A non-sRGB target (egui's preference): the shaders encode.
+    Shader,
+}
+
+/// egui's render pass, which every pipeline drawing into it must match.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EguiPass {
+    /// egui's target format (`RenderState::target_format`).
+    pub color_format: wgpu::TextureFormat,
+    /// egui's depth buffer (eframe's `NativeOptions::depth_buffer`), if any.
+    pub depth_format: Option<wgpu::TextureFormat>,
+    /// egui's MSAA samples (eframe's `NativeOptions::multisampling`, 1 when off).
+    pub msaa_samples: u32,
+}
+
+impl EguiPass {
+    /// A single-sampled pass without depth: egui's default.
+    pub fn color_only(color_format: wgpu::TextureFormat) -> Self {
+        Self {
+            color_format,
+            depth_format: None,
+            msaa_samples: 1,
+        }
+    }
 }
 
 /// Per-view storage buffers, grown by doubling.
@@ -88,12 +145,16 @@ struct DrawBatch {
 pub struct StageRenderer {
     options: StageOptions,
     layouts: Layouts,
+    /// Pipelines for egui's pass (direct output) or for the offscreen target.
     pipelines: Pipelines,
+    output: Output,
+    encoding: Encoding,
     shadow_sampler: wgpu::Sampler,
     image_sampler: wgpu::Sampler,
     characters: Vec<GpuCharacter>,
     sceneries: BTreeMap<StagePreset, GpuScenery>,
     views: BTreeMap<ViewId, ViewResources>,
+    /// This frame's draws, handed to the view being prepared.
     batches: Vec<DrawBatch>,
     /// Pose scratch for one dancer.
     world_from_joint: Vec<JointTransform>,
@@ -105,23 +166,61 @@ pub struct StageRenderer {
 }
 
 impl StageRenderer {
-    /// Creates the stage for egui's `target_format` with the default options; the mannequin is
-    /// registered as [`CharacterId::MANNEQUIN`].
+    /// Creates the stage for an egui pass without depth (egui's default) in `target_format`;
+    /// the mannequin is registered as [`CharacterId::MANNEQUIN`].
     pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> anyhow::Result<Self> {
-        Self::with_options(device, target_format, StageOptions::default())
+        Self::for_egui_pass(
+            device,
+            EguiPass::color_only(target_format),
+            StageOptions::default(),
+        )
     }
 
-    /// Creates the stage with explicit options.
-    pub fn with_options(
+    /// Creates the stage for egui's pass as configured. With a depth buffer the scene is drawn
+    /// straight into egui's pass (its MSAA applies; `options.msaa_samples` is ignored); without
+    /// one it is drawn offscreen (with `options.msaa_samples`) and copied in.
+    pub fn for_egui_pass(
         device: &wgpu::Device,
-        target_format: wgpu::TextureFormat,
+        egui_pass: EguiPass,
         options: StageOptions,
     ) -> anyhow::Result<Self> {
         let options = StageOptions {
             msaa_samples: if options.msaa_samples >= 4 { 4 } else { 1 },
         };
         let layouts = Layouts::new(device);
-        let pipelines = Pipelines::new(device, &layouts, target_format, options.msaa_samples)?;
+        let egui_samples = egui_pass.msaa_samples.max(1);
+        let (pass_format, output, encoding) = match egui_pass.depth_format {
+            Some(depth) => (
+                PassFormat {
+                    color: egui_pass.color_format,
+                    depth,
+                    samples: egui_samples,
+                },
+                Output::Direct,
+                if egui_pass.color_format.is_srgb() {
+                    Encoding::Hardware
+                } else {
+                    Encoding::Shader
+                },
+            ),
+            None => (
+                PassFormat {
+                    color: STAGE_COLOR_FORMAT,
+                    depth: DEPTH_FORMAT,
+                    samples: options.msaa_samples,
+                },
+                Output::Offscreen {
+                    composite: composite_pipeline(
+                        device,
+                        &layouts,
+                        egui_pass.color_format,
+                        egui_samples,
+                    )?,
+                },
+                Encoding::Hardware,
+            ),
+        };
+        let pipelines = Pipelines::new(device, &layouts, pass_format)?;
         let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("stage shadow"),
             mag_filter: wgpu::FilterMode::Linear,
@@ -142,6 +241,8 @@ impl StageRenderer {
             options,
             layouts,
             pipelines,
+            output,
+            encoding,
             shadow_sampler,
             image_sampler,
             characters: Vec::new(),
@@ -200,8 +301,9 @@ impl StageRenderer {
         self.stats
     }
 
-    /// Poses the dancers, uploads this frame's data and records the shadow and 3D passes of view
-    /// `view` into `encoder`. `frame_number` increases by one per displayed frame; views not
+    /// Poses the dancers, uploads this frame's data and records the sun's shadow pass of view
+    /// `view` into `encoder` (and, for an egui pass without depth, the whole 3D pass into the
+    /// view's offscreen target). `frame_number` increases by one per displayed frame; views not
     /// prepared for a few frames are freed. Dancers naming unknown characters are skipped.
     pub fn prepare(
         &mut self,
@@ -216,12 +318,10 @@ impl StageRenderer {
         self.views
             .retain(|_, v| v.last_frame + VIEW_MAX_IDLE_FRAMES >= frame_number);
         let size_px = [scene.viewport_px[0].max(1), scene.viewport_px[1].max(1)];
-        let needs_new = self.views.get(&view).is_none_or(|v| v.size_px != size_px);
-        if needs_new {
+        if self.views.get(&view).is_none_or(|v| v.size_px != size_px) {
             let resources = self.create_view(device, size_px);
             self.views.insert(view, resources);
         }
-
         self.pose_dancers(scene);
         let Some(scenery) = self.sceneries.get(&scene.preset) else {
             return;
@@ -230,6 +330,8 @@ impl StageRenderer {
             return;
         };
         resources.last_frame = frame_number;
+        resources.preset = scene.preset;
+        std::mem::swap(&mut resources.batches, &mut self.batches);
         resources.dancers.upload(
             device,
             queue,
@@ -238,33 +340,37 @@ impl StageRenderer {
             &self.instances,
         );
 
+        let look = &scenery.look;
         let aspect = size_px[0] as f32 / size_px[1] as f32;
-        let light_clip_from_world = sun_clip_from_world(&scenery.look, &self.dancer_joints_m);
-        let direct = frame_uniform(
-            &scene.camera,
+        let light_clip_from_world = sun_clip_from_world(look, &self.dancer_joints_m);
+        let frame = FrameInputs {
+            camera: &scene.camera,
             aspect,
-            &scenery.look,
-            scene.grid,
+            look,
+            grid: scene.grid,
             light_clip_from_world,
-            None,
+            encoding: self.encoding,
+        };
+        queue.write_buffer(
+            &resources.frame,
+            0,
+            bytemuck::bytes_of(&frame.uniform(None)),
         );
-        queue.write_buffer(&resources.frame, 0, bytemuck::bytes_of(&direct));
-        let mirror_z_m = scenery
-            .look
+        let mirror_z_m = look
             .mirror_z_m
             .filter(|&z| scene.camera.eye_m().z > z && scenery.glass.is_some());
+        resources.mirrored = mirror_z_m.is_some();
         if let Some(z) = mirror_z_m {
-            let mirrored = frame_uniform(
-                &scene.camera,
-                aspect,
-                &scenery.look,
-                scene.grid,
-                light_clip_from_world,
-                Some(z),
+            queue.write_buffer(
+                &resources.mirror_frame,
+                0,
+                bytemuck::bytes_of(&frame.uniform(Some(z))),
             );
-            queue.write_buffer(&resources.mirror_frame, 0, bytemuck::bytes_of(&mirrored));
         }
 
+        let Some(resources) = self.views.get(&view) else {
+            return;
+        };
         // The sun's shadow map: dancers only (the set receives but doesn't cast).
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -283,56 +389,36 @@ impl StageRenderer {
             pass.set_pipeline(&self.pipelines.shadow);
             pass.set_bind_group(0, &resources.shadow_frame_group, &[]);
             pass.set_bind_group(1, &resources.dancers.group, &[]);
-            draw_dancers(&mut pass, &self.characters, &self.batches);
+            draw_dancers(&mut pass, &self.characters, &resources.batches);
         }
-
-        let (color_view, resolve) = match &resources.msaa_color {
-            Some(msaa) => (msaa, Some(&resources.color)),
-            None => (&resources.color, None),
-        };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("stage"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: color_view,
-                depth_slice: None,
-                resolve_target: resolve,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &resources.depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
+        if let Some(target) = &resources.offscreen {
+            let (color_view, resolve_target) = match &target.msaa_color {
+                Some(msaa) => (msaa, Some(&target.color)),
+                None => (&target.color, None),
+            };
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("stage"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: color_view,
+                    depth_slice: None,
+                    resolve_target,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &target.depth,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
                 }),
-                stencil_ops: None,
-            }),
-            ..wgpu::RenderPassDescriptor::default()
-        });
-        pass.set_pipeline(&self.pipelines.sky);
-        pass.set_bind_group(0, &resources.frame_group, &[]);
-        pass.draw(0..3, 0..1);
-        pass.set_bind_group(1, &resources.dancers.group, &[]);
-
-        if mirror_z_m.is_some()
-            && let Some(glass) = &scenery.glass
-        {
-            // The reflected room behind the glass, then the glass over it.
-            pass.set_bind_group(0, &resources.mirror_frame_group, &[]);
-            draw_set(&mut pass, &self.pipelines, scenery, Winding::Mirrored);
-            pass.set_pipeline(&self.pipelines.skinned);
-            draw_dancers(&mut pass, &self.characters, &self.batches);
-            pass.set_bind_group(0, &resources.frame_group, &[]);
-            pass.set_pipeline(&self.pipelines.glass);
-            draw_mesh(&mut pass, glass, 0..1);
+                ..wgpu::RenderPassDescriptor::default()
+            });
+            self.record_scene(&mut pass, resources, DepthReset::No);
         }
-        pass.set_bind_group(0, &resources.frame_group, &[]);
-        draw_set(&mut pass, &self.pipelines, scenery, Winding::Direct);
-        pass.set_pipeline(&self.pipelines.skinned);
-        draw_dancers(&mut pass, &self.characters, &self.batches);
-        drop(pass);
 
         self.stats = PrepareStats {
             cpu_s: started.elapsed().as_secs_f64(),
@@ -341,13 +427,56 @@ impl StageRenderer {
         };
     }
 
-    /// Copies view `view`'s image into egui's pass (the viewport egui set for the callback).
+    /// Draws view `view` into egui's pass (inside the viewport egui set for the callback): the
+    /// whole scene when egui's pass has depth, else the offscreen image.
     pub fn paint(&self, view: ViewId, pass: &mut wgpu::RenderPass<'static>) {
         let Some(resources) = self.views.get(&view) else {
             return;
         };
-        pass.set_pipeline(&self.pipelines.composite);
-        pass.set_bind_group(0, &resources.composite_group, &[]);
+        match (&self.output, &resources.offscreen) {
+            (Output::Offscreen { composite }, Some(target)) => {
+                pass.set_pipeline(composite);
+                pass.set_bind_group(0, &target.composite_group, &[]);
+                pass.draw(0..3, 0..1);
+            }
+            (Output::Direct, _) => self.record_scene(pass, resources, DepthReset::Yes),
+            (Output::Offscreen { .. }, None) => {}
+        }
+    }
+
+    /// The 3D scene of one view, front to back so hidden pixels fail the depth test before
+    /// shading: (the reflection and the mirror glass,) dancers, floor, set, sky.
+    fn record_scene(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        view: &ViewResources,
+        reset: DepthReset,
+    ) {
+        let Some(scenery) = self.sceneries.get(&view.preset) else {
+            return;
+        };
+        let pipelines = &self.pipelines;
+        pass.set_bind_group(0, &view.frame_group, &[]);
+        pass.set_bind_group(1, &view.dancers.group, &[]);
+        if reset == DepthReset::Yes {
+            pass.set_pipeline(&pipelines.depth_reset);
+            pass.draw(0..3, 0..1);
+        }
+        if view.mirrored
+            && let Some(glass) = &scenery.glass
+        {
+            pass.set_bind_group(0, &view.mirror_frame_group, &[]);
+            pass.set_pipeline(pipelines.skinned.get(Winding::Mirrored));
+            draw_dancers(pass, &self.characters, &view.batches);
+            draw_set(pass, pipelines, scenery, Winding::Mirrored);
+            pass.set_bind_group(0, &view.frame_group, &[]);
+            pass.set_pipeline(&pipelines.glass);
+            draw_mesh(pass, glass, 0..1);
+        }
+        pass.set_pipeline(pipelines.skinned.get(Winding::Direct));
+        draw_dancers(pass, &self.characters, &view.batches);
+        draw_set(pass, pipelines, scenery, Winding::Direct);
+        pass.set_pipeline(&pipelines.sky);
         pass.draw(0..3, 0..1);
     }
 
@@ -427,14 +556,35 @@ impl StageRenderer {
         let samples = self.options.msaa_samples;
         let attachment = wgpu::TextureUsages::RENDER_ATTACHMENT;
         let sampled = attachment | wgpu::TextureUsages::TEXTURE_BINDING;
-        let color = texture("stage image", STAGE_COLOR_FORMAT, 1, sampled);
-        let msaa_color =
-            (samples > 1).then(|| texture("stage msaa", STAGE_COLOR_FORMAT, samples, attachment));
-        let depth = texture("stage depth", DEPTH_FORMAT, samples, attachment);
+        let offscreen = matches!(self.output, Output::Offscreen { .. }).then(|| {
+            let color = texture("stage image", STAGE_COLOR_FORMAT, 1, sampled);
+            let composite_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("stage composite"),
+                layout: &self.layouts.composite,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&color),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(&self.image_sampler),
+                    },
+                ],
+            });
+            OffscreenTarget {
+                msaa_color: (samples > 1)
+                    .then(|| texture("stage msaa", STAGE_COLOR_FORMAT, samples, attachment)),
+                depth: texture("stage depth", DEPTH_FORMAT, samples, attachment),
+                color,
+                composite_group,
+            }
+        });
         // Shadow texels follow the view size: small previews get small maps.
-        let shadow_size = (size_px[0].max(size_px[1]) * 2)
+        let shadow_size = size_px[0]
+            .max(size_px[1])
             .next_power_of_two()
-            .clamp(512, 2048);
+            .clamp(256, MAX_SHADOW_MAP_PX);
         let shadow_map = device
             .create_texture(&wgpu::TextureDescriptor {
                 label: Some("stage shadow map"),
@@ -492,33 +642,19 @@ impl StageRenderer {
                 resource: frame.as_entire_binding(),
             }],
         });
-        let composite_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("stage composite"),
-            layout: &self.layouts.composite,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&color),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&self.image_sampler),
-                },
-            ],
-        });
         ViewResources {
             size_px,
-            msaa_color,
-            depth,
             frame,
             mirror_frame,
             frame_group,
             mirror_frame_group,
             shadow_frame_group,
             shadow_map,
-            color,
-            composite_group,
             dancers: DancerBuffers::new(device, &self.layouts.dancers, 256, 8),
+            offscreen,
+            preset: StagePreset::default(),
+            mirrored: false,
+            batches: Vec::new(),
             last_frame: 0,
         }
     }
@@ -640,17 +776,25 @@ fn upload_scenery(device: &wgpu::Device, scenery: Scenery) -> GpuScenery {
     }
 }
 
-/// The set and the floor.
+/// The floor, then the set behind it.
 fn draw_set(
     pass: &mut wgpu::RenderPass<'_>,
     pipelines: &Pipelines,
     scenery: &GpuScenery,
     winding: Winding,
 ) {
+    let [cells_x, cells_z] = floor_cells(&scenery.look);
+    pass.set_pipeline(pipelines.floor.get(winding));
+    pass.draw(0..6 * cells_x * cells_z, 0..1);
     pass.set_pipeline(pipelines.scenery.get(winding));
     draw_mesh(pass, &scenery.opaque, 0..1);
-    pass.set_pipeline(pipelines.floor.get(winding));
-    pass.draw(0..6, 0..1);
+}
+
+/// Lighting cells of the floor along x and z.
+fn floor_cells(look: &Look) -> [u32; 2] {
+    let [min_x, min_z, max_x, max_z] = look.floor_rect_m;
+    [max_x - min_x, max_z - min_z]
+        .map(|extent_m| (extent_m / FLOOR_CELL_M).ceil().clamp(1.0, 512.0) as u32)
 }
 
 fn draw_mesh(pass: &mut wgpu::RenderPass<'_>, mesh: &GpuMesh, instances: std::ops::Range<u32>) {
@@ -708,51 +852,82 @@ fn sun_clip_from_world(look: &Look, joints_m: &[Vec3]) -> Mat4 {
     clip_from_light * light_from_world
 }
 
-/// The frame uniform of a view; `mirror_z_m` reflects the camera through the plane z = value.
-fn frame_uniform(
-    camera: &OrbitCamera,
+/// What a view's frame uniform is made of.
+struct FrameInputs<'a> {
+    camera: &'a OrbitCamera,
     aspect: f32,
-    look: &Look,
+    look: &'a Look,
     grid: FloorGrid,
     light_clip_from_world: Mat4,
-    mirror_z_m: Option<f32>,
-) -> FrameUniform {
-    let reflection = mirror_z_m.map_or(Mat4::IDENTITY, |z| {
-        Mat4::from_translation(Vec3::new(0.0, 0.0, 2.0 * z))
-            * Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0))
-    });
-    let clip_from_world = camera.clip_from_world(aspect) * reflection;
-    let eye = reflection.transform_point3(camera.eye_m());
-    let mut spots = [SpotLight::default(); MAX_SPOT_LIGHTS];
-    let spot_count = look.spots.len().min(MAX_SPOT_LIGHTS);
-    spots[..spot_count].copy_from_slice(&look.spots[..spot_count]);
-    let grid_opacity = match grid {
-        FloorGrid::Shown => look.grid_opacity,
-        FloorGrid::Hidden => 0.0,
-    };
-    FrameUniform {
-        clip_from_world: clip_from_world.to_cols_array_2d(),
-        world_from_clip: clip_from_world.inverse().to_cols_array_2d(),
-        light_clip_from_world: light_clip_from_world.to_cols_array_2d(),
-        eye_world: eye.extend(1.0).to_array(),
-        sun_direction: look.sun_direction.extend(look.shadow_strength).to_array(),
-        sun_color: look.sun_rgb.extend(look.exposure).to_array(),
-        sky_color: look.sky_rgb.extend(0.0).to_array(),
-        ground_color: look.ground_rgb.extend(0.0).to_array(),
-        horizon_color: look.horizon_rgb.extend(look.fog_per_m).to_array(),
-        floor_a: look
-            .floor_a
-            .extend(look.floor_pattern as u32 as f32)
-            .to_array(),
-        floor_b: look.floor_b.extend(look.board_width_m).to_array(),
-        floor_rect: look.floor_rect_m,
-        grid: [
-            look.grid_spacing_m,
-            grid_opacity,
-            look.floor_gloss,
-            spot_count as f32,
-        ],
-        sky_params: [look.sun_disc, 0.0, 0.0, 0.0],
-        spots,
+    encoding: Encoding,
+}
+
+/// Whether the scene first resets depth inside its viewport (in egui's shared pass).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum DepthReset {
+    Yes,
+    No,
+}
+
+impl FrameInputs<'_> {
+    /// The frame uniform; `mirror_z_m` reflects the camera through the plane z = value.
+    fn uniform(&self, mirror_z_m: Option<f32>) -> FrameUniform {
+        let Self {
+            camera,
+            aspect,
+            look,
+            grid,
+            light_clip_from_world,
+            encoding,
+        } = self;
+        let reflection = mirror_z_m.map_or(Mat4::IDENTITY, |z| {
+            Mat4::from_translation(Vec3::new(0.0, 0.0, 2.0 * z))
+                * Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0))
+        });
+        let clip_from_world = camera.clip_from_world(*aspect) * reflection;
+        // Seen in the mirror, objects are viewed from the reflected eye (highlights, fog).
+        let eye = reflection.transform_point3(camera.eye_m());
+        let mut spots = [SpotLight::default(); MAX_SPOT_LIGHTS];
+        let spot_count = look.spots.len().min(MAX_SPOT_LIGHTS);
+        spots[..spot_count].copy_from_slice(&look.spots[..spot_count]);
+        let [cells_x, cells_z] = floor_cells(look);
+        let grid_opacity = match grid {
+            FloorGrid::Shown => look.grid_opacity,
+            FloorGrid::Hidden => 0.0,
+        };
+        let encode_in_shader = match encoding {
+            Encoding::Hardware => 0.0,
+            Encoding::Shader => 1.0,
+        };
+        FrameUniform {
+            clip_from_world: clip_from_world.to_cols_array_2d(),
+            world_from_clip: clip_from_world.inverse().to_cols_array_2d(),
+            light_clip_from_world: light_clip_from_world.to_cols_array_2d(),
+            eye_world: eye.extend(1.0).to_array(),
+            sun_direction: look.sun_direction.extend(look.shadow_strength).to_array(),
+            sun_color: look.sun_rgb.extend(look.exposure).to_array(),
+            sky_color: look.sky_rgb.extend(0.0).to_array(),
+            ground_color: look.ground_rgb.extend(0.0).to_array(),
+            horizon_color: look.horizon_rgb.extend(look.fog_per_m).to_array(),
+            floor_a: look
+                .floor_a
+                .extend(look.floor_pattern as u32 as f32)
+                .to_array(),
+            floor_b: look.floor_b.extend(look.board_width_m).to_array(),
+            floor_rect: look.floor_rect_m,
+            grid: [
+                look.grid_spacing_m,
+                grid_opacity,
+                look.floor_gloss,
+                spot_count as f32,
+            ],
+            params: [
+                look.sun_disc,
+                encode_in_shader,
+                cells_x as f32,
+                cells_z as f32,
+            ],
+            spots,
+        }
     }
 }

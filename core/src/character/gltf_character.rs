@@ -358,7 +358,16 @@ fn read_primitive(
         part.joint_indices.push(joint_indices);
         part.joint_weights.push(joint_weights);
     }
-    part.indices = indices;
+    // A mirroring node transform turns the winding inside out: flip it back so front faces
+    // stay counter-clockwise (renderers cull back faces).
+    if Mat3::from_mat4(scene_from_node).determinant() < 0.0 {
+        part.indices = indices
+            .chunks_exact(3)
+            .flat_map(|t| [t[0], t[2], t[1]])
+            .collect();
+    } else {
+        part.indices = indices;
+    }
     if local_normals.is_none() || part.normals.contains(&Vec3::ZERO) {
         let computed = super::mannequin::smooth_normals(&part.positions, &part.indices);
         for (normal, computed) in part.normals.iter_mut().zip(computed) {

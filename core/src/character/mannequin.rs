@@ -14,10 +14,11 @@ use super::{
 };
 use crate::skeleton::{Joint, Skeleton};
 
-/// Segments around each capsule.
-const AROUND: usize = 16;
+/// Segments around each capsule. Low: software rasterisers pay per triangle, and four dancers
+/// plus their shadows are drawn every frame.
+const AROUND: usize = 12;
 /// Rings in each hemispherical cap.
-const CAP_RINGS: usize = 4;
+const CAP_RINGS: usize = 3;
 
 /// Colour of body segments (light, so a dancer tint shows).
 const BODY_COLOR: Vec3 = Vec3::new(0.82, 0.80, 0.76);

@@ -1,10 +1,14 @@
 //! `choreo bench <name>`: benchmarks that print ratios against a baseline measured in the same run.
 
+mod offscreen;
 pub mod search;
+pub mod stage;
 
 use std::io::Write;
 
 use clap::Subcommand;
+
+pub use offscreen::{FrameTiming, OffscreenEgui};
 
 use super::Cli;
 
@@ -13,12 +17,15 @@ use super::Cli;
 pub enum BenchCommand {
     /// Posture search at the paper's scale and at 100×, against the memory read bound and faiss.
     Search(search::SearchBenchArgs),
+    /// Stage frame time with skinned dancers against an empty egui window, offscreen.
+    Stage(stage::StageArgs),
 }
 
 /// Runs one benchmark, writing its report to `out`.
 pub fn run(cli: &Cli, command: &BenchCommand, out: &mut dyn Write) -> anyhow::Result<()> {
     match command {
         BenchCommand::Search(args) => search::run(cli, args, out),
+        BenchCommand::Stage(args) => stage::run(args, out),
     }
 }
 
