@@ -437,10 +437,13 @@ mod tests {
         mesh.validate(JOINT_COUNT).unwrap();
         assert_eq!(character.joint_count(), JOINT_COUNT);
         assert!(
-            mesh.vertex_count() > 3000,
+            mesh.vertex_count() > 1500,
             "{} vertices",
             mesh.vertex_count()
         );
+        // Few triangles: software rasterisers pay per triangle.
+        let triangles = mesh.indices.len() / 3;
+        assert!(triangles < 6000, "{triangles} triangles");
 
         // Closed and consistently wound: every directed edge has exactly one opposite twin.
         let mut edges: BTreeMap<(u32, u32), i32> = BTreeMap::new();
