@@ -258,7 +258,7 @@ fn ik_reproduces_real_motion_exactly_and_under_noise() {
         let (solved, residual) =
             ik::clip_from_positions(ClipMeta::default(), clip.fps, &clean, None).unwrap();
         assert!(
-            residual.max_m < 1e-4,
+            residual.max_m < 1e-5,
             "{}: {}",
             path.display(),
             residual.summary()

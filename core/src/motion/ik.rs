@@ -18,7 +18,7 @@
 //! Rotations are made sign-continuous over time (q and −q are the same rotation, but blending and
 //! resampling need neighbouring frames on the same side).
 
-use glam::{Quat, Vec3};
+use glam::{DQuat, Quat, Vec3};
 
 use super::{Clip, ClipError, ClipMeta, fk};
 use crate::skeleton::{JOINT_COUNT, Joint, JointPositions, Skeleton};
@@ -325,11 +325,19 @@ fn fit_root(
 }
 
 /// `base` turned by the smallest rotation that takes `base * rest` onto `target`.
+///
+/// The arc is built in double precision: for nearly opposite directions the single-precision
+/// construction loses half its digits (0.1 mm at the end of a 10 cm bone folded back on itself).
 fn swing_onto(base: Quat, rest: Vec3, target: Vec3) -> Quat {
-    let (Some(from), Some(to)) = ((base * rest).try_normalize(), target.try_normalize()) else {
+    let (Some(from), Some(to)) = (
+        (base * rest).as_dvec3().try_normalize(),
+        target.as_dvec3().try_normalize(),
+    ) else {
         return base;
     };
-    (Quat::from_rotation_arc(from, to) * base).normalize()
+    (DQuat::from_rotation_arc(from, to) * base.as_dquat())
+        .normalize()
+        .as_quat()
 }
 
 /// The rotation R maximising Σ target·(R rest) over `pairs` (the Kabsch objective), starting
@@ -441,7 +449,7 @@ mod tests {
         let hints = world_rotations(&clip);
         let (solved, residual) =
             clip_from_positions(ClipMeta::default(), 30.0, &positions, Some(&hints)).unwrap();
-        assert!(residual.max_m < 1e-4, "{}", residual.summary());
+        assert!(residual.max_m < 1e-5, "{}", residual.summary());
         for (a, b) in solved.local_rotations.iter().zip(&clip.local_rotations) {
             assert!(a.dot(*b).abs() > 0.9999, "{a} vs {b}");
         }
@@ -461,7 +469,7 @@ mod tests {
         let positions = clip.all_joint_positions();
         let (solved, residual) =
             clip_from_positions(ClipMeta::default(), 30.0, &positions, None).unwrap();
-        assert!(residual.max_m < 1e-4, "{}", residual.summary());
+        assert!(residual.max_m < 1e-5, "{}", residual.summary());
         // Sign continuity: neighbouring frames stay on the same hemisphere.
         for frame in 1..solved.frame_count() {
             for (a, b) in solved.pose(frame).iter().zip(solved.pose(frame - 1)) {
