@@ -119,12 +119,17 @@ impl Rendered {
     }
 }
 
-/// The app rendered by egui_kittest (egui's pass without depth: the stage renders offscreen).
-fn render_with_kittest() -> (Harness<'static, StageApp>, Rendered) {
+/// The app on `preset`, rendered by egui_kittest (egui's pass without depth: the stage renders
+/// offscreen).
+fn render_with_kittest(preset: StagePreset) -> (Harness<'static, StageApp>, Rendered) {
     let mut harness = Harness::builder()
         .with_size(egui::vec2(800.0, 500.0))
         .wgpu()
-        .build_eframe(|cc| StageApp::new(cc, None));
+        .build_eframe(move |cc| {
+            let mut app = StageApp::new(cc, None);
+            app.view.preset = preset;
+            app
+        });
     harness.run();
     let image = harness.render().expect("rendered");
     let rendered = Rendered {
@@ -186,9 +191,33 @@ fn assert_dancers_floor_and_mirror(rendered: &Rendered) {
 
 #[test]
 fn stage_shows_two_dancers_on_the_floor_and_in_the_mirror() {
-    let (mut harness, rendered) = render_with_kittest();
+    let (mut harness, rendered) = render_with_kittest(StagePreset::Studio);
     assert_dancers_floor_and_mirror(&rendered);
     harness.snapshot("stage_two_dancers");
+}
+
+/// Renders `preset`, snapshots it as `name` and checks the dancers and the floor.
+fn check_preset(preset: StagePreset, name: &str) {
+    let (mut harness, rendered) = render_with_kittest(preset);
+    harness.snapshot(name);
+    let [mannequin, robot, floor, _] = probes().map(|p| rendered.colour_at(p));
+    assert!(
+        mannequin.x > 1.25 * mannequin.y && mannequin.x > 60.0,
+        "{name}: red mannequin chest: {mannequin}"
+    );
+    assert!(robot.x > 1.15 * robot.z, "{name}: warm robot: {robot}");
+    // Dark boards or black vinyl, but lit: not the black clear colour.
+    assert!(floor.max_element() > 8.0, "{name}: floor {floor}");
+}
+
+#[test]
+fn theatre_shows_the_dancers_on_a_lit_floor() {
+    check_preset(StagePreset::Theatre, "stage_theatre");
+}
+
+#[test]
+fn open_air_shows_the_dancers_on_a_lit_floor() {
+    check_preset(StagePreset::OpenAir, "stage_open_air");
 }
 
 #[test]

@@ -87,7 +87,7 @@ pub(super) fn build() -> Scenery {
             v(6.0, 5.4, -5.59),
             v(-6.0, 5.4, -5.59),
         ],
-        Paint::srgb(40, 90, 170).glowing(0.35),
+        Paint::srgb(24, 48, 96).glowing(0.1),
     );
     for side in [-1.0_f32, 1.0] {
         for level in 0..2 {
@@ -154,8 +154,8 @@ pub(super) fn build() -> Scenery {
         horizon_rgb: v(0.72, 0.8, 0.9),
         fog_per_m: 0.004,
         floor_pattern: FloorPattern::Vinyl,
-        floor_a: v(0.03, 0.03, 0.035),
-        floor_b: v(0.05, 0.05, 0.056),
+        floor_a: v(0.012, 0.012, 0.014),
+        floor_b: v(0.022, 0.022, 0.025),
         board_width_m: 1.0,
         floor_gloss: 0.35,
         floor_rect_m: [-7.5, -5.6, 7.5, 5.0],

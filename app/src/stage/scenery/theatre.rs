@@ -62,7 +62,7 @@ pub(super) fn build() -> Scenery {
             v(10.0, 10.0, -7.0),
             v(-10.0, 10.0, -7.0),
         ],
-        Paint::srgb(40, 60, 110).glowing(0.12),
+        Paint::srgb(30, 44, 84).glowing(0.05),
     );
     m.quad(
         [
@@ -180,7 +180,7 @@ pub(super) fn build() -> Scenery {
         floor_gloss: 0.25,
         floor_rect_m: [-8.6, -7.0, 8.6, 5.0],
         grid_spacing_m: 1.0,
-        grid_opacity: 0.1,
+        grid_opacity: 0.07,
         spots: vec![
             spot(
                 v(0.0, 7.8, 3.0),
