@@ -23,13 +23,47 @@ pub(crate) fn score_quantised(
 ) -> f32 {
     out.clear();
     out.resize(windows.div_ceil(LANES) * LANES, f32::INFINITY);
-    pulp::Arch::new().dispatch(|| match align {
-        Align::Off => score_blocks::<0>(codes, windows, terms, out),
-        Align::Yaw => score_blocks::<1>(codes, windows, terms, out),
-        Align::YawShift => score_blocks::<2>(codes, windows, terms, out),
+    pulp::Arch::new().dispatch(QuantisedScan {
+        codes,
+        windows,
+        terms,
+        align,
+        out,
     });
     out.truncate(windows);
     out.iter().copied().fold(f32::INFINITY, f32::min)
+}
+
+/// The quantised scan as a `pulp` operation: `with_simd` is inlined into the function compiled
+/// for the detected instruction set, and so is everything it calls (all `#[inline(always)]`), so
+/// the lane loops vectorise and `mul_add` is one FMA instruction. (A closure would be compiled
+/// apart, for the baseline CPU, where `mul_add` is a slow library call.)
+struct QuantisedScan<'a> {
+    codes: &'a [&'a [u16]; WINDOW_DIMS],
+    windows: usize,
+    terms: &'a [FoldedTerms],
+    align: Align,
+    out: &'a mut [f32],
+}
+
+impl pulp::WithSimd for QuantisedScan<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Self {
+            codes,
+            windows,
+            terms,
+            align,
+            out,
+        } = self;
+        match align {
+            Align::Off => score_blocks::<0>(codes, windows, terms, out),
+            Align::Yaw => score_blocks::<1>(codes, windows, terms, out),
+            Align::YawShift => score_blocks::<2>(codes, windows, terms, out),
+        }
+    }
 }
 
 #[inline(always)]
@@ -119,18 +153,38 @@ pub(crate) fn correlate_sequence(
         o.clear();
         o.resize(blocks * SEQUENCE_BLOCK, 0.0);
     }
-    let [out_a, out_b, out_y] = out;
-    pulp::Arch::new().dispatch(|| {
-        for block in 0..blocks {
+    pulp::Arch::new().dispatch(SequenceCorrelation {
+        columns,
+        blocks,
+        coefficients,
+        out,
+    });
+    for o in out.iter_mut() {
+        o.truncate(windows);
+    }
+}
+
+/// The correlation as a `pulp` operation (see [`QuantisedScan`] for why not a closure).
+struct SequenceCorrelation<'a> {
+    columns: &'a [&'a [f32]; FEATURE_DIMS],
+    blocks: usize,
+    coefficients: &'a [[[f32; 5]; 7]],
+    out: &'a mut [Vec<f32>; 3],
+}
+
+impl pulp::WithSimd for SequenceCorrelation<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let [out_a, out_b, out_y] = self.out;
+        for block in 0..self.blocks {
             let t0 = block * SEQUENCE_BLOCK;
-            let (a, b, y) = correlate_block(columns, t0, coefficients);
+            let (a, b, y) = correlate_block(self.columns, t0, self.coefficients);
             out_a[t0..t0 + SEQUENCE_BLOCK].copy_from_slice(&a);
             out_b[t0..t0 + SEQUENCE_BLOCK].copy_from_slice(&b);
             out_y[t0..t0 + SEQUENCE_BLOCK].copy_from_slice(&y);
         }
-    });
-    for o in out.iter_mut() {
-        o.truncate(windows);
     }
 }
 

@@ -275,22 +275,15 @@ fn time_sequences(table: &FeatureTable, repeats: usize) -> anyhow::Result<f64> {
     Ok(median(&mut times))
 }
 
-/// The time to read `codes` once on all threads (a sum the compiler cannot skip), median.
+/// The time to read `codes` once on all threads (a sum the compiler cannot skip, vectorised for
+/// the CPU like the search kernels), median.
 fn read_bound_ms(codes: &[u16], repeats: usize) -> f64 {
     let mut times = Vec::new();
     for _ in 0..repeats.max(3) {
         let started = Instant::now();
         let sum: u64 = codes
             .par_chunks(1 << 16)
-            .map(|chunk| {
-                let mut lanes = [0u32; 16];
-                for block in chunk.chunks(16) {
-                    for (lane, &x) in lanes.iter_mut().zip(block) {
-                        *lane += u32::from(x);
-                    }
-                }
-                lanes.iter().map(|&l| u64::from(l)).sum::<u64>()
-            })
+            .map(|chunk| pulp::Arch::new().dispatch(SumU16(chunk)))
             .sum();
         times.push(started.elapsed().as_secs_f64() * 1e3);
         std::hint::black_box(sum);
@@ -304,22 +297,58 @@ fn read_bound_f32_ms(table: &FeatureTable, repeats: usize) -> f64 {
     for _ in 0..repeats.max(3) {
         let started = Instant::now();
         let sum: f32 = (0..FEATURE_DIMS)
-            .into_par_iter()
             .filter_map(|d| table.column(d))
-            .map(|column| {
-                let mut lanes = [0f32; 16];
-                for block in column.chunks(16) {
-                    for (lane, &x) in lanes.iter_mut().zip(block) {
-                        *lane += x;
-                    }
-                }
-                lanes.iter().sum::<f32>()
+            .flat_map(|column| {
+                column
+                    .par_chunks(1 << 15)
+                    .map(|c| pulp::Arch::new().dispatch(SumF32(c)))
+                    .collect::<Vec<_>>()
             })
             .sum();
         times.push(started.elapsed().as_secs_f64() * 1e3);
         std::hint::black_box(sum);
     }
     median(&mut times)
+}
+
+/// A lane-wise sum of `u16` values (no value is dropped, so every byte is read).
+struct SumU16<'a>(&'a [u16]);
+
+impl pulp::WithSimd for SumU16<'_> {
+    type Output = u64;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> u64 {
+        let mut lanes = [0u32; 32];
+        let blocks = self.0.chunks_exact(32);
+        let tail: u64 = blocks.remainder().iter().map(|&x| u64::from(x)).sum();
+        for block in blocks {
+            for (lane, &x) in lanes.iter_mut().zip(block) {
+                *lane += u32::from(x);
+            }
+        }
+        lanes.iter().map(|&l| u64::from(l)).sum::<u64>() + tail
+    }
+}
+
+/// A lane-wise sum of `f32` values.
+struct SumF32<'a>(&'a [f32]);
+
+impl pulp::WithSimd for SumF32<'_> {
+    type Output = f32;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> f32 {
+        let mut lanes = [0f32; 32];
+        let blocks = self.0.chunks_exact(32);
+        let tail: f32 = blocks.remainder().iter().sum();
+        for block in blocks {
+            for (lane, &x) in lanes.iter_mut().zip(block) {
+                *lane += x;
+            }
+        }
+        lanes.iter().sum::<f32>() + tail
+    }
 }
 
 const FAISS_SCRIPT: &str = r#"
