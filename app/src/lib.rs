@@ -1,5 +1,6 @@
 //! The Choreo app: command line and GUI over `choreo_core`.
 
 pub mod cli;
+pub mod gui;
 pub mod stage;
 pub mod stage_bridge;

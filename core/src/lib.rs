@@ -11,6 +11,7 @@ pub mod db;
 pub mod io;
 pub mod motion;
 pub mod search;
+pub mod sensors;
 pub mod shared_data;
 pub mod skeleton;
 pub mod synth;

@@ -1,0 +1,321 @@
+//! The UI's access to the motion database and the engines: every database read, import, export
+//! and search runs on a worker thread; the UI asks, polls once per frame, and shows what arrived.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, channel};
+
+use choreo_core::motion::{Category, Clip};
+
+use super::dbio::{self, FileOutcome};
+use super::jobs::{Job, Progress};
+
+/// Whether the database may be written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DbAccess {
+    ReadWrite,
+    /// Kiosk mode: the database is opened read-only; importing is refused.
+    ReadOnly,
+}
+
+/// One clip of the database as the library lists it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClipInfo {
+    pub clip_id: i64,
+    pub name: String,
+    pub category: Category,
+    pub source: String,
+    pub frame_count: usize,
+    pub fps: f32,
+}
+
+impl ClipInfo {
+    /// Length in seconds.
+    pub fn duration_s(&self) -> f32 {
+        self.frame_count as f32 / self.fps.max(1e-3)
+    }
+}
+
+/// A snapshot of the database's clip list, shared with worker threads.
+#[derive(Clone, Debug, Default)]
+pub struct Catalog {
+    pub db_path: PathBuf,
+    pub clips: Vec<ClipInfo>,
+}
+
+impl Catalog {
+    /// The clip with this id.
+    pub fn clip(&self, clip_id: i64) -> Option<&ClipInfo> {
+        self.clips.iter().find(|c| c.clip_id == clip_id)
+    }
+}
+
+/// A message for the status bar.
+#[derive(Clone, Debug)]
+pub struct Message {
+    pub text: String,
+    pub is_error: bool,
+}
+
+/// A clip being loaded, loaded, or failed.
+#[derive(Clone, Debug)]
+pub enum ClipSlot {
+    Loading,
+    Ready(Arc<Clip>),
+    Failed(String),
+}
+
+/// An import in progress.
+#[derive(Debug)]
+pub struct ImportRun {
+    pub progress: Progress,
+    job: Job<Vec<FileOutcome>>,
+}
+
+/// Database access for the UI.
+pub struct Services {
+    access: DbAccess,
+    catalog: Arc<Catalog>,
+    list_job: Option<Job<anyhow::Result<Vec<ClipInfo>>>>,
+    list_error: Option<String>,
+    load_requests: Sender<i64>,
+    loaded: Receiver<(i64, Result<Clip, String>)>,
+    clips: HashMap<i64, ClipSlot>,
+    import: Option<ImportRun>,
+    /// Per-file results of the last finished import.
+    pub last_import: Vec<FileOutcome>,
+    exports: Vec<Job<anyhow::Result<PathBuf>>>,
+}
+
+impl Services {
+    /// Opens the database at `db_path` (listing runs in the background).
+    pub fn open(
+        ctx: &egui::Context,
+        db_path: &Path,
+        access: DbAccess,
+        _render_state: Option<&egui_wgpu::RenderState>,
+    ) -> Self {
+        let (load_requests, requests) = channel::<i64>();
+        let (done, loaded) = channel();
+        let loader_path = db_path.to_path_buf();
+        let loader_ctx = ctx.clone();
+        // One loader thread with its own connection serves clip loads in request order.
+        let spawned = std::thread::Builder::new()
+            .name("clip-loader".to_owned())
+            .spawn(move || {
+                let mut db = None;
+                for clip_id in requests {
+                    let result = dbio::load_clip(&mut db, &loader_path, access, clip_id)
+                        .map_err(|e| format!("{e:#}"));
+                    if done.send((clip_id, result)).is_err() {
+                        break;
+                    }
+                    loader_ctx.request_repaint();
+                }
+            });
+        let list_error = spawned
+            .err()
+            .map(|e| format!("starting the clip loader: {e}"));
+        let mut services = Self {
+            access,
+            catalog: Arc::new(Catalog {
+                db_path: db_path.to_path_buf(),
+                clips: Vec::new(),
+            }),
+            list_job: None,
+            list_error,
+            load_requests,
+            loaded,
+            clips: HashMap::new(),
+            import: None,
+            last_import: Vec::new(),
+            exports: Vec::new(),
+        };
+        services.refresh(ctx);
+        services
+    }
+
+    /// Re-reads the clip list.
+    pub fn refresh(&mut self, ctx: &egui::Context) {
+        let path = self.catalog.db_path.clone();
+        let access = self.access;
+        self.list_job = Some(Job::spawn("list-clips", ctx, move || {
+            dbio::list_clips(&path, access)
+        }));
+    }
+
+    /// The current clip list snapshot.
+    pub fn catalog(&self) -> Arc<Catalog> {
+        Arc::clone(&self.catalog)
+    }
+
+    /// The clips, in database order.
+    pub fn clips(&self) -> &[ClipInfo] {
+        &self.catalog.clips
+    }
+
+    /// True until the first clip list arrived.
+    pub fn is_listing(&self) -> bool {
+        self.list_job.as_ref().is_some_and(Job::is_running)
+    }
+
+    /// Whether the database is writable.
+    pub fn access(&self) -> DbAccess {
+        self.access
+    }
+
+    /// The clip's display name (its id if unknown).
+    pub fn clip_name(&self, clip_id: i64) -> String {
+        self.catalog
+            .clip(clip_id)
+            .map_or_else(|| format!("clip-{clip_id}"), |c| c.name.clone())
+    }
+
+    /// The decoded clip if loaded; otherwise requests it and returns `None` for now.
+    pub fn clip(&mut self, clip_id: i64) -> Option<Arc<Clip>> {
+        match self.clips.get(&clip_id) {
+            Some(ClipSlot::Ready(clip)) => Some(Arc::clone(clip)),
+            Some(ClipSlot::Loading | ClipSlot::Failed(_)) => None,
+            None => {
+                self.clips.insert(clip_id, ClipSlot::Loading);
+                self.load_requests.send(clip_id).ok();
+                None
+            }
+        }
+    }
+
+    /// The load state of a clip, without requesting it.
+    pub fn clip_slot(&self, clip_id: i64) -> Option<&ClipSlot> {
+        self.clips.get(&clip_id)
+    }
+
+    /// The import in progress.
+    pub fn import(&self) -> Option<&ImportRun> {
+        self.import.as_ref()
+    }
+
+    /// Starts importing `paths` (files or folders) with `category`.
+    pub fn start_import(&mut self, ctx: &egui::Context, paths: Vec<PathBuf>, category: Category) {
+        if self.access == DbAccess::ReadOnly || self.import.is_some() {
+            return;
+        }
+        let progress = Progress::default();
+        let worker_progress = progress.clone();
+        let db_path = self.catalog.db_path.clone();
+        let job = Job::spawn("import", ctx, move || {
+            dbio::import(&db_path, &paths, &category, &worker_progress)
+        });
+        self.import = Some(ImportRun { progress, job });
+    }
+
+    /// Asks the running import to stop after the current file.
+    pub fn cancel_import(&self) {
+        if let Some(run) = &self.import {
+            run.progress.cancel();
+        }
+    }
+
+    /// Exports a clip to a BVH file.
+    pub fn export_clip(&mut self, ctx: &egui::Context, clip_id: i64, path: PathBuf) {
+        let db_path = self.catalog.db_path.clone();
+        let access = self.access;
+        self.exports.push(Job::spawn("export-clip", ctx, move || {
+            dbio::export_clip(&db_path, access, clip_id, &path)?;
+            Ok(path)
+        }));
+    }
+
+    /// Collects finished background work; returns messages for the status bar.
+    pub fn poll(&mut self, ctx: &egui::Context) -> Vec<Message> {
+        let mut messages = Vec::new();
+        if let Some(job) = &mut self.list_job
+            && let Some(result) = job.poll()
+        {
+            self.list_job = None;
+            match result {
+                Ok(clips) => {
+                    self.catalog = Arc::new(Catalog {
+                        db_path: self.catalog.db_path.clone(),
+                        clips,
+                    });
+                    self.list_error = None;
+                }
+                Err(err) => {
+                    let text = format!("{err:#}");
+                    self.list_error = Some(text.clone());
+                    messages.push(Message {
+                        text,
+                        is_error: true,
+                    });
+                }
+            }
+        }
+        while let Ok((clip_id, result)) = self.loaded.try_recv() {
+            let slot = match result {
+                Ok(clip) => ClipSlot::Ready(Arc::new(clip)),
+                Err(text) => {
+                    messages.push(Message {
+                        text: text.clone(),
+                        is_error: true,
+                    });
+                    ClipSlot::Failed(text)
+                }
+            };
+            self.clips.insert(clip_id, slot);
+        }
+        if let Some(run) = &mut self.import
+            && let Some(outcomes) = run.job.poll()
+        {
+            let cancelled = run.progress.is_cancelled();
+            self.import = None;
+            let imported = outcomes.iter().filter(|o| o.result.is_ok()).count();
+            let failed = outcomes.len() - imported;
+            messages.push(Message {
+                text: format!(
+                    "Import {}: {imported} file(s) imported, {failed} failed",
+                    if cancelled { "cancelled" } else { "finished" }
+                ),
+                is_error: failed > 0,
+            });
+            self.last_import = outcomes;
+            self.refresh(ctx);
+        }
+        self.exports.retain_mut(|job| match job.poll() {
+            Some(Ok(path)) => {
+                messages.push(Message {
+                    text: format!("Exported {}", path.display()),
+                    is_error: false,
+                });
+                false
+            }
+            Some(Err(err)) => {
+                messages.push(Message {
+                    text: format!("{err:#}"),
+                    is_error: true,
+                });
+                false
+            }
+            None => job.is_running(),
+        });
+        messages
+    }
+
+    /// One line for the status bar.
+    pub fn status_line(&self) -> String {
+        let name = self
+            .catalog
+            .db_path
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let access = match self.access {
+            DbAccess::ReadWrite => "",
+            DbAccess::ReadOnly => " (read-only)",
+        };
+        match (&self.list_error, self.is_listing()) {
+            (Some(err), _) => format!("{name}: {err}"),
+            (None, true) => format!("{name}{access}: opening…"),
+            (None, false) => format!("{name}{access}: {} clips", self.catalog.clips.len()),
+        }
+    }
+}

@@ -1,0 +1,369 @@
+//! The Library tab: browse the motion database by category and name, preview a clip, import BVH
+//! files or folders, export a clip.
+
+use std::sync::Arc;
+
+use egui_plot::{Line, Plot, PlotPoints, VLine};
+use serde::{Deserialize, Serialize};
+
+use choreo_core::motion::{Category, Clip};
+
+use super::{Tab, TabContext, TabId};
+use crate::gui::AppAction;
+use crate::gui::app::ImportPick;
+use crate::gui::preview;
+use crate::gui::services::{ClipInfo, ClipSlot, DbAccess};
+use crate::gui::widgets::transport::{Playback, transport_ui};
+
+/// Library settings kept between runs.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LibraryState {
+    /// Text the clip names must contain (case-insensitive).
+    pub filter: String,
+    /// Only this category (its identifier), or all.
+    pub category: Option<String>,
+    pub selected: Option<i64>,
+    /// Category given to imported clips.
+    pub import_category: String,
+}
+
+/// The Library tab.
+pub struct LibraryTab {
+    state: LibraryState,
+    playback: Playback,
+    /// Horizontal root speed per frame of the selected clip, for the plot.
+    root_speed: Option<(i64, Vec<[f64; 2]>)>,
+}
+
+impl LibraryTab {
+    /// The tab with persisted settings.
+    pub fn new(state: LibraryState) -> Self {
+        Self {
+            state,
+            playback: Playback {
+                playing: true,
+                ..Playback::default()
+            },
+            root_speed: None,
+        }
+    }
+
+    /// Settings to persist.
+    pub fn state(&self) -> &LibraryState {
+        &self.state
+    }
+
+    /// The selected clip.
+    pub fn selected(&self) -> Option<i64> {
+        self.state.selected
+    }
+
+    /// Selects a clip and rewinds the preview.
+    pub fn select(&mut self, clip_id: i64) {
+        self.state.selected = Some(clip_id);
+        self.playback.time_s = 0.0;
+    }
+
+    /// The category new imports get.
+    pub fn import_category(&self) -> Category {
+        Category::parse(&self.state.import_category)
+    }
+
+    fn matches(&self, clip: &ClipInfo) -> bool {
+        let filter = self.state.filter.trim().to_lowercase();
+        (filter.is_empty()
+            || clip.name.to_lowercase().contains(&filter)
+            || clip.source.to_lowercase().contains(&filter))
+            && self
+                .state
+                .category
+                .as_deref()
+                .is_none_or(|c| clip.category.as_str() == c)
+    }
+
+    fn list_ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
+        ui.heading("Motion library");
+        ui.add(
+            egui::TextEdit::singleline(&mut self.state.filter)
+                .hint_text("Search by name or source")
+                .desired_width(f32::INFINITY),
+        );
+        let mut categories: Vec<Category> = ctx
+            .services
+            .clips()
+            .iter()
+            .map(|c| c.category.clone())
+            .collect();
+        categories.sort();
+        categories.dedup();
+        ui.horizontal_wrapped(|ui| {
+            if ui
+                .selectable_label(self.state.category.is_none(), "All")
+                .clicked()
+            {
+                self.state.category = None;
+            }
+            for category in &categories {
+                let id = category.as_str().to_owned();
+                let count = ctx
+                    .services
+                    .clips()
+                    .iter()
+                    .filter(|c| &c.category == category)
+                    .count();
+                let selected = self.state.category.as_deref() == Some(&id);
+                if ui
+                    .selectable_label(selected, format!("{} ({count})", category.label()))
+                    .clicked()
+                {
+                    self.state.category = Some(id);
+                }
+            }
+        });
+        ui.separator();
+        if ctx.services.is_listing() {
+            ui.spinner();
+        }
+        let row_h = ui.spacing().interact_size.y * 1.6;
+        let visible: Vec<ClipInfo> = ctx
+            .services
+            .clips()
+            .iter()
+            .filter(|c| self.matches(c))
+            .cloned()
+            .collect();
+        ui.weak(format!(
+            "{} of {} clips",
+            visible.len(),
+            ctx.services.clips().len()
+        ));
+        let import_h = if ctx.kiosk { 0.0 } else { 150.0 };
+        egui::ScrollArea::vertical()
+            .max_height((ui.available_height() - import_h).max(120.0))
+            .auto_shrink([false, false])
+            .show_rows(ui, row_h, visible.len(), |ui, range| {
+                for clip in &visible[range] {
+                    let selected = self.state.selected == Some(clip.clip_id);
+                    let response = ui.add_sized(
+                        [ui.available_width(), row_h],
+                        egui::Button::selectable(
+                            selected,
+                            format!(
+                                "{}   ·   {}   ·   {:.1} s\n{}",
+                                clip.name,
+                                clip.category.label(),
+                                clip.duration_s(),
+                                clip.source
+                            ),
+                        ),
+                    );
+                    if response.clicked() {
+                        self.select(clip.clip_id);
+                    }
+                }
+            });
+        if !ctx.kiosk {
+            self.import_ui(ui, ctx);
+        }
+    }
+
+    fn import_ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
+        ui.separator();
+        if ctx.services.access() == DbAccess::ReadOnly {
+            ui.weak("The database is open read-only.");
+            return;
+        }
+        if let Some(run) = ctx.services.import() {
+            let (done, total) = run.progress.counts();
+            ui.add(
+                egui::ProgressBar::new(run.progress.ratio())
+                    .text(format!("Importing {done}/{total}")),
+            );
+            if ui.button("Cancel import").clicked() {
+                ctx.services.cancel_import();
+            }
+            return;
+        }
+        ui.horizontal(|ui| {
+            ui.label("Import as");
+            egui::ComboBox::from_id_salt("import category")
+                .selected_text(self.import_category().label().to_owned())
+                .show_ui(ui, |ui| {
+                    for category in Category::BUILT_IN {
+                        ui.selectable_value(
+                            &mut self.state.import_category,
+                            category.as_str().to_owned(),
+                            category.label(),
+                        );
+                    }
+                });
+        });
+        ui.horizontal(|ui| {
+            if ui.button("Import BVH files…").clicked() {
+                ctx.actions.push(AppAction::ImportDialog(ImportPick::Files));
+            }
+            if ui.button("Import folder…").clicked() {
+                ctx.actions
+                    .push(AppAction::ImportDialog(ImportPick::Folder));
+            }
+        });
+        let failures: Vec<_> = ctx
+            .services
+            .last_import
+            .iter()
+            .filter(|o| o.result.is_err())
+            .collect();
+        if !ctx.services.last_import.is_empty() {
+            egui::CollapsingHeader::new(format!(
+                "Last import: {} ok, {} failed",
+                ctx.services.last_import.len() - failures.len(),
+                failures.len()
+            ))
+            .default_open(!failures.is_empty())
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .max_height(80.0)
+                    .show(ui, |ui| {
+                        for outcome in &ctx.services.last_import {
+                            match &outcome.result {
+                                Ok(summary) => {
+                                    ui.label(format!("✔ {}: {summary}", outcome.path.display()));
+                                }
+                                Err(err) => {
+                                    ui.colored_label(
+                                        ui.visuals().error_fg_color,
+                                        format!("✖ {}: {err}", outcome.path.display()),
+                                    );
+                                }
+                            }
+                        }
+                    });
+            });
+        }
+    }
+
+    fn preview_ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
+        let Some(clip_id) = self.state.selected else {
+            ui.centered_and_justified(|ui| {
+                ui.label("Pick a clip to preview it on the stage.");
+            });
+            return;
+        };
+        let info = ctx
+            .services
+            .clips()
+            .iter()
+            .find(|c| c.clip_id == clip_id)
+            .cloned();
+        let clip = ctx.services.clip(clip_id);
+        ui.horizontal(|ui| {
+            ui.heading(info.as_ref().map_or("…", |i| i.name.as_str()));
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                let export_allowed = !ctx.kiosk || ctx.export_allowed;
+                if export_allowed && ui.button("Export BVH…").clicked() {
+                    ctx.actions.push(AppAction::ExportClip { clip_id });
+                }
+                if ui.button("Add to composition").clicked()
+                    && let Some(info) = &info
+                {
+                    ctx.actions.push(AppAction::AddToComposition {
+                        clip: crate::gui::project::ClipRef::from_info(info),
+                    });
+                }
+            });
+        });
+        if let Some(info) = &info {
+            ui.weak(format!(
+                "{} · {:.1} s · {} frames at {} fps · {}",
+                info.category.label(),
+                info.duration_s(),
+                info.frame_count,
+                info.fps,
+                info.source
+            ));
+        }
+        match (clip, ctx.services.clip_slot(clip_id)) {
+            (Some(clip), _) => self.clip_preview_ui(ui, ctx, clip_id, &clip),
+            (None, Some(ClipSlot::Failed(err))) => {
+                ui.colored_label(ui.visuals().error_fg_color, err);
+            }
+            _ => {
+                ui.spinner();
+            }
+        }
+    }
+
+    fn clip_preview_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        ctx: &mut TabContext<'_>,
+        clip_id: i64,
+        clip: &Arc<Clip>,
+    ) {
+        let duration_s = clip.duration_s();
+        let dt = ui.input(|i| i.stable_dt).min(0.1);
+        if self.playback.advance(dt, duration_s) {
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(16));
+        }
+        let frame = self.playback.frame(clip.fps, clip.frame_count());
+        let plot_h = 110.0;
+        let stage_h = (ui.available_height() - plot_h - 60.0).max(160.0);
+        preview::clip_stage_ui(
+            ui,
+            ctx.services,
+            clip,
+            frame,
+            egui::vec2(ui.available_width(), stage_h),
+        );
+        transport_ui(ui, &mut self.playback, duration_s);
+        if self
+            .root_speed
+            .as_ref()
+            .is_none_or(|(id, _)| *id != clip_id)
+        {
+            self.root_speed = Some((clip_id, root_speed_points(clip)));
+        }
+        if let Some((_, points)) = &self.root_speed {
+            Plot::new("root speed")
+                .height(plot_h)
+                .allow_scroll(false)
+                .allow_zoom(false)
+                .allow_drag(false)
+                .y_axis_label("root m/s")
+                .x_axis_label("s")
+                .show(ui, |plot_ui| {
+                    plot_ui.line(Line::new("root speed", PlotPoints::from(points.clone())));
+                    plot_ui.vline(VLine::new("playhead", f64::from(self.playback.time_s)));
+                });
+        }
+    }
+}
+
+/// Horizontal speed of the root (m/s) over time (s).
+pub fn root_speed_points(clip: &Clip) -> Vec<[f64; 2]> {
+    clip.root_positions_m
+        .windows(2)
+        .enumerate()
+        .map(|(frame, pair)| {
+            let step = pair[1] - pair[0];
+            let speed = glam::Vec2::new(step.x, step.z).length() * clip.fps;
+            [f64::from(frame as f32 / clip.fps), f64::from(speed)]
+        })
+        .collect()
+}
+
+impl Tab for LibraryTab {
+    fn id(&self) -> TabId {
+        TabId::Library
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
+        egui::Panel::left("library list")
+            .resizable(true)
+            .default_size(400.0)
+            .show(ui, |ui| self.list_ui(ui, ctx));
+        egui::CentralPanel::default().show(ui, |ui| self.preview_ui(ui, ctx));
+    }
+}

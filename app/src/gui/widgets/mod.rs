@@ -1,0 +1,7 @@
+//! Reusable widgets; each takes plain data and reports edits instead of changing documents.
+
+pub mod mannequin;
+pub mod path_canvas;
+pub mod stick_figure;
+pub mod timeline;
+pub mod transport;
