@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use choreo_core::db::ClipId;
 use egui::{Key, KeyboardShortcut, Modifiers};
 use serde::{Deserialize, Serialize};
 
@@ -59,6 +60,9 @@ pub struct UiState {
     pub recent_projects: Vec<PathBuf>,
     /// UI scale on top of the display's own scale factor.
     pub zoom: Option<f32>,
+    /// Previews hold still instead of playing on their own (accessibility; also makes headless
+    /// snapshots independent of timing).
+    pub reduce_motion: bool,
     pub library: super::tabs::library::LibraryState,
     pub compose: super::tabs::compose::ComposeSettings,
 }
@@ -84,7 +88,7 @@ pub enum AppAction {
     ImportDialog(ImportPick),
     /// Export a database clip to BVH (desktop: save dialog; kiosk: the USB folder).
     ExportClip {
-        clip_id: i64,
+        clip_id: ClipId,
     },
     /// Export the composed dance to BVH.
     ExportDance,
@@ -129,7 +133,7 @@ enum DialogPurpose {
     Open,
     SaveAs,
     Import,
-    ExportClip(i64),
+    ExportClip(ClipId),
     ExportDance,
 }
 
@@ -593,6 +597,7 @@ impl ChoreoApp {
                 if ui.button(label).clicked() {
                     actions.push(AppAction::ToggleTheme);
                 }
+                ui.checkbox(&mut self.state.reduce_motion, "Reduce motion");
                 ui.horizontal(|ui| {
                     ui.label("UI scale");
                     let mut zoom = ui.ctx().zoom_factor();
@@ -807,6 +812,7 @@ impl eframe::App for ChoreoApp {
                         .kiosk
                         .as_ref()
                         .is_some_and(|k| k.config.export_dir().is_some()),
+                    reduce_motion: self.state.reduce_motion,
                 };
                 match self.state.tab {
                     TabId::Library => self.library.ui(ui, &mut tab_ctx),
@@ -823,7 +829,7 @@ impl eframe::App for ChoreoApp {
             self.project.undo.end_gesture(&self.project.doc);
         }
         self.compose
-            .after_frame(&ctx, &mut self.services, &self.project);
+            .after_frame(&ctx, &self.services, &self.project);
         self.autosave
             .tick(&ctx, &self.project, &self.services.catalog());
 

@@ -5,22 +5,24 @@ use std::path::PathBuf;
 
 use glam::Vec2;
 
+use choreo_core::db::ClipId;
+
 use super::commands::{Edit, EditCommand, EditPhase};
-use super::services::ClipInfo;
 use super::undo::UndoStack;
 use super::widgets::timeline::{MIN_CLIP_S, TimelineBlock};
+use choreo_core::db::ClipSummary;
 
 /// A database clip as the composition refers to it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClipRef {
-    pub clip_id: i64,
+    pub clip_id: ClipId,
     pub name: String,
     pub duration_s: f32,
 }
 
 impl ClipRef {
     /// The reference to a listed database clip.
-    pub fn from_info(info: &ClipInfo) -> Self {
+    pub fn from_info(info: &ClipSummary) -> Self {
         Self {
             clip_id: info.clip_id,
             name: info.name.clone(),
@@ -210,7 +212,7 @@ mod tests {
 
     fn clip(name: &str) -> ClipRef {
         ClipRef {
-            clip_id: 1,
+            clip_id: ClipId(1),
             name: name.to_owned(),
             duration_s: 4.0,
         }

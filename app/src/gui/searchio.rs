@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use choreo_core::db::ClipId;
 use choreo_core::motion::Category;
 use choreo_core::skeleton::JointPositions;
 
@@ -17,7 +18,7 @@ pub struct SearchRequest {
 /// One search result as the Compose tab lists it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SearchHit {
-    pub clip_id: i64,
+    pub clip_id: ClipId,
     pub name: String,
     pub category: Category,
     /// First frame of the matched window.

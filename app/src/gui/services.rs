@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
 
+use choreo_core::db::{ClipId, ClipSummary};
 use choreo_core::motion::{Category, Clip};
 
 use super::dbio::{self, FileOutcome};
@@ -19,34 +20,16 @@ pub enum DbAccess {
     ReadOnly,
 }
 
-/// One clip of the database as the library lists it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ClipInfo {
-    pub clip_id: i64,
-    pub name: String,
-    pub category: Category,
-    pub source: String,
-    pub frame_count: usize,
-    pub fps: f32,
-}
-
-impl ClipInfo {
-    /// Length in seconds.
-    pub fn duration_s(&self) -> f32 {
-        self.frame_count as f32 / self.fps.max(1e-3)
-    }
-}
-
 /// A snapshot of the database's clip list, shared with worker threads.
 #[derive(Clone, Debug, Default)]
 pub struct Catalog {
     pub db_path: PathBuf,
-    pub clips: Vec<ClipInfo>,
+    pub clips: Vec<ClipSummary>,
 }
 
 impl Catalog {
     /// The clip with this id.
-    pub fn clip(&self, clip_id: i64) -> Option<&ClipInfo> {
+    pub fn clip(&self, clip_id: ClipId) -> Option<&ClipSummary> {
         self.clips.iter().find(|c| c.clip_id == clip_id)
     }
 }
@@ -77,11 +60,11 @@ pub struct ImportRun {
 pub struct Services {
     access: DbAccess,
     catalog: Arc<Catalog>,
-    list_job: Option<Job<anyhow::Result<Vec<ClipInfo>>>>,
+    list_job: Option<Job<anyhow::Result<Vec<ClipSummary>>>>,
     list_error: Option<String>,
-    load_requests: Sender<i64>,
-    loaded: Receiver<(i64, Result<Clip, String>)>,
-    clips: HashMap<i64, ClipSlot>,
+    load_requests: Sender<ClipId>,
+    loaded: Receiver<(ClipId, Result<Clip, String>)>,
+    clips: HashMap<ClipId, ClipSlot>,
     import: Option<ImportRun>,
     /// Per-file results of the last finished import.
     pub last_import: Vec<FileOutcome>,
@@ -96,7 +79,7 @@ impl Services {
         access: DbAccess,
         _render_state: Option<&egui_wgpu::RenderState>,
     ) -> Self {
-        let (load_requests, requests) = channel::<i64>();
+        let (load_requests, requests) = channel::<ClipId>();
         let (done, loaded) = channel();
         let loader_path = db_path.to_path_buf();
         let loader_ctx = ctx.clone();
@@ -104,7 +87,7 @@ impl Services {
         let spawned = std::thread::Builder::new()
             .name("clip-loader".to_owned())
             .spawn(move || {
-                let mut db = None;
+                let mut db: Option<choreo_core::db::MotionDb> = None;
                 for clip_id in requests {
                     let result = dbio::load_clip(&mut db, &loader_path, access, clip_id)
                         .map_err(|e| format!("{e:#}"));
@@ -151,7 +134,7 @@ impl Services {
     }
 
     /// The clips, in database order.
-    pub fn clips(&self) -> &[ClipInfo] {
+    pub fn clips(&self) -> &[ClipSummary] {
         &self.catalog.clips
     }
 
@@ -166,14 +149,14 @@ impl Services {
     }
 
     /// The clip's display name (its id if unknown).
-    pub fn clip_name(&self, clip_id: i64) -> String {
+    pub fn clip_name(&self, clip_id: ClipId) -> String {
         self.catalog
             .clip(clip_id)
             .map_or_else(|| format!("clip-{clip_id}"), |c| c.name.clone())
     }
 
     /// The decoded clip if loaded; otherwise requests it and returns `None` for now.
-    pub fn clip(&mut self, clip_id: i64) -> Option<Arc<Clip>> {
+    pub fn clip(&mut self, clip_id: ClipId) -> Option<Arc<Clip>> {
         match self.clips.get(&clip_id) {
             Some(ClipSlot::Ready(clip)) => Some(Arc::clone(clip)),
             Some(ClipSlot::Loading | ClipSlot::Failed(_)) => None,
@@ -186,7 +169,7 @@ impl Services {
     }
 
     /// The load state of a clip, without requesting it.
-    pub fn clip_slot(&self, clip_id: i64) -> Option<&ClipSlot> {
+    pub fn clip_slot(&self, clip_id: ClipId) -> Option<&ClipSlot> {
         self.clips.get(&clip_id)
     }
 
@@ -217,7 +200,7 @@ impl Services {
     }
 
     /// Exports a clip to a BVH file.
-    pub fn export_clip(&mut self, ctx: &egui::Context, clip_id: i64, path: PathBuf) {
+    pub fn export_clip(&mut self, ctx: &egui::Context, clip_id: ClipId, path: PathBuf) {
         let db_path = self.catalog.db_path.clone();
         let access = self.access;
         self.exports.push(Job::spawn("export-clip", ctx, move || {

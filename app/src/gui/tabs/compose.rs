@@ -8,6 +8,7 @@ use std::time::Duration;
 use egui_plot::{Line, Plot, PlotPoints, VLine};
 use serde::{Deserialize, Serialize};
 
+use choreo_core::db::ClipId;
 use choreo_core::motion::Category;
 use choreo_core::sensors::{FixedPosture, PostureSource};
 use choreo_core::skeleton::JointPositions;
@@ -69,7 +70,7 @@ impl Default for ComposeSettings {
 struct PostureInputs {
     mannequin: Mannequin,
     mannequin_source: FixedPosture,
-    clip_frame: Option<(i64, usize)>,
+    clip_frame: Option<(ClipId, usize)>,
     clip_source: FixedPosture,
     file_path: String,
     file_source: FixedPosture,
@@ -331,7 +332,7 @@ impl ComposeTab {
         let (mut clip_id, mut frame) = self
             .inputs
             .clip_frame
-            .unwrap_or_else(|| (clips.first().map_or(0, |c| c.clip_id), 0));
+            .unwrap_or_else(|| (clips.first().map_or(ClipId(0), |c| c.clip_id), 0));
         let name = clips
             .iter()
             .find(|c| c.clip_id == clip_id)
@@ -436,7 +437,11 @@ impl ComposeTab {
         if let Some(err) = &self.search_error {
             ui.colored_label(ui.visuals().error_fg_color, err);
         }
-        let time_s = ui.input(|i| i.time);
+        let time_s = if ctx.reduce_motion {
+            0.0
+        } else {
+            ui.input(|i| i.time)
+        };
         let mut any_animated = false;
         egui::ScrollArea::vertical()
             .auto_shrink([false, false])
@@ -458,7 +463,7 @@ impl ComposeTab {
                                     size,
                                     &format!("Preview of {}", hit.name),
                                 );
-                                any_animated = true;
+                                any_animated = !ctx.reduce_motion;
                             }
                             None => {
                                 ui.allocate_exact_size(size, egui::Sense::hover());

@@ -6,13 +6,14 @@ use std::sync::Arc;
 use egui_plot::{Line, Plot, PlotPoints, VLine};
 use serde::{Deserialize, Serialize};
 
+use choreo_core::db::{ClipId, ClipSummary};
 use choreo_core::motion::{Category, Clip};
 
 use super::{Tab, TabContext, TabId};
 use crate::gui::AppAction;
 use crate::gui::app::ImportPick;
 use crate::gui::preview;
-use crate::gui::services::{ClipInfo, ClipSlot, DbAccess};
+use crate::gui::services::{ClipSlot, DbAccess};
 use crate::gui::widgets::transport::{Playback, transport_ui};
 
 /// Library settings kept between runs.
@@ -33,7 +34,7 @@ pub struct LibraryTab {
     state: LibraryState,
     playback: Playback,
     /// Horizontal root speed per frame of the selected clip, for the plot.
-    root_speed: Option<(i64, Vec<[f64; 2]>)>,
+    root_speed: Option<(ClipId, Vec<[f64; 2]>)>,
 }
 
 impl LibraryTab {
@@ -41,10 +42,7 @@ impl LibraryTab {
     pub fn new(state: LibraryState) -> Self {
         Self {
             state,
-            playback: Playback {
-                playing: true,
-                ..Playback::default()
-            },
+            playback: Playback::default(),
             root_speed: None,
         }
     }
@@ -55,14 +53,15 @@ impl LibraryTab {
     }
 
     /// The selected clip.
-    pub fn selected(&self) -> Option<i64> {
-        self.state.selected
+    pub fn selected(&self) -> Option<ClipId> {
+        self.state.selected.map(ClipId)
     }
 
     /// Selects a clip and rewinds the preview.
-    pub fn select(&mut self, clip_id: i64) {
-        self.state.selected = Some(clip_id);
+    pub fn select(&mut self, clip_id: ClipId, autoplay: bool) {
+        self.state.selected = Some(clip_id.0);
         self.playback.time_s = 0.0;
+        self.playback.playing = autoplay;
     }
 
     /// The category new imports get.
@@ -70,7 +69,7 @@ impl LibraryTab {
         Category::parse(&self.state.import_category)
     }
 
-    fn matches(&self, clip: &ClipInfo) -> bool {
+    fn matches(&self, clip: &ClipSummary) -> bool {
         let filter = self.state.filter.trim().to_lowercase();
         (filter.is_empty()
             || clip.name.to_lowercase().contains(&filter)
@@ -126,7 +125,7 @@ impl LibraryTab {
             ui.spinner();
         }
         let row_h = ui.spacing().interact_size.y * 1.6;
-        let visible: Vec<ClipInfo> = ctx
+        let visible: Vec<ClipSummary> = ctx
             .services
             .clips()
             .iter()
@@ -144,7 +143,7 @@ impl LibraryTab {
             .auto_shrink([false, false])
             .show_rows(ui, row_h, visible.len(), |ui, range| {
                 for clip in &visible[range] {
-                    let selected = self.state.selected == Some(clip.clip_id);
+                    let selected = self.state.selected == Some(clip.clip_id.0);
                     let response = ui.add_sized(
                         [ui.available_width(), row_h],
                         egui::Button::selectable(
@@ -159,7 +158,7 @@ impl LibraryTab {
                         ),
                     );
                     if response.clicked() {
-                        self.select(clip.clip_id);
+                        self.select(clip.clip_id, !ctx.reduce_motion);
                     }
                 }
             });
@@ -244,7 +243,7 @@ impl LibraryTab {
     }
 
     fn preview_ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
-        let Some(clip_id) = self.state.selected else {
+        let Some(clip_id) = self.selected() else {
             ui.centered_and_justified(|ui| {
                 ui.label("Pick a clip to preview it on the stage.");
             });
@@ -298,7 +297,7 @@ impl LibraryTab {
         &mut self,
         ui: &mut egui::Ui,
         ctx: &mut TabContext<'_>,
-        clip_id: i64,
+        clip_id: ClipId,
         clip: &Arc<Clip>,
     ) {
         let duration_s = clip.duration_s();

@@ -41,6 +41,8 @@ pub struct TabContext<'a> {
     pub kiosk: bool,
     /// Kiosk mode: the operator allows exports to the USB folder.
     pub export_allowed: bool,
+    /// Previews hold still unless the user presses play.
+    pub reduce_motion: bool,
 }
 
 /// One tab of the main window.

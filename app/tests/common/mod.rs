@@ -1,0 +1,102 @@
+//! The one harness factory for GUI tests: the real app on a copy of the real sample database,
+//! rendered headless with wgpu (Mesa's software Vulkan in CI).
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use choreo_app::gui::{ChoreoApp, LaunchOptions, Mode};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+
+/// Which app to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Desktop,
+    Kiosk,
+}
+
+/// A running app and the temporary folder holding its database copy and data files.
+pub struct TestApp {
+    pub harness: Harness<'static, ChoreoApp>,
+    pub dir: tempfile::TempDir,
+}
+
+/// The repository's `sample-db/` folder.
+pub fn sample_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db")
+}
+
+/// Builds the app at `size` (points) on a fresh copy of the sample database.
+pub fn harness(kind: Kind, size: egui::Vec2) -> TestApp {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let db_path = dir.path().join("choreo.sqlite");
+    std::fs::copy(sample_dir().join("choreo.sqlite"), &db_path).expect("copy the sample database");
+    let example = sample_dir().join("example.choreo");
+    let example_project = example.is_file().then(|| {
+        let copy = dir.path().join("example.choreo");
+        std::fs::copy(&example, &copy).expect("copy the example project");
+        copy
+    });
+    let options = LaunchOptions {
+        db_path,
+        mode: match kind {
+            Kind::Desktop => Mode::Desktop,
+            Kind::Kiosk => Mode::Kiosk,
+        },
+        data_dir: dir.path().join("data"),
+        kiosk_config: None,
+        example_project,
+    };
+    let harness = Harness::builder()
+        .with_size(size)
+        .with_max_steps(64)
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = ChoreoApp::new(cc, options);
+            // Still previews make snapshots independent of how fast worker threads answer.
+            app.state.reduce_motion = true;
+            app
+        });
+    TestApp { harness, dir }
+}
+
+impl TestApp {
+    /// Steps the app until `done` holds (worker threads answer asynchronously); panics after 60 s.
+    pub fn run_until(&mut self, what: &str, mut done: impl FnMut(&ChoreoApp) -> bool) {
+        let start = Instant::now();
+        loop {
+            self.harness.step();
+            if done(self.harness.state()) {
+                break;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "timed out waiting for {what}"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        self.harness.run_ok();
+    }
+
+    /// Clicks the widget with this accessibility label and lets the app settle.
+    pub fn click(&mut self, label: &str) {
+        self.harness.get_by_label(label).click();
+        self.harness.run_ok();
+    }
+
+    /// Drags with the primary button from `from` to `to` in `steps` moves.
+    pub fn drag(&mut self, from: egui::Pos2, to: egui::Pos2, steps: usize) {
+        self.harness.hover_at(from);
+        self.harness.step();
+        self.harness.drag_at(from);
+        self.harness.step();
+        for i in 1..=steps {
+            let t = i as f32 / steps as f32;
+            self.harness.hover_at(from + (to - from) * t);
+            self.harness.step();
+        }
+        self.harness.drop_at(to);
+        self.harness.step();
+        self.harness.run_ok();
+    }
+}
