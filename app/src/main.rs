@@ -6,8 +6,12 @@ use clap::Parser as _;
 
 fn main() -> ExitCode {
     let cli = choreo_app::cli::Cli::parse();
-    let mut stdout = std::io::stdout().lock();
-    match choreo_app::cli::run(&cli, &mut stdout) {
+    let result = if cli.command.is_none() {
+        choreo_app::gui::run_from_cli(&cli)
+    } else {
+        choreo_app::cli::run(&cli, &mut std::io::stdout().lock())
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         // The reader went away (`choreo db list | head`): nothing is wrong.
         Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,

@@ -1,4 +1,5 @@
-//! The command line: `choreo [--db PATH] <group> <command>`, one subcommand group per file.
+//! The command line: `choreo [--db PATH] <group> <command>`, one subcommand group per file;
+//! without a subcommand `choreo [--db PATH] [--kiosk]` opens the desktop app.
 
 pub mod bench;
 pub mod compose;
@@ -23,6 +24,15 @@ pub struct Cli {
     /// beside the current directory or the executable]
     #[arg(long, global = true, env = "CHOREO_DB", value_name = "PATH")]
     pub db: Option<PathBuf>,
+
+    /// Open the app as a public kiosk: fullscreen, touch-sized, the database read-only, no file
+    /// dialogs, quitting only with the operator PIN
+    #[arg(long)]
+    pub kiosk: bool,
+
+    /// The kiosk's operator settings (JSON) [default: kiosk.json in the app's data folder]
+    #[arg(long, value_name = "PATH", requires = "kiosk")]
+    pub kiosk_config: Option<PathBuf>,
 
     #[command(subcommand)]
     pub command: Option<Command>,

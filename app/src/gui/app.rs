@@ -151,6 +151,8 @@ pub struct ChoreoApp {
     notices: Vec<Notice>,
     dialog: Option<(DialogPurpose, Job<Option<Vec<PathBuf>>>)>,
     project_job: Option<Job<anyhow::Result<(PathBuf, super::project::ComposeDoc)>>>,
+    /// Camera of the kiosk's attract loop.
+    attract_view: crate::stage_bridge::StageView,
     started: Instant,
     /// Time from `new` to the end of the first and second frames (the second is the first one
     /// that follows a presented frame).
@@ -205,6 +207,7 @@ impl ChoreoApp {
             notices: Vec::new(),
             dialog: None,
             project_job: None,
+            attract_view: crate::stage_bridge::StageView::default(),
             started,
             startup_s: [None, None],
             frames: 0,
@@ -309,6 +312,7 @@ impl ChoreoApp {
                     let stamp = chrono_stamp();
                     self.compose.export_dance(
                         ctx,
+                        &self.services,
                         &self.project,
                         dir.join(format!("choreo-dance-{stamp}.bvh")),
                     );
@@ -472,7 +476,10 @@ impl ChoreoApp {
                 self.services.start_import(ctx, paths, category);
             }
             DialogPurpose::ExportClip(clip_id) => self.services.export_clip(ctx, clip_id, first),
-            DialogPurpose::ExportDance => self.compose.export_dance(ctx, &self.project, first),
+            DialogPurpose::ExportDance => {
+                self.compose
+                    .export_dance(ctx, &self.services, &self.project, first);
+            }
         }
     }
 
@@ -740,11 +747,12 @@ impl ChoreoApp {
                         let stage =
                             rect.shrink2(egui::vec2(rect.width() * 0.1, rect.height() * 0.15));
                         let mut stage_ui = ui.new_child(egui::UiBuilder::new().max_rect(stage));
-                        preview::clip_stage_ui(
+                        let backend = self.services.stage_backend();
+                        preview::stage_ui(
                             &mut stage_ui,
-                            &mut self.services,
-                            &clip,
-                            frame,
+                            backend,
+                            &mut self.attract_view,
+                            &[(clip.as_ref(), frame)],
                             stage.size(),
                         );
                     }

@@ -11,7 +11,6 @@ mod dbio;
 pub mod jobs;
 pub mod kiosk;
 mod kiosk_ui;
-pub mod path_fit;
 pub mod preview;
 pub mod project;
 mod project_io;
@@ -24,6 +23,29 @@ pub mod undo;
 pub mod widgets;
 
 pub use app::{AppAction, ChoreoApp, LaunchOptions, Mode};
+
+/// Opens the app as the command line asked (`choreo [--db PATH] [--kiosk]`).
+pub fn run_from_cli(cli: &crate::cli::Cli) -> anyhow::Result<()> {
+    let db_path = cli.db_path()?;
+    // The example project ships beside the sample database.
+    let example_project = db_path
+        .parent()
+        .map(|dir| dir.join("example.choreo"))
+        .filter(|p| p.is_file())
+        .or_else(|| {
+            crate::cli::default_db_path()
+                .and_then(|p| p.parent().map(|dir| dir.join("example.choreo")))
+                .filter(|p| p.is_file())
+        });
+    let data_dir = eframe::storage_dir("choreo").unwrap_or_else(|| std::path::PathBuf::from(".choreo"));
+    run(LaunchOptions {
+        db_path,
+        mode: if cli.kiosk { Mode::Kiosk } else { Mode::Desktop },
+        data_dir,
+        kiosk_config: cli.kiosk_config.clone(),
+        example_project,
+    })
+}
 
 /// Opens the main window and runs until it is closed.
 pub fn run(options: LaunchOptions) -> anyhow::Result<()> {

@@ -1,34 +1,81 @@
-//! Showing dancers on the stage. Until a frame is drawn by the 3D stage this paints a fixed
-//! oblique view of the floor with stick figures, which is also what headless previews use.
+//! Showing dancers on the stage: the wgpu stage through `stage_bridge`, with a stage-picker
+//! overlay. Without a wgpu renderer (a GL fallback) a flat oblique view with stick figures stands in.
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use glam::Vec3;
 
 use choreo_core::motion::Clip;
-use choreo_core::skeleton::{Joint, JointPositions};
+use choreo_core::skeleton::Joint;
 
-use super::services::Services;
 use super::widgets::path_canvas::STAGE_HALF_EXTENT_M;
+use crate::stage::{CharacterId, DancerPose, StagePreset};
+use crate::stage_bridge::{self, StageView};
 
-/// Projects a world point for the oblique stage view in `rect`.
+/// Colours given to dancers in order (linear RGB tints).
+const TINTS: [[f32; 3]; 4] = [
+    [1.0, 1.0, 1.0],
+    [0.55, 0.75, 1.0],
+    [1.0, 0.7, 0.5],
+    [0.7, 1.0, 0.6],
+];
+
+/// Whether the 3D stage renderer is registered with egui's wgpu renderer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StageBackend {
+    Wgpu,
+    /// No wgpu (or the stage failed to initialise): the flat fallback view.
+    Flat,
+}
+
+/// The stage in `size`, showing frame `frame` of each clip in `dancers`.
+pub fn stage_ui(
+    ui: &mut egui::Ui,
+    backend: StageBackend,
+    view: &mut StageView,
+    dancers: &[(&Clip, usize)],
+    size: Vec2,
+) -> egui::Response {
+    let response = match backend {
+        StageBackend::Wgpu => {
+            let poses = dancers
+                .iter()
+                .enumerate()
+                .map(|(i, (clip, frame))| {
+                    DancerPose::from_clip(CharacterId::MANNEQUIN, clip, *frame, Vec3::ZERO, TINTS[i % TINTS.len()])
+                })
+                .collect();
+            stage_bridge::stage_sized_ui(ui, view, poses, size)
+        }
+        StageBackend::Flat => flat_stage_ui(ui, dancers, size),
+    };
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Stage"));
+    // The set picker sits in the stage's top-right corner.
+    let picker = Rect::from_min_size(response.rect.right_top() + egui::vec2(-150.0, 6.0), egui::vec2(144.0, 24.0));
+    ui.scope_builder(egui::UiBuilder::new().max_rect(picker), |ui| {
+        egui::ComboBox::from_id_salt(response.id.with("set"))
+            .width(136.0)
+            .selected_text(view.preset.name())
+            .show_ui(ui, |ui| {
+                for preset in StagePreset::ALL {
+                    ui.selectable_value(&mut view.preset, preset, preset.name());
+                }
+            });
+    });
+    response
+}
+
+/// Projects a world point for the flat oblique stage view in `rect`.
 fn project(rect: Rect, p: Vec3) -> Pos2 {
     let px_per_m = (rect.width() / (2.0 * STAGE_HALF_EXTENT_M.x + 1.0)).min(rect.height() / 4.2);
     // Looking from the audience (+Z), slightly from above: depth lifts points up the screen.
     Pos2::new(
         rect.center().x + p.x * px_per_m,
-        rect.bottom() - rect.height() * 0.3 - (p.y + (-p.z) * 0.35) * px_per_m,
+        rect.bottom() - rect.height() * 0.3 - (p.y - p.z * 0.35) * px_per_m,
     )
 }
 
-/// The stage with `dancers` on it.
-pub fn stage_view_ui(
-    ui: &mut egui::Ui,
-    _services: &mut Services,
-    dancers: &[JointPositions],
-    size: Vec2,
-) -> egui::Response {
-    let (rect, response) = ui.allocate_exact_size(size, Sense::hover());
-    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Stage"));
+fn flat_stage_ui(ui: &mut egui::Ui, dancers: &[(&Clip, usize)], size: Vec2) -> egui::Response {
+    let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
     let painter = ui.painter().with_clip_rect(rect);
     painter.rect_filled(rect, 6.0, Color32::from_rgb(24, 26, 34));
     let grid = Stroke::new(1.0, Color32::from_rgba_unmultiplied(200, 200, 220, 40));
@@ -37,37 +84,20 @@ pub fn stage_view_ui(
         .iter()
         .map(|&(x, z)| project(rect, Vec3::new(x as f32, 0.0, z as f32)))
         .collect();
-    painter.add(egui::Shape::convex_polygon(
-        floor,
-        Color32::from_rgb(60, 50, 44),
-        Stroke::NONE,
-    ));
+    painter.add(egui::Shape::convex_polygon(floor, Color32::from_rgb(60, 50, 44), Stroke::NONE));
     for x in -hx..=hx {
-        painter.line_segment(
-            [
-                project(rect, Vec3::new(x as f32, 0.0, -hz as f32)),
-                project(rect, Vec3::new(x as f32, 0.0, hz as f32)),
-            ],
-            grid,
-        );
+        let (a, b) = (Vec3::new(x as f32, 0.0, -hz as f32), Vec3::new(x as f32, 0.0, hz as f32));
+        painter.line_segment([project(rect, a), project(rect, b)], grid);
     }
     for z in -hz..=hz {
-        painter.line_segment(
-            [
-                project(rect, Vec3::new(-hx as f32, 0.0, z as f32)),
-                project(rect, Vec3::new(hx as f32, 0.0, z as f32)),
-            ],
-            grid,
-        );
+        let (a, b) = (Vec3::new(-hx as f32, 0.0, z as f32), Vec3::new(hx as f32, 0.0, z as f32));
+        painter.line_segment([project(rect, a), project(rect, b)], grid);
     }
-    for positions in dancers {
+    for (clip, frame) in dancers {
+        let positions = clip.joint_positions((*frame).min(clip.frame_count().saturating_sub(1)));
         let root = positions[Joint::SpineBase.index()];
         let shadow = project(rect, Vec3::new(root.x, 0.0, root.z));
-        painter.add(egui::Shape::ellipse_filled(
-            shadow,
-            Vec2::new(18.0, 6.0),
-            Color32::from_black_alpha(110),
-        ));
+        painter.add(egui::Shape::ellipse_filled(shadow, Vec2::new(18.0, 6.0), Color32::from_black_alpha(110)));
         let points = positions.map(|p| project(rect, p));
         for joint in Joint::ALL {
             if let Some(parent) = joint.parent() {
@@ -76,25 +106,10 @@ pub fn stage_view_ui(
                     n if n.ends_with("Right") => Color32::from_rgb(255, 140, 60),
                     _ => Color32::from_gray(230),
                 };
-                painter.line_segment(
-                    [points[parent.index()], points[joint.index()]],
-                    Stroke::new(3.0, colour),
-                );
+                painter.line_segment([points[parent.index()], points[joint.index()]], Stroke::new(3.0, colour));
             }
         }
         painter.circle_filled(points[Joint::Head.index()], 6.0, Color32::from_gray(230));
     }
     response
-}
-
-/// One clip frame on the stage.
-pub fn clip_stage_ui(
-    ui: &mut egui::Ui,
-    services: &mut Services,
-    clip: &Clip,
-    frame: usize,
-    size: Vec2,
-) -> egui::Response {
-    let frame = frame.min(clip.frame_count().saturating_sub(1));
-    stage_view_ui(ui, services, &[clip.joint_positions(frame)], size)
 }

@@ -16,6 +16,8 @@ use choreo_core::db::ClipSummary;
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClipRef {
     pub clip_id: ClipId,
+    /// The database's content hash (hex): a project can tell when the clip changed.
+    pub content_hash: String,
     pub name: String,
     pub duration_s: f32,
 }
@@ -25,6 +27,7 @@ impl ClipRef {
     pub fn from_info(info: &ClipSummary) -> Self {
         Self {
             clip_id: info.clip_id,
+            content_hash: info.content_hash_hex(),
             name: info.name.clone(),
             duration_s: info.duration_s(),
         }
@@ -126,7 +129,7 @@ pub fn apply_command(doc: &mut ComposeDoc, command: EditCommand) {
             }
         }
         EditCommand::SetPath { raw_points_m } => {
-            doc.control_points_m = super::path_fit::fit_control_points(&raw_points_m);
+            doc.control_points_m = super::synthio::fit_control_points(&raw_points_m);
             doc.raw_path_m = raw_points_m;
         }
         EditCommand::MoveControlPoint { index, to_m } => {
@@ -213,6 +216,7 @@ mod tests {
     fn clip(name: &str) -> ClipRef {
         ClipRef {
             clip_id: ClipId(1),
+            content_hash: String::new(),
             name: name.to_owned(),
             duration_s: 4.0,
         }

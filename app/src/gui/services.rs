@@ -11,6 +11,7 @@ use choreo_core::motion::{Category, Clip};
 
 use super::dbio::{self, FileOutcome};
 use super::jobs::{Job, Progress};
+use super::preview::StageBackend;
 
 /// Whether the database may be written.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,6 +70,9 @@ pub struct Services {
     /// Per-file results of the last finished import.
     pub last_import: Vec<FileOutcome>,
     exports: Vec<Job<anyhow::Result<PathBuf>>>,
+    stage_backend: StageBackend,
+    /// Messages raised outside `poll` (start-up), handed out by the next `poll`.
+    pending: Vec<Message>,
 }
 
 impl Services {
@@ -77,8 +81,13 @@ impl Services {
         ctx: &egui::Context,
         db_path: &Path,
         access: DbAccess,
-        _render_state: Option<&egui_wgpu::RenderState>,
+        render_state: Option<&egui_wgpu::RenderState>,
     ) -> Self {
+        let (stage_backend, stage_error) = match render_state.map(crate::stage_bridge::register_stage) {
+            Some(Ok(())) => (StageBackend::Wgpu, None),
+            Some(Err(err)) => (StageBackend::Flat, Some(format!("the 3D stage is off: {err:#}"))),
+            None => (StageBackend::Flat, None),
+        };
         let (load_requests, requests) = channel::<ClipId>();
         let (done, loaded) = channel();
         let loader_path = db_path.to_path_buf();
@@ -114,6 +123,11 @@ impl Services {
             import: None,
             last_import: Vec::new(),
             exports: Vec::new(),
+            stage_backend,
+            pending: stage_error
+                .map(|text| Message { text, is_error: true })
+                .into_iter()
+                .collect(),
         };
         services.refresh(ctx);
         services
@@ -141,6 +155,11 @@ impl Services {
     /// True until the first clip list arrived.
     pub fn is_listing(&self) -> bool {
         self.list_job.as_ref().is_some_and(Job::is_running)
+    }
+
+    /// How stages are drawn.
+    pub fn stage_backend(&self) -> StageBackend {
+        self.stage_backend
     }
 
     /// Whether the database is writable.
@@ -211,7 +230,7 @@ impl Services {
 
     /// Collects finished background work; returns messages for the status bar.
     pub fn poll(&mut self, ctx: &egui::Context) -> Vec<Message> {
-        let mut messages = Vec::new();
+        let mut messages = std::mem::take(&mut self.pending);
         if let Some(job) = &mut self.list_job
             && let Some(result) = job.poll()
         {

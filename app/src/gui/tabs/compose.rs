@@ -21,7 +21,8 @@ use crate::gui::preview;
 use crate::gui::project::{ClipRef, ProjectSession};
 use crate::gui::searchio::{self, SearchHit, SearchRequest};
 use crate::gui::services::Services;
-use crate::gui::synthio::{self, Baked};
+use crate::gui::synthio::{self, BakeWorker, Baked};
+use crate::stage_bridge::StageView;
 use crate::gui::widgets::mannequin::{Mannequin, mannequin_ui};
 use crate::gui::widgets::path_canvas::{PathView, path_canvas_ui};
 use crate::gui::widgets::stick_figure::{FigureView, stick_figure_ui};
@@ -53,6 +54,8 @@ pub struct ComposeSettings {
     pub snap_to_beat: bool,
     /// Only search this category (identifier), or all.
     pub category: Option<String>,
+    /// Camera and set of the compose stage.
+    pub stage: StageView,
 }
 
 impl Default for ComposeSettings {
@@ -62,6 +65,7 @@ impl Default for ComposeSettings {
             bpm: 120.0,
             snap_to_beat: false,
             category: None,
+            stage: StageView::default(),
         }
     }
 }
@@ -116,7 +120,9 @@ pub struct ComposeTab {
     queued: Option<SearchRequest>,
     pub results: Vec<SearchHit>,
     search_error: Option<String>,
-    bake_job: Option<(u64, Job<anyhow::Result<Baked>>)>,
+    baker: Option<BakeWorker>,
+    /// The revision last sent to the baker.
+    bake_requested: Option<u64>,
     pub baked: Option<Arc<Baked>>,
     bake_error: Option<String>,
     export_job: Option<Job<anyhow::Result<PathBuf>>>,
@@ -136,7 +142,8 @@ impl ComposeTab {
             queued: None,
             results: Vec::new(),
             search_error: None,
-            bake_job: None,
+            baker: None,
+            bake_requested: None,
             baked: None,
             bake_error: None,
             export_job: None,
@@ -161,16 +168,23 @@ impl ComposeTab {
             .set(self.inputs.mannequin.positions_m);
     }
 
+    /// Whether the shown bake is older than the project.
+    pub fn bake_pending(&self, project: &ProjectSession) -> bool {
+        self.baked.as_ref().is_none_or(|b| b.revision != project.revision)
+    }
+
     /// Whether a search is running or waiting to run.
     pub fn search_pending(&self) -> bool {
         self.search_job.is_some() || self.queued.is_some() || self.pending_since_s.is_some()
     }
 
     /// Exports the composed dance to BVH (baked on a worker thread).
-    pub fn export_dance(&mut self, ctx: &egui::Context, project: &ProjectSession, path: PathBuf) {
-        let request = synthio::BakeRequest::new(&project.doc);
+    pub fn export_dance(&mut self, ctx: &egui::Context, services: &Services, project: &ProjectSession, path: PathBuf) {
+        let doc = project.doc.clone();
+        let db_path = services.catalog().db_path.clone();
+        let access = services.access();
         self.export_job = Some(Job::spawn("export-dance", ctx, move || {
-            synthio::export_bvh(&request, &path)?;
+            synthio::export_bvh(&db_path, access, &doc, &path)?;
             Ok(path)
         }));
     }
@@ -213,19 +227,18 @@ impl ComposeTab {
         {
             self.start_search(ctx, services, request);
         }
-        // Re-bake whenever the composition changed.
-        let baked_revision = self.baked.as_ref().map(|b| b.revision);
-        let running = self.bake_job.as_ref().map(|(r, _)| *r);
-        if baked_revision != Some(project.revision) && running.is_none() {
-            let request = synthio::BakeRequest::new(&project.doc);
-            let revision = project.revision;
-            let catalog = services.catalog();
-            self.bake_job = Some((
-                revision,
-                Job::spawn("bake", ctx, move || {
-                    synthio::bake(&request, &catalog, revision)
-                }),
-            ));
+        // Re-bake whenever the composition changed (the worker skips stale requests).
+        if self.bake_requested != Some(project.revision) {
+            if self.baker.is_none() {
+                match BakeWorker::spawn(ctx, services.catalog().db_path.clone(), services.access()) {
+                    Ok(worker) => self.baker = Some(worker),
+                    Err(err) => self.bake_error = Some(format!("{err:#}")),
+                }
+            }
+            if let Some(baker) = &self.baker {
+                baker.request(project.revision, &project.doc);
+                self.bake_requested = Some(project.revision);
+            }
         }
     }
 
@@ -249,10 +262,7 @@ impl ComposeTab {
                 Err(err) => self.search_error = Some(format!("{err:#}")),
             }
         }
-        if let Some((_, job)) = &mut self.bake_job
-            && let Some(result) = job.poll()
-        {
-            self.bake_job = None;
+        if let Some(result) = self.baker.as_ref().and_then(BakeWorker::poll) {
             match result {
                 Ok(baked) => {
                     self.baked = Some(Arc::new(baked));
@@ -545,14 +555,15 @@ impl ComposeTab {
                 dancer,
             };
             path_canvas_ui(ui, &view, egui::vec2(canvas_w, top_h), &mut edits);
-            let dancers: Vec<JointPositions> = baked
+            let shown = baked
                 .as_ref()
-                .and_then(|b| b.pose_at(self.playback.time_s))
-                .into_iter()
-                .collect();
-            preview::stage_view_ui(
+                .and_then(|b| Some((b.clip.clone()?, b.frame_at(self.playback.time_s)?)));
+            let dancers: Vec<(&choreo_core::motion::Clip, usize)> =
+                shown.iter().map(|(clip, frame)| (clip.as_ref(), *frame)).collect();
+            preview::stage_ui(
                 ui,
-                ctx.services,
+                ctx.services.stage_backend(),
+                &mut self.settings.stage,
                 &dancers,
                 egui::vec2(ui.available_width(), top_h),
             );

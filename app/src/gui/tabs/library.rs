@@ -27,6 +27,8 @@ pub struct LibraryState {
     pub selected: Option<i64>,
     /// Category given to imported clips.
     pub import_category: String,
+    /// Camera and set of the preview stage.
+    pub stage: crate::stage_bridge::StageView,
 }
 
 /// The Library tab.
@@ -309,11 +311,11 @@ impl LibraryTab {
         let frame = self.playback.frame(clip.fps, clip.frame_count());
         let plot_h = 110.0;
         let stage_h = (ui.available_height() - plot_h - 60.0).max(160.0);
-        preview::clip_stage_ui(
+        preview::stage_ui(
             ui,
-            ctx.services,
-            clip,
-            frame,
+            ctx.services.stage_backend(),
+            &mut self.state.stage,
+            &[(clip.as_ref(), frame)],
             egui::vec2(ui.available_width(), stage_h),
         );
         transport_ui(ui, &mut self.playback, duration_s);
