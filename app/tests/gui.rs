@@ -21,7 +21,12 @@ fn start_screen_then_library_lists_and_previews_a_clip() {
         clip_count >= 40,
         "the sample database has the shared dances, found {clip_count}"
     );
-    app.harness.snapshot("start");
+    assert_eq!(
+        app.harness.state().options().db_path,
+        app.dir.path().join("choreo.sqlite"),
+        "tests work on a copy"
+    );
+    app.snapshot("start");
 
     app.click(&format!("Browse the library ({clip_count} dances)"));
     assert_eq!(app.harness.state().screen, Screen::Tabs);
@@ -37,7 +42,7 @@ fn start_screen_then_library_lists_and_previews_a_clip() {
                 .is_some_and(|s| matches!(s, choreo_app::gui::services::ClipSlot::Ready(_)))
     });
     assert!(app.harness.query_by_label("Stage").is_some());
-    app.harness.snapshot("library");
+    app.snapshot("library");
 }
 
 #[test]
@@ -164,7 +169,7 @@ fn compose_search_pick_draw_path_drag_and_undo() {
             .as_ref()
             .is_some_and(|b| b.revision == a.project.revision)
     });
-    app.harness.snapshot("compose");
+    app.snapshot("compose");
 }
 
 #[test]
@@ -179,9 +184,9 @@ fn kiosk_is_read_only_and_guards_quitting() {
         app.harness.query_by_label("Open project…").is_none(),
         "no file dialogs in kiosk mode"
     );
-    app.harness.snapshot("kiosk_start");
+    app.snapshot("kiosk_start");
     app.click("Start dancing");
-    app.click("⚙");
+    app.click("Operator");
     assert!(app.harness.query_by_label("Operator PIN").is_some());
     for digit in ["2", "5", "8", "0"] {
         app.click(digit);
@@ -213,7 +218,8 @@ fn stroke(app: &mut common::TestApp, points: &[Pos2]) {
         app.harness.hover_at(*p);
         app.harness.step();
     }
-    app.harness.drop_at(*path.last().expect("a stroke has points"));
+    app.harness
+        .drop_at(*path.last().expect("a stroke has points"));
     app.harness.step();
     app.harness.run_ok();
 }

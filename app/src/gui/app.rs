@@ -643,7 +643,7 @@ impl ChoreoApp {
             ui.separator();
             self.tab_bar_ui(ui, actions);
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                if ui.button("⚙").on_hover_text("Operator").clicked() {
+                if ui.button("Operator").clicked() {
                     actions.push(AppAction::OperatorPanel);
                 }
                 if ui.button("Start over").clicked() {

@@ -30,8 +30,10 @@ pub enum EditCommand {
     SetPath { raw_points_m: Vec<Vec2> },
     /// Drags one spline control point.
     MoveControlPoint { index: usize, to_m: Vec2 },
-    /// Removes the path (clips then play where they were recorded).
+    /// Removes the drawn path (clips then follow the default straight line).
     ClearPath,
+    /// Shows the dance on another stage set (a `StagePreset` name, lower case).
+    SetStage { stage: String },
 }
 
 /// Whether an edit finishes a user gesture: undo records one step per finished gesture.

@@ -77,7 +77,7 @@ pub fn import(
         Ok(db) => db,
         Err(err) => return fail_all(format!("{err:#}")),
     };
-    let mut load = |path: &Path| {
+    let load = |path: &Path| {
         bvh::import_file(path, &bvh::ImportOptions::for_shared_file(path))
             .map(|(clip, _)| clip)
             .map_err(|e| ImportFileError::Read(Box::new(e)))
@@ -86,7 +86,7 @@ pub fn import(
     let report = match db.import_files_with(
         paths,
         category,
-        &mut load,
+        &load,
         &mut report_progress,
         progress.cancel_flag(),
     ) {

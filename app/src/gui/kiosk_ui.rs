@@ -13,7 +13,7 @@ pub fn pin_pad_ui(ctx: &egui::Context, kiosk: &mut Kiosk) -> Option<PinPurpose> 
             PinPurpose::OpenOperatorPanel => "Operator PIN",
             PinPurpose::Quit => "Operator PIN to quit",
         });
-        let shown: String = "●".repeat(pad.digits.len());
+        let shown: String = "*".repeat(pad.digits.len());
         ui.label(
             egui::RichText::new(if shown.is_empty() {
                 " ".to_owned()
@@ -68,14 +68,14 @@ pub fn operator_panel_ui(ctx: &egui::Context, kiosk: &mut Kiosk, actions: &mut V
             "Allow visitors to export to USB",
         );
         ui.horizontal(|ui| {
-            ui.label("USB folder");
+            let label = ui.label("USB folder");
             let mut text = kiosk
                 .config
                 .usb_export_dir
                 .as_ref()
                 .map(|p| p.display().to_string())
                 .unwrap_or_default();
-            if ui.text_edit_singleline(&mut text).changed() {
+            if ui.text_edit_singleline(&mut text).labelled_by(label.id).changed() {
                 kiosk.config.usb_export_dir = (!text.trim().is_empty()).then(|| text.trim().into());
             }
         });
@@ -87,11 +87,11 @@ pub fn operator_panel_ui(ctx: &egui::Context, kiosk: &mut Kiosk, actions: &mut V
         }
         ui.add(
             egui::Slider::new(&mut kiosk.config.attract_after_s, 10.0..=600.0)
-                .text("s idle → attract loop"),
+                .text("s idle until the attract loop"),
         );
         ui.add(
             egui::Slider::new(&mut kiosk.config.reset_after_s, 20.0..=1800.0)
-                .text("s idle → reset"),
+                .text("s idle until reset"),
         );
         ui.horizontal(|ui| {
             if ui.button("Save settings").clicked() {

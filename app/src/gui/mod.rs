@@ -37,10 +37,15 @@ pub fn run_from_cli(cli: &crate::cli::Cli) -> anyhow::Result<()> {
                 .and_then(|p| p.parent().map(|dir| dir.join("example.choreo")))
                 .filter(|p| p.is_file())
         });
-    let data_dir = eframe::storage_dir("choreo").unwrap_or_else(|| std::path::PathBuf::from(".choreo"));
+    let data_dir =
+        eframe::storage_dir("choreo").unwrap_or_else(|| std::path::PathBuf::from(".choreo"));
     run(LaunchOptions {
         db_path,
-        mode: if cli.kiosk { Mode::Kiosk } else { Mode::Desktop },
+        mode: if cli.kiosk {
+            Mode::Kiosk
+        } else {
+            Mode::Desktop
+        },
         data_dir,
         kiosk_config: cli.kiosk_config.clone(),
         example_project,

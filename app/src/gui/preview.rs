@@ -27,6 +27,20 @@ pub enum StageBackend {
     Flat,
 }
 
+/// The key a stage set is saved under in project files (`"theatre"`, `"studio"`, `"open-air"`).
+pub fn preset_key(preset: StagePreset) -> String {
+    preset.name().to_lowercase().replace(' ', "-")
+}
+
+/// The stage set saved under `key` (case and separators ignored); the theatre if unknown.
+pub fn preset_from_key(key: &str) -> StagePreset {
+    let simple = |s: &str| s.to_lowercase().replace([' ', '-', '_'], "");
+    StagePreset::ALL
+        .into_iter()
+        .find(|p| simple(p.name()) == simple(key))
+        .unwrap_or_default()
+}
+
 /// The stage in `size`, showing frame `frame` of each clip in `dancers`.
 pub fn stage_ui(
     ui: &mut egui::Ui,
@@ -41,7 +55,13 @@ pub fn stage_ui(
                 .iter()
                 .enumerate()
                 .map(|(i, (clip, frame))| {
-                    DancerPose::from_clip(CharacterId::MANNEQUIN, clip, *frame, Vec3::ZERO, TINTS[i % TINTS.len()])
+                    DancerPose::from_clip(
+                        CharacterId::MANNEQUIN,
+                        clip,
+                        *frame,
+                        Vec3::ZERO,
+                        TINTS[i % TINTS.len()],
+                    )
                 })
                 .collect();
             stage_bridge::stage_sized_ui(ui, view, poses, size)
@@ -50,17 +70,20 @@ pub fn stage_ui(
     };
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Stage"));
     // The set picker sits in the stage's top-right corner.
-    let picker = Rect::from_min_size(response.rect.right_top() + egui::vec2(-150.0, 6.0), egui::vec2(144.0, 24.0));
-    ui.scope_builder(egui::UiBuilder::new().max_rect(picker), |ui| {
-        egui::ComboBox::from_id_salt(response.id.with("set"))
-            .width(136.0)
-            .selected_text(view.preset.name())
-            .show_ui(ui, |ui| {
-                for preset in StagePreset::ALL {
-                    ui.selectable_value(&mut view.preset, preset, preset.name());
-                }
-            });
-    });
+    let picker = Rect::from_min_size(
+        response.rect.right_top() + egui::vec2(-186.0, 6.0),
+        egui::vec2(180.0, 24.0),
+    );
+    // A child Ui placed over the stage: it must not move the parent's cursor.
+    let mut picker_ui = ui.new_child(egui::UiBuilder::new().max_rect(picker));
+    egui::ComboBox::from_label("Set")
+        .width(136.0)
+        .selected_text(view.preset.name())
+        .show_ui(&mut picker_ui, |ui| {
+            for preset in StagePreset::ALL {
+                ui.selectable_value(&mut view.preset, preset, preset.name());
+            }
+        });
     response
 }
 
@@ -84,20 +107,34 @@ fn flat_stage_ui(ui: &mut egui::Ui, dancers: &[(&Clip, usize)], size: Vec2) -> e
         .iter()
         .map(|&(x, z)| project(rect, Vec3::new(x as f32, 0.0, z as f32)))
         .collect();
-    painter.add(egui::Shape::convex_polygon(floor, Color32::from_rgb(60, 50, 44), Stroke::NONE));
+    painter.add(egui::Shape::convex_polygon(
+        floor,
+        Color32::from_rgb(60, 50, 44),
+        Stroke::NONE,
+    ));
     for x in -hx..=hx {
-        let (a, b) = (Vec3::new(x as f32, 0.0, -hz as f32), Vec3::new(x as f32, 0.0, hz as f32));
+        let (a, b) = (
+            Vec3::new(x as f32, 0.0, -hz as f32),
+            Vec3::new(x as f32, 0.0, hz as f32),
+        );
         painter.line_segment([project(rect, a), project(rect, b)], grid);
     }
     for z in -hz..=hz {
-        let (a, b) = (Vec3::new(-hx as f32, 0.0, z as f32), Vec3::new(hx as f32, 0.0, z as f32));
+        let (a, b) = (
+            Vec3::new(-hx as f32, 0.0, z as f32),
+            Vec3::new(hx as f32, 0.0, z as f32),
+        );
         painter.line_segment([project(rect, a), project(rect, b)], grid);
     }
     for (clip, frame) in dancers {
         let positions = clip.joint_positions((*frame).min(clip.frame_count().saturating_sub(1)));
         let root = positions[Joint::SpineBase.index()];
         let shadow = project(rect, Vec3::new(root.x, 0.0, root.z));
-        painter.add(egui::Shape::ellipse_filled(shadow, Vec2::new(18.0, 6.0), Color32::from_black_alpha(110)));
+        painter.add(egui::Shape::ellipse_filled(
+            shadow,
+            Vec2::new(18.0, 6.0),
+            Color32::from_black_alpha(110),
+        ));
         let points = positions.map(|p| project(rect, p));
         for joint in Joint::ALL {
             if let Some(parent) = joint.parent() {
@@ -106,7 +143,10 @@ fn flat_stage_ui(ui: &mut egui::Ui, dancers: &[(&Clip, usize)], size: Vec2) -> e
                     n if n.ends_with("Right") => Color32::from_rgb(255, 140, 60),
                     _ => Color32::from_gray(230),
                 };
-                painter.line_segment([points[parent.index()], points[joint.index()]], Stroke::new(3.0, colour));
+                painter.line_segment(
+                    [points[parent.index()], points[joint.index()]],
+                    Stroke::new(3.0, colour),
+                );
             }
         }
         painter.circle_filled(points[Joint::Head.index()], 6.0, Color32::from_gray(230));

@@ -53,13 +53,29 @@ impl PlacedClip {
 }
 
 /// The editable composition: the drawn path and the placed clips. Undo snapshots this.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ComposeDoc {
+    /// Display name (also the exported clip's name).
+    pub name: String,
+    /// The stage set it is shown on (`StagePreset` name, lower case).
+    pub stage: String,
     /// The stroke as drawn (floor x–z, metres).
     pub raw_path_m: Vec<Vec2>,
     /// Control points of the spline fitted to the stroke (editable).
     pub control_points_m: Vec<Vec2>,
     pub clips: Vec<PlacedClip>,
+}
+
+impl Default for ComposeDoc {
+    fn default() -> Self {
+        Self {
+            name: "Choreo dance".to_owned(),
+            stage: "theatre".to_owned(),
+            raw_path_m: Vec::new(),
+            control_points_m: Vec::new(),
+            clips: Vec::new(),
+        }
+    }
 }
 
 impl ComposeDoc {
@@ -137,6 +153,7 @@ pub fn apply_command(doc: &mut ComposeDoc, command: EditCommand) {
                 *point = to_m;
             }
         }
+        EditCommand::SetStage { stage } => doc.stage = stage,
         EditCommand::ClearPath => {
             doc.raw_path_m.clear();
             doc.control_points_m.clear();

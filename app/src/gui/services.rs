@@ -83,11 +83,15 @@ impl Services {
         access: DbAccess,
         render_state: Option<&egui_wgpu::RenderState>,
     ) -> Self {
-        let (stage_backend, stage_error) = match render_state.map(crate::stage_bridge::register_stage) {
-            Some(Ok(())) => (StageBackend::Wgpu, None),
-            Some(Err(err)) => (StageBackend::Flat, Some(format!("the 3D stage is off: {err:#}"))),
-            None => (StageBackend::Flat, None),
-        };
+        let (stage_backend, stage_error) =
+            match render_state.map(crate::stage_bridge::register_stage) {
+                Some(Ok(())) => (StageBackend::Wgpu, None),
+                Some(Err(err)) => (
+                    StageBackend::Flat,
+                    Some(format!("the 3D stage is off: {err:#}")),
+                ),
+                None => (StageBackend::Flat, None),
+            };
         let (load_requests, requests) = channel::<ClipId>();
         let (done, loaded) = channel();
         let loader_path = db_path.to_path_buf();
@@ -125,7 +129,10 @@ impl Services {
             exports: Vec::new(),
             stage_backend,
             pending: stage_error
-                .map(|text| Message { text, is_error: true })
+                .map(|text| Message {
+                    text,
+                    is_error: true,
+                })
                 .into_iter()
                 .collect(),
         };

@@ -29,7 +29,11 @@ const CURVE_SAMPLES: usize = 240;
 pub fn floor_path(doc: &ComposeDoc) -> anyhow::Result<FloorPath> {
     let params = PathParams::default();
     let path = if doc.control_points_m.len() >= 4 {
-        FloorPath::from_control_points(doc.raw_path_m.clone(), doc.control_points_m.clone(), &params)
+        FloorPath::from_control_points(
+            doc.raw_path_m.clone(),
+            doc.control_points_m.clone(),
+            &params,
+        )
     } else {
         FloorPath::fit(&DEFAULT_PATH_M, &params)
     };
@@ -51,12 +55,18 @@ pub fn sample_curve(path: &FloorPath) -> Vec<Vec2> {
 }
 
 /// The composition of `doc` with its clips taken from `clips`.
-pub fn composition(doc: &ComposeDoc, clips: &HashMap<ClipId, Arc<Clip>>) -> anyhow::Result<Composition> {
+pub fn composition(
+    doc: &ComposeDoc,
+    clips: &HashMap<ClipId, Arc<Clip>>,
+) -> anyhow::Result<Composition> {
     let mut composition = Composition::new("Choreo dance", floor_path(doc)?);
     for placed in &doc.clips {
-        let clip = clips
-            .get(&placed.clip.clip_id)
-            .with_context(|| format!("clip {} ({}) is not loaded", placed.clip.clip_id, placed.clip.name))?;
+        let clip = clips.get(&placed.clip.clip_id).with_context(|| {
+            format!(
+                "clip {} ({}) is not loaded",
+                placed.clip.clip_id, placed.clip.name
+            )
+        })?;
         let mut synth_clip = synth::PlacedClip::new(
             synth::ClipRef {
                 clip_id: placed.clip.clip_id,
@@ -92,7 +102,9 @@ pub struct Baked {
 impl Baked {
     /// End of the dance on the timeline.
     pub fn duration_s(&self) -> f32 {
-        self.clip.as_ref().map_or(0.0, |c| self.start_s + c.duration_s())
+        self.clip
+            .as_ref()
+            .map_or(0.0, |c| self.start_s + c.duration_s())
     }
 
     /// The output frame under timeline time `time_s`.
@@ -114,7 +126,9 @@ impl Baked {
         let root = pose[Joint::SpineBase.index()];
         let across: Vec3 = pose[Joint::HipLeft.index()] - pose[Joint::HipRight.index()];
         // The body's left is +X when it faces +Z, so facing = left rotated a quarter turn.
-        let facing = Vec2::new(-across.z, across.x).try_normalize().unwrap_or(Vec2::Y);
+        let facing = Vec2::new(-across.z, across.x)
+            .try_normalize()
+            .unwrap_or(Vec2::Y);
         Some((Vec2::new(root.x, root.z), facing))
     }
 
@@ -129,7 +143,10 @@ impl Baked {
             .map(|(frame, pair)| {
                 let step = pair[1] - pair[0];
                 let speed = Vec2::new(step.x, step.z).length() * clip.fps;
-                [f64::from(self.start_s + frame as f32 / clip.fps), f64::from(speed)]
+                [
+                    f64::from(self.start_s + frame as f32 / clip.fps),
+                    f64::from(speed),
+                ]
             })
             .collect()
     }
@@ -229,7 +246,10 @@ impl BakeState {
             }
         }
         let composition = composition(doc, &self.clips)?;
-        let bake = self.baker.bake(&composition).context("composing the dance")?;
+        let bake = self
+            .baker
+            .bake(&composition)
+            .context("composing the dance")?;
         Ok(Baked {
             revision,
             clip: Some(Arc::new(bake.clip.clone())),
@@ -245,7 +265,12 @@ impl BakeState {
 }
 
 /// Bakes `doc` from scratch and writes the dance as BVH.
-pub fn export_bvh(db_path: &Path, access: DbAccess, doc: &ComposeDoc, out: &Path) -> anyhow::Result<()> {
+pub fn export_bvh(
+    db_path: &Path,
+    access: DbAccess,
+    doc: &ComposeDoc,
+    out: &Path,
+) -> anyhow::Result<()> {
     let mut state = BakeState {
         db_path: db_path.to_path_buf(),
         access,
@@ -254,6 +279,8 @@ pub fn export_bvh(db_path: &Path, access: DbAccess, doc: &ComposeDoc, out: &Path
         baker: Baker::new(),
     };
     let baked = state.bake(0, doc)?;
-    let clip = baked.clip.context("the composition has no clips to export")?;
+    let clip = baked
+        .clip
+        .context("the composition has no clips to export")?;
     bvh::write_file(out, &clip).with_context(|| format!("writing {}", out.display()))
 }

@@ -78,6 +78,13 @@ impl TestApp {
         self.harness.run_ok();
     }
 
+    /// Hides the pointer, settles and compares with `tests/snapshots/<name>.png`.
+    pub fn snapshot(&mut self, name: &str) {
+        self.harness.remove_cursor();
+        self.harness.run_ok();
+        self.harness.snapshot(name);
+    }
+
     /// Clicks the widget with this accessibility label and lets the app settle.
     pub fn click(&mut self, label: &str) {
         self.harness.get_by_label(label).click();

@@ -22,12 +22,12 @@ use crate::gui::project::{ClipRef, ProjectSession};
 use crate::gui::searchio::{self, SearchHit, SearchRequest};
 use crate::gui::services::Services;
 use crate::gui::synthio::{self, BakeWorker, Baked};
-use crate::stage_bridge::StageView;
 use crate::gui::widgets::mannequin::{Mannequin, mannequin_ui};
 use crate::gui::widgets::path_canvas::{PathView, path_canvas_ui};
 use crate::gui::widgets::stick_figure::{FigureView, stick_figure_ui};
 use crate::gui::widgets::timeline::{TimelineView, timeline_ui};
 use crate::gui::widgets::transport::{Playback, transport_ui};
+use crate::stage_bridge::StageView;
 
 /// Seconds a posture must stay still before it is searched.
 const SEARCH_DEBOUNCE_S: f64 = 0.15;
@@ -170,7 +170,9 @@ impl ComposeTab {
 
     /// Whether the shown bake is older than the project.
     pub fn bake_pending(&self, project: &ProjectSession) -> bool {
-        self.baked.as_ref().is_none_or(|b| b.revision != project.revision)
+        self.baked
+            .as_ref()
+            .is_none_or(|b| b.revision != project.revision)
     }
 
     /// Whether a search is running or waiting to run.
@@ -179,7 +181,13 @@ impl ComposeTab {
     }
 
     /// Exports the composed dance to BVH (baked on a worker thread).
-    pub fn export_dance(&mut self, ctx: &egui::Context, services: &Services, project: &ProjectSession, path: PathBuf) {
+    pub fn export_dance(
+        &mut self,
+        ctx: &egui::Context,
+        services: &Services,
+        project: &ProjectSession,
+        path: PathBuf,
+    ) {
         let doc = project.doc.clone();
         let db_path = services.catalog().db_path.clone();
         let access = services.access();
@@ -230,7 +238,8 @@ impl ComposeTab {
         // Re-bake whenever the composition changed (the worker skips stale requests).
         if self.bake_requested != Some(project.revision) {
             if self.baker.is_none() {
-                match BakeWorker::spawn(ctx, services.catalog().db_path.clone(), services.access()) {
+                match BakeWorker::spawn(ctx, services.catalog().db_path.clone(), services.access())
+                {
                     Ok(worker) => self.baker = Some(worker),
                     Err(err) => self.bake_error = Some(format!("{err:#}")),
                 }
@@ -558,8 +567,12 @@ impl ComposeTab {
             let shown = baked
                 .as_ref()
                 .and_then(|b| Some((b.clip.clone()?, b.frame_at(self.playback.time_s)?)));
-            let dancers: Vec<(&choreo_core::motion::Clip, usize)> =
-                shown.iter().map(|(clip, frame)| (clip.as_ref(), *frame)).collect();
+            let dancers: Vec<(&choreo_core::motion::Clip, usize)> = shown
+                .iter()
+                .map(|(clip, frame)| (clip.as_ref(), *frame))
+                .collect();
+            // The set belongs to the project (saved, undoable); camera moves do not.
+            self.settings.stage.preset = preview::preset_from_key(&project.doc.stage);
             preview::stage_ui(
                 ui,
                 ctx.services.stage_backend(),
@@ -567,6 +580,10 @@ impl ComposeTab {
                 &dancers,
                 egui::vec2(ui.available_width(), top_h),
             );
+            let stage = preview::preset_key(self.settings.stage.preset);
+            if stage != project.doc.stage {
+                edits.push(Edit::done(EditCommand::SetStage { stage }));
+            }
         });
         ui.horizontal(|ui| {
             transport_ui(ui, &mut self.playback, duration_s);

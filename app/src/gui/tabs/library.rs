@@ -187,8 +187,7 @@ impl LibraryTab {
             return;
         }
         ui.horizontal(|ui| {
-            ui.label("Import as");
-            egui::ComboBox::from_id_salt("import category")
+            egui::ComboBox::from_label("category for imports")
                 .selected_text(self.import_category().label().to_owned())
                 .show_ui(ui, |ui| {
                     for category in Category::BUILT_IN {
@@ -229,12 +228,12 @@ impl LibraryTab {
                         for outcome in &ctx.services.last_import {
                             match &outcome.result {
                                 Ok(summary) => {
-                                    ui.label(format!("✔ {}: {summary}", outcome.path.display()));
+                                    ui.label(format!("ok {}: {summary}", outcome.path.display()));
                                 }
                                 Err(err) => {
                                     ui.colored_label(
                                         ui.visuals().error_fg_color,
-                                        format!("✖ {}: {err}", outcome.path.display()),
+                                        format!("failed {}: {err}", outcome.path.display()),
                                     );
                                 }
                             }
@@ -298,7 +297,7 @@ impl LibraryTab {
     fn clip_preview_ui(
         &mut self,
         ui: &mut egui::Ui,
-        ctx: &mut TabContext<'_>,
+        ctx: &TabContext<'_>,
         clip_id: ClipId,
         clip: &Arc<Clip>,
     ) {

@@ -216,7 +216,7 @@ fn paint_floor(ui: &Ui, mapping: &FloorMapping) {
     painter.text(
         mapping.rect.center_bottom() - Vec2::Y * 4.0,
         Align2::CENTER_BOTTOM,
-        "▼ audience ▼",
+        "audience",
         FontId::proportional(12.0),
         ui.visuals().weak_text_color(),
     );

@@ -47,9 +47,9 @@ impl Playback {
 pub fn transport_ui(ui: &mut Ui, playback: &mut Playback, duration_s: f32) -> Response {
     ui.horizontal(|ui| {
         let label = if playback.playing {
-            "⏸ Pause"
+            "Pause"
         } else {
-            "▶ Play"
+            "Play"
         };
         if ui.button(label).clicked() {
             playback.playing = !playback.playing;
@@ -62,7 +62,7 @@ pub fn transport_ui(ui: &mut Ui, playback: &mut Playback, duration_s: f32) -> Re
                 .fixed_decimals(2),
         )
         .on_hover_text("Scrub");
-        egui::ComboBox::from_id_salt("speed")
+        egui::ComboBox::from_label("Speed")
             .width(64.0)
             .selected_text(format!("{}×", playback.speed))
             .show_ui(ui, |ui| {
