@@ -146,7 +146,7 @@ fn compose_search_pick_draw_path_drag_and_undo() {
     let before_s = app.harness.state().project.doc.clips[0].start_s;
     let block = app
         .harness
-        .get_by_label_contains("Clip 1: ")
+        .get_by_label_contains("Move clip 1: ")
         .rect()
         .center();
     app.drag(block, block + vec2(120.0, 0.0), 6);

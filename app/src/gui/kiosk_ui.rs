@@ -75,7 +75,11 @@ pub fn operator_panel_ui(ctx: &egui::Context, kiosk: &mut Kiosk, actions: &mut V
                 .as_ref()
                 .map(|p| p.display().to_string())
                 .unwrap_or_default();
-            if ui.text_edit_singleline(&mut text).labelled_by(label.id).changed() {
+            if ui
+                .text_edit_singleline(&mut text)
+                .labelled_by(label.id)
+                .changed()
+            {
                 kiosk.config.usb_export_dir = (!text.trim().is_empty()).then(|| text.trim().into());
             }
         });

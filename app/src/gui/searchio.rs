@@ -1,12 +1,21 @@
-//! The bridge to `choreo_core::search`: posture queries and pose files.
+//! The bridge to `choreo_core::search`: a long-lived worker that builds the feature table once
+//! (from the database's stored columns) and answers posture queries, newest first.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, channel};
+
+use anyhow::Context as _;
 
 use choreo_core::db::ClipId;
 use choreo_core::motion::Category;
+use choreo_core::motion::features::PostureFeatures;
+use choreo_core::search::pose_json::PoseFile;
+use choreo_core::search::{self, FeatureTable, Query, SearchOptions};
 use choreo_core::skeleton::JointPositions;
 
-use super::services::Catalog;
+use super::dbio;
+use super::services::{Catalog, DbAccess};
 
 /// A single-posture query.
 #[derive(Clone, Debug)]
@@ -29,15 +38,100 @@ pub struct SearchHit {
     pub similarity_pct: f32,
 }
 
-/// Runs a query on the database of `catalog`.
-pub fn search(catalog: &Catalog, _request: &SearchRequest) -> anyhow::Result<Vec<SearchHit>> {
-    anyhow::bail!(
-        "searching {:?}: the search engine is not on main yet",
-        catalog.db_path
-    )
+/// The search worker: one thread owning the feature table.
+pub struct SearchWorker {
+    requests: Sender<(SearchRequest, Arc<Catalog>)>,
+    results: Receiver<anyhow::Result<Vec<SearchHit>>>,
 }
 
-/// Reads a pose JSON file.
+impl SearchWorker {
+    /// Starts the worker on the database at `db_path`; the table is built on the first query.
+    pub fn spawn(ctx: &egui::Context, db_path: PathBuf, access: DbAccess) -> anyhow::Result<Self> {
+        let (requests, inbox) = channel::<(SearchRequest, Arc<Catalog>)>();
+        let (outbox, results) = channel();
+        let ctx = ctx.clone();
+        std::thread::Builder::new()
+            .name("search".to_owned())
+            .spawn(move || {
+                let mut table: Option<FeatureTable> = None;
+                while let Ok(mut request) = inbox.recv() {
+                    // Only the newest posture matters.
+                    while let Ok(newer) = inbox.try_recv() {
+                        request = newer;
+                    }
+                    let (request, catalog) = request;
+                    let result = match &table {
+                        Some(table) => run(table, &catalog, &request),
+                        None => build_table(&db_path, access).and_then(|built| {
+                            let result = run(&built, &catalog, &request);
+                            table = Some(built);
+                            result
+                        }),
+                    };
+                    if outbox.send(result).is_err() {
+                        break;
+                    }
+                    ctx.request_repaint();
+                }
+            })
+            .context("starting the search worker")?;
+        Ok(Self { requests, results })
+    }
+
+    /// Queues a query (a newer one replaces it if the worker is busy).
+    pub fn request(&self, request: SearchRequest, catalog: Arc<Catalog>) {
+        self.requests.send((request, catalog)).ok();
+    }
+
+    /// The newest finished result, if any arrived.
+    pub fn poll(&self) -> Option<anyhow::Result<Vec<SearchHit>>> {
+        let mut newest = None;
+        while let Ok(result) = self.results.try_recv() {
+            newest = Some(result);
+        }
+        newest
+    }
+}
+
+fn build_table(db_path: &Path, access: DbAccess) -> anyhow::Result<FeatureTable> {
+    let db = dbio::open(db_path, access)?;
+    let stored = db
+        .feature_columns()
+        .with_context(|| format!("reading the search features of {}", db_path.display()))?;
+    FeatureTable::from_stored(stored).context("building the search table")
+}
+
+fn run(
+    table: &FeatureTable,
+    catalog: &Catalog,
+    request: &SearchRequest,
+) -> anyhow::Result<Vec<SearchHit>> {
+    let features = PostureFeatures::from_positions_measured(&request.posture_m);
+    let options = SearchOptions {
+        categories: request.category.iter().cloned().collect(),
+        ..SearchOptions::default()
+    };
+    let hits = search::search(table, &Query::Posture(features), &options).context("searching")?;
+    Ok(hits
+        .into_iter()
+        .filter_map(|hit| {
+            let info = catalog.clip(hit.clip_id)?;
+            Some(SearchHit {
+                clip_id: hit.clip_id,
+                name: info.name.clone(),
+                category: info.category.clone(),
+                start_frame: hit.start_frame as usize,
+                window_frames: hit.window_frames as usize,
+                fps: info.fps,
+                similarity_pct: hit.similarity_pct,
+            })
+        })
+        .collect())
+}
+
+/// Reads a pose JSON file (`choreo_core::search::pose_json`).
 pub fn load_pose(path: &Path) -> anyhow::Result<JointPositions> {
-    anyhow::bail!("reading pose {path:?}: the pose format is not on main yet")
+    let pose =
+        PoseFile::read(path).with_context(|| format!("reading the pose {}", path.display()))?;
+    Ok(pose.joints_m)
 }

@@ -19,7 +19,7 @@ use crate::gui::commands::{Edit, EditCommand};
 use crate::gui::jobs::Job;
 use crate::gui::preview;
 use crate::gui::project::{ClipRef, ProjectSession};
-use crate::gui::searchio::{self, SearchHit, SearchRequest};
+use crate::gui::searchio::{self, SearchHit, SearchRequest, SearchWorker};
 use crate::gui::services::Services;
 use crate::gui::synthio::{self, BakeWorker, Baked};
 use crate::gui::widgets::mannequin::{Mannequin, mannequin_ui};
@@ -115,9 +115,9 @@ pub struct ComposeTab {
     /// The posture timestamp (and source) last sent to the search, and when it last changed.
     searched: Option<(PostureKind, f64)>,
     pending_since_s: Option<f64>,
-    search_job: Option<Job<anyhow::Result<Vec<SearchHit>>>>,
-    /// A search that waits for the running one to finish.
-    queued: Option<SearchRequest>,
+    searcher: Option<SearchWorker>,
+    /// Searches sent and not answered yet.
+    searches_in_flight: usize,
     pub results: Vec<SearchHit>,
     search_error: Option<String>,
     baker: Option<BakeWorker>,
@@ -138,8 +138,8 @@ impl ComposeTab {
             inputs: PostureInputs::new(),
             searched: None,
             pending_since_s: None,
-            search_job: None,
-            queued: None,
+            searcher: None,
+            searches_in_flight: 0,
             results: Vec::new(),
             search_error: None,
             baker: None,
@@ -177,7 +177,7 @@ impl ComposeTab {
 
     /// Whether a search is running or waiting to run.
     pub fn search_pending(&self) -> bool {
-        self.search_job.is_some() || self.queued.is_some() || self.pending_since_s.is_some()
+        self.searches_in_flight > 0 || self.pending_since_s.is_some()
     }
 
     /// Exports the composed dance to BVH (baked on a worker thread).
@@ -219,21 +219,13 @@ impl ComposeTab {
                         posture_m: sample.positions_m,
                         category: self.settings.category.as_deref().map(Category::parse),
                     };
-                    match &self.search_job {
-                        Some(_) => self.queued = Some(request),
-                        None => self.start_search(ctx, services, request),
-                    }
+                    self.start_search(ctx, services, request);
                 } else {
                     ctx.request_repaint_after(Duration::from_secs_f64(
                         SEARCH_DEBOUNCE_S - (now_s - since),
                     ));
                 }
             }
-        }
-        if self.search_job.is_none()
-            && let Some(request) = self.queued.take()
-        {
-            self.start_search(ctx, services, request);
         }
         // Re-bake whenever the composition changed (the worker skips stale requests).
         if self.bake_requested != Some(project.revision) {
@@ -252,17 +244,22 @@ impl ComposeTab {
     }
 
     fn start_search(&mut self, ctx: &egui::Context, services: &Services, request: SearchRequest) {
-        let catalog = services.catalog();
-        self.search_job = Some(Job::spawn("search", ctx, move || {
-            searchio::search(&catalog, &request)
-        }));
+        if self.searcher.is_none() {
+            match SearchWorker::spawn(ctx, services.catalog().db_path.clone(), services.access()) {
+                Ok(worker) => self.searcher = Some(worker),
+                Err(err) => self.search_error = Some(format!("{err:#}")),
+            }
+        }
+        if let Some(searcher) = &self.searcher {
+            searcher.request(request, services.catalog());
+            self.searches_in_flight += 1;
+        }
     }
 
     fn poll_jobs(&mut self) {
-        if let Some(job) = &mut self.search_job
-            && let Some(result) = job.poll()
-        {
-            self.search_job = None;
+        if let Some(result) = self.searcher.as_ref().and_then(SearchWorker::poll) {
+            // The worker answers only the newest of the queries it found waiting.
+            self.searches_in_flight = 0;
             match result {
                 Ok(hits) => {
                     self.results = hits;

@@ -202,7 +202,7 @@ pub fn timeline_ui(ui: &mut Ui, view: &TimelineView<'_>, edits: &mut Vec<Edit>) 
         );
 
         let grips = [
-            (Grip::Body, block_rect, CursorIcon::Grab, "Clip"),
+            (Grip::Body, block_rect, CursorIcon::Grab, "Move"),
             (
                 Grip::Head,
                 Rect::from_x_y_ranges(

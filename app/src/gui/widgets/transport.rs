@@ -46,11 +46,7 @@ impl Playback {
 /// playhead.
 pub fn transport_ui(ui: &mut Ui, playback: &mut Playback, duration_s: f32) -> Response {
     ui.horizontal(|ui| {
-        let label = if playback.playing {
-            "Pause"
-        } else {
-            "Play"
-        };
+        let label = if playback.playing { "Pause" } else { "Play" };
         if ui.button(label).clicked() {
             playback.playing = !playback.playing;
         }
