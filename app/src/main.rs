@@ -6,7 +6,9 @@ use clap::Parser as _;
 
 fn main() -> ExitCode {
     let cli = choreo_app::cli::Cli::parse();
-    let result = if cli.command.is_none() {
+    // Without a subcommand the app opens; on a terminal with no display the session summary
+    // (what the database holds and the commands) is printed instead.
+    let result = if cli.command.is_none() && choreo_app::gui::display_available() {
         choreo_app::gui::run_from_cli(&cli)
     } else {
         choreo_app::cli::run(&cli, &mut std::io::stdout().lock())

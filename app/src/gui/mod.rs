@@ -24,9 +24,22 @@ pub mod widgets;
 
 pub use app::{AppAction, ChoreoApp, LaunchOptions, Mode};
 
+/// Whether a window can be opened (an X11 or Wayland display on Linux; always elsewhere).
+pub fn display_available() -> bool {
+    if cfg!(target_os = "linux") {
+        ["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"]
+            .iter()
+            .any(|name| std::env::var_os(name).is_some_and(|v| !v.is_empty()))
+    } else {
+        true
+    }
+}
+
 /// Opens the app as the command line asked (`choreo [--db PATH] [--kiosk]`).
 pub fn run_from_cli(cli: &crate::cli::Cli) -> anyhow::Result<()> {
     let db_path = cli.db_path()?;
+    // A database that cannot be opened is reported on the terminal, before any window.
+    crate::cli::open_read_only(&db_path)?;
     // The example project ships beside the sample database.
     let example_project = db_path
         .parent()
