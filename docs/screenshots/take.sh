@@ -17,7 +17,7 @@ shoot() { # shoot <choreo args...> -- <xdotool steps: "click X Y" | "wait S" | "
     sleep 8
     while [ $# -gt 0 ]; do
       case "$1" in
-        click) xdotool mousemove "$2" "$3" click 1; shift 3 ;;
+        click) xdotool mousemove "$2" "$3"; sleep 1; xdotool click 1; shift 3 ;;
         wait) sleep "$2"; shift 2 ;;
         shot) xdotool mousemove 1279 799; sleep 1; import -window root "$out/$2.png"; shift 2 ;;
       esac
@@ -27,5 +27,5 @@ shoot() { # shoot <choreo args...> -- <xdotool steps: "click X Y" | "wait S" | "
 }
 
 shoot -- shot start click 640 334 wait 2 click 200 172 wait 4 shot library \
-  click 145 12 wait 1 click 640 279 wait 8 shot compose
+  click 145 12 wait 2 click 640 279 wait 30 shot compose
 shoot --kiosk -- shot kiosk

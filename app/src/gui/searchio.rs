@@ -40,14 +40,14 @@ pub struct SearchHit {
 
 /// The search worker: one thread owning the feature table.
 pub struct SearchWorker {
-    requests: Sender<(SearchRequest, Arc<Catalog>)>,
-    results: Receiver<anyhow::Result<Vec<SearchHit>>>,
+    requests: Sender<(u64, SearchRequest, Arc<Catalog>)>,
+    results: Receiver<(u64, anyhow::Result<Vec<SearchHit>>)>,
 }
 
 impl SearchWorker {
     /// Starts the worker on the database at `db_path`; the table is built on the first query.
     pub fn spawn(ctx: &egui::Context, db_path: PathBuf, access: DbAccess) -> anyhow::Result<Self> {
-        let (requests, inbox) = channel::<(SearchRequest, Arc<Catalog>)>();
+        let (requests, inbox) = channel::<(u64, SearchRequest, Arc<Catalog>)>();
         let (outbox, results) = channel();
         let ctx = ctx.clone();
         std::thread::Builder::new()
@@ -59,7 +59,7 @@ impl SearchWorker {
                     while let Ok(newer) = inbox.try_recv() {
                         request = newer;
                     }
-                    let (request, catalog) = request;
+                    let (sequence, request, catalog) = request;
                     let result = match &table {
                         Some(table) => run(table, &catalog, &request),
                         None => build_table(&db_path, access).and_then(|built| {
@@ -68,7 +68,7 @@ impl SearchWorker {
                             result
                         }),
                     };
-                    if outbox.send(result).is_err() {
+                    if outbox.send((sequence, result)).is_err() {
                         break;
                     }
                     ctx.request_repaint();
@@ -78,13 +78,13 @@ impl SearchWorker {
         Ok(Self { requests, results })
     }
 
-    /// Queues a query (a newer one replaces it if the worker is busy).
-    pub fn request(&self, request: SearchRequest, catalog: Arc<Catalog>) {
-        self.requests.send((request, catalog)).ok();
+    /// Queues query number `sequence` (a newer one replaces it if the worker is busy).
+    pub fn request(&self, sequence: u64, request: SearchRequest, catalog: Arc<Catalog>) {
+        self.requests.send((sequence, request, catalog)).ok();
     }
 
-    /// The newest finished result, if any arrived.
-    pub fn poll(&self) -> Option<anyhow::Result<Vec<SearchHit>>> {
+    /// The newest finished result with the number of the query it answers, if any arrived.
+    pub fn poll(&self) -> Option<(u64, anyhow::Result<Vec<SearchHit>>)> {
         let mut newest = None;
         while let Ok(result) = self.results.try_recv() {
             newest = Some(result);

@@ -116,8 +116,9 @@ pub struct ComposeTab {
     searched: Option<(PostureKind, f64)>,
     pending_since_s: Option<f64>,
     searcher: Option<SearchWorker>,
-    /// Searches sent and not answered yet.
-    searches_in_flight: usize,
+    /// Number of the last query sent, and of the last one answered.
+    search_sent: u64,
+    search_answered: u64,
     pub results: Vec<SearchHit>,
     search_error: Option<String>,
     baker: Option<BakeWorker>,
@@ -139,7 +140,8 @@ impl ComposeTab {
             searched: None,
             pending_since_s: None,
             searcher: None,
-            searches_in_flight: 0,
+            search_sent: 0,
+            search_answered: 0,
             results: Vec::new(),
             search_error: None,
             baker: None,
@@ -177,7 +179,7 @@ impl ComposeTab {
 
     /// Whether a search is running or waiting to run.
     pub fn search_pending(&self) -> bool {
-        self.searches_in_flight > 0 || self.pending_since_s.is_some()
+        self.search_sent != self.search_answered || self.pending_since_s.is_some()
     }
 
     /// Exports the composed dance to BVH (baked on a worker thread).
@@ -251,15 +253,15 @@ impl ComposeTab {
             }
         }
         if let Some(searcher) = &self.searcher {
-            searcher.request(request, services.catalog());
-            self.searches_in_flight += 1;
+            self.search_sent += 1;
+            searcher.request(self.search_sent, request, services.catalog());
         }
     }
 
     fn poll_jobs(&mut self) {
-        if let Some(result) = self.searcher.as_ref().and_then(SearchWorker::poll) {
+        if let Some((sequence, result)) = self.searcher.as_ref().and_then(SearchWorker::poll) {
             // The worker answers only the newest of the queries it found waiting.
-            self.searches_in_flight = 0;
+            self.search_answered = sequence;
             match result {
                 Ok(hits) => {
                     self.results = hits;
