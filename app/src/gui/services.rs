@@ -84,7 +84,11 @@ impl Services {
         render_state: Option<&egui_wgpu::RenderState>,
     ) -> Self {
         let (stage_backend, stage_error) =
-            match render_state.map(crate::stage_bridge::register_stage) {
+            // eframe's and kittest's egui passes are single-sampled without depth (the defaults).
+            match render_state.map(|rs| {
+                let pass = crate::stage::EguiPass::color_only(rs.target_format);
+                crate::stage_bridge::register_stage(rs, pass)
+            }) {
                 Some(Ok(())) => (StageBackend::Wgpu, None),
                 Some(Err(err)) => (
                     StageBackend::Flat,
@@ -102,8 +106,9 @@ impl Services {
             .spawn(move || {
                 let mut db: Option<choreo_core::db::MotionDb> = None;
                 for clip_id in requests {
-                    let result = dbio::load_clip(&mut db, &loader_path, access, clip_id)
-                        .map_err(|e| format!("{e:#}"));
+                    let result =
+                        dbio::load_clip(&mut db, &loader_path, DbAccess::ReadOnly, clip_id)
+                            .map_err(|e| format!("{e:#}"));
                     if done.send((clip_id, result)).is_err() {
                         break;
                     }
@@ -143,9 +148,10 @@ impl Services {
     /// Re-reads the clip list.
     pub fn refresh(&mut self, ctx: &egui::Context) {
         let path = self.catalog.db_path.clone();
-        let access = self.access;
+        // Reading never opens the file for writing (that would switch a bundled database to
+        // WAL mode); only imports do.
         self.list_job = Some(Job::spawn("list-clips", ctx, move || {
-            dbio::list_clips(&path, access)
+            dbio::list_clips(&path, DbAccess::ReadOnly)
         }));
     }
 
@@ -228,7 +234,7 @@ impl Services {
     /// Exports a clip to a BVH file.
     pub fn export_clip(&mut self, ctx: &egui::Context, clip_id: ClipId, path: PathBuf) {
         let db_path = self.catalog.db_path.clone();
-        let access = self.access;
+        let access = DbAccess::ReadOnly;
         self.exports.push(Job::spawn("export-clip", ctx, move || {
             dbio::export_clip(&db_path, access, clip_id, &path)?;
             Ok(path)

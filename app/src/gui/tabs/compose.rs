@@ -20,7 +20,7 @@ use crate::gui::jobs::Job;
 use crate::gui::preview;
 use crate::gui::project::{ClipRef, ProjectSession};
 use crate::gui::searchio::{self, SearchHit, SearchRequest, SearchWorker};
-use crate::gui::services::Services;
+use crate::gui::services::{DbAccess, Services};
 use crate::gui::synthio::{self, BakeWorker, Baked};
 use crate::gui::widgets::mannequin::{Mannequin, mannequin_ui};
 use crate::gui::widgets::path_canvas::{PathView, path_canvas_ui};
@@ -192,7 +192,7 @@ impl ComposeTab {
     ) {
         let doc = project.doc.clone();
         let db_path = services.catalog().db_path.clone();
-        let access = services.access();
+        let access = DbAccess::ReadOnly;
         self.export_job = Some(Job::spawn("export-dance", ctx, move || {
             synthio::export_bvh(&db_path, access, &doc, &path)?;
             Ok(path)
@@ -232,7 +232,7 @@ impl ComposeTab {
         // Re-bake whenever the composition changed (the worker skips stale requests).
         if self.bake_requested != Some(project.revision) {
             if self.baker.is_none() {
-                match BakeWorker::spawn(ctx, services.catalog().db_path.clone(), services.access())
+                match BakeWorker::spawn(ctx, services.catalog().db_path.clone(), DbAccess::ReadOnly)
                 {
                     Ok(worker) => self.baker = Some(worker),
                     Err(err) => self.bake_error = Some(format!("{err:#}")),
@@ -247,7 +247,7 @@ impl ComposeTab {
 
     fn start_search(&mut self, ctx: &egui::Context, services: &Services, request: SearchRequest) {
         if self.searcher.is_none() {
-            match SearchWorker::spawn(ctx, services.catalog().db_path.clone(), services.access()) {
+            match SearchWorker::spawn(ctx, services.catalog().db_path.clone(), DbAccess::ReadOnly) {
                 Ok(worker) => self.searcher = Some(worker),
                 Err(err) => self.search_error = Some(format!("{err:#}")),
             }
