@@ -164,6 +164,8 @@ impl ComposeTab {
         self.selected = None;
         self.playback = Playback::default();
         self.baked = None;
+        // A new session numbers its revisions from the start again.
+        self.bake_requested = None;
         self.inputs.mannequin = Mannequin::default();
         self.inputs
             .mannequin_source
