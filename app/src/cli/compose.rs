@@ -404,7 +404,11 @@ mod example_tests {
                 "--quality",
             ]);
             let mut out = Vec::new();
-            super::super::run(&cli, &mut out).unwrap();
+            super::super::run(&cli, &mut out).unwrap_or_else(|e| {
+                panic!(
+                    "{e:#} (after rebuilding the sample database, run sample-db/make-example.sh)"
+                )
+            });
             let report = String::from_utf8(out).unwrap();
             assert!(report.contains("5 clips"), "{report}");
             assert!(report.contains("naive concatenation"), "{report}");

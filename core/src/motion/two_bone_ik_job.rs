@@ -6,7 +6,7 @@
 
 use glam::{Quat, Vec3};
 
-use crate::skeleton::{JOINT_COUNT, Joint};
+use crate::skeleton::Joint;
 
 /// One two-bone IK problem.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -97,22 +97,23 @@ impl TwoBoneIkJob {
         }
     }
 
-    /// Applies a correction to a pose's local rotations, given the world rotations of the pose:
-    /// the start and middle joints turn, and the end joint keeps its world rotation (a planted
-    /// foot stays flat).
+    /// Applies a correction to a pose's local rotations. `parent_world` is the world rotation of
+    /// the start joint's parent and `chain_world` those of the three chain joints before the
+    /// correction. The start and middle joints turn, and the end joint keeps its world rotation
+    /// (a planted foot stays flat).
     pub fn apply(
         correction: &TwoBoneIkCorrection,
         chain: [Joint; 3],
-        world: &[Quat; JOINT_COUNT],
+        parent_world: Quat,
+        chain_world: [Quat; 3],
         local: &mut [Quat],
     ) {
         let [start, mid, end] = chain;
-        let parent_world = start.parent().map_or(Quat::IDENTITY, |p| world[p.index()]);
-        let start_world = correction.start_rotation * world[start.index()];
-        let mid_world = correction.start_rotation * correction.mid_rotation * world[mid.index()];
+        let start_world = correction.start_rotation * chain_world[0];
+        let mid_world = correction.start_rotation * correction.mid_rotation * chain_world[1];
         local[start.index()] = (parent_world.inverse() * start_world).normalize();
         local[mid.index()] = (start_world.inverse() * mid_world).normalize();
-        local[end.index()] = (mid_world.inverse() * world[end.index()]).normalize();
+        local[end.index()] = (mid_world.inverse() * chain_world[2]).normalize();
     }
 }
 
@@ -120,7 +121,7 @@ impl TwoBoneIkJob {
 mod tests {
     use super::*;
     use crate::motion::fk;
-    use crate::skeleton::Skeleton;
+    use crate::skeleton::{JOINT_COUNT, Skeleton};
 
     #[test]
     fn leg_reaches_targets_and_keeps_the_foot_orientation() {
@@ -152,7 +153,14 @@ mod tests {
             let correction = job.run();
             assert!(correction.reached, "{target_offset}");
             let mut solved = local;
-            TwoBoneIkJob::apply(&correction, chain, &world, &mut solved);
+            let chain_world = chain.map(|j| world[j.index()]);
+            TwoBoneIkJob::apply(
+                &correction,
+                chain,
+                world[Joint::SpineBase.index()],
+                chain_world,
+                &mut solved,
+            );
             let mut after = [Vec3::ZERO; JOINT_COUNT];
             let mut world_after = [Quat::IDENTITY; JOINT_COUNT];
             fk::positions_and_rotations(&skeleton, root, &solved, &mut after, &mut world_after);

@@ -34,7 +34,7 @@ use rayon::prelude::*;
 
 use super::blend::{FrameMix, FrameSource, Timeline, ease_in_out};
 use super::composition::{ClipRef, ComposeError, Composition, PlacedClip};
-use super::foot_contact::{self, ContactParams, FootPin, FootPlanting, PinReport};
+use super::foot_contact::{self, ContactParams, FootPin, FootPlanting, PinReport, PinState};
 use super::path::{FloorPath, PathSample};
 use super::travel::{ClipTravel, rotate_yaw, wrap_angle};
 use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
@@ -78,6 +78,8 @@ pub struct Bake {
     pub contacts: Vec<[bool; 2]>,
     /// What foot planting did per frame, `[left, right]`.
     pub pins: Vec<[FootPin; 2]>,
+    /// Each foot's pin after every frame, so an incremental bake resumes planting mid-dance.
+    pin_states: Vec<[PinState; 2]>,
 }
 
 impl Bake {
@@ -189,6 +191,7 @@ impl Baker {
                     mixes: Vec::new(),
                     contacts: vec![[false; 2]; frames],
                     pins: vec![[FootPin::Free; 2]; frames],
+                    pin_states: vec![[PinState::Free; 2]; frames],
                 },
                 0,
             ),
@@ -500,9 +503,12 @@ fn reusable(
     } = last;
     let mut bake = bake;
     let frames = timeline.frame_count();
-    if bake.first_frame != timeline.first_frame
-        || previous.path().params() != composition.path().params()
-    {
+    // Frames are compared by output index, so a dance whose first clip moved keeps that clip's
+    // frames up to its first seam. A path edit in the same step is measured in old arc positions
+    // by index, which a moved start would misalign: recompute everything then.
+    let path_changed = previous.path() != composition.path();
+    let start_moved = bake.first_frame != timeline.first_frame;
+    if previous.path().params() != composition.path().params() || (path_changed && start_moved) {
         return None;
     }
     // First frame whose mix or clip placement differs; a longer or shorter dance keeps its start.
@@ -519,6 +525,7 @@ fn reusable(
     bake.path_arc_m.resize(frames, 0.0);
     bake.contacts.resize(frames, [false; 2]);
     bake.pins.resize(frames, [FootPin::Free; 2]);
+    bake.pin_states.resize(frames, [PinState::Free; 2]);
     let clips = composition.clips();
     for (index, placed) in clips.iter().enumerate() {
         let same = previous.clips().get(index) == Some(placed)
@@ -551,8 +558,6 @@ fn reusable(
             .unwrap_or(frames);
         dirty_from = dirty_from.min(reach);
     }
-    // Foot pins started before the dirty frame carry into it: restart at the contact's start.
-    dirty_from = contact_start(&bake.contacts, dirty_from);
     Some((bake, dirty_from))
 }
 
@@ -560,18 +565,6 @@ fn reusable(
 fn span_start_u(index: usize, control_count: usize) -> f32 {
     let spans = control_count.saturating_sub(3).max(1);
     index.saturating_sub(3) as f32 / spans as f32
-}
-
-/// The first frame of the contacts (of either foot) running into frame `frame`, or the frame.
-fn contact_start(contacts: &[[bool; 2]], frame: usize) -> usize {
-    let mut start = frame.min(contacts.len());
-    // Include the release frames after a contact, which also depend on the pin.
-    let release = foot_contact::RELEASE_FRAMES;
-    start = start.saturating_sub(release);
-    while start > 0 && contacts[start - 1].iter().any(|&c| c) {
-        start -= 1;
-    }
-    start
 }
 
 /// Output frames per parallel chunk.
@@ -612,6 +605,7 @@ fn compose_frames(
         });
     if planting == FootPlanting::Off {
         bake.pins[from..].fill([FootPin::Free; 2]);
+        bake.pin_states[from..].fill([PinState::Free; 2]);
         return;
     }
     foot_contact::pin_feet(
@@ -621,6 +615,7 @@ fn compose_frames(
         &bake.contacts,
         from..frames,
         &mut bake.pins,
+        &mut bake.pin_states,
     );
 }
 
@@ -658,7 +653,7 @@ fn compose_frame(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::synth::test_clips::clip_from_track;
     use crate::synth::travel::facing_rad;
@@ -790,7 +785,7 @@ mod tests {
         );
     }
 
-    fn assert_same(a: &Bake, b: &Bake, edit: usize) {
+    pub(crate) fn assert_same(a: &Bake, b: &Bake, edit: usize) {
         assert_eq!(a.mixes, b.mixes, "edit {edit}: mixes");
         let frames = a.clip.frame_count();
         assert_eq!(frames, b.clip.frame_count(), "edit {edit}: frame count");

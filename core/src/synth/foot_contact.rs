@@ -2,6 +2,7 @@
 //! speed, and pin planted feet with two-bone IK so blends and path bending do not make them skate.
 
 use glam::{Quat, Vec2, Vec3};
+use rayon::prelude::*;
 
 use crate::motion::Clip;
 use crate::motion::two_bone_ik_job::TwoBoneIkJob;
@@ -141,8 +142,9 @@ impl PinReport {
 /// Pins planted feet of a motion over `frames` (a range of its frames): during each contact the
 /// ankle keeps the floor position it had on the contact's first frame (its height follows the
 /// motion), and for [`RELEASE_FRAMES`] after it eases back. `local_rotations` (frame-major, 21
-/// per frame) are changed in place; `out_pins` says per frame what happened to each foot. The
-/// first frame of `frames` must not continue a contact (start at a contact's first frame).
+/// per frame) are changed in place; `out_pins` says per frame what happened to each foot, and
+/// `states` keeps each foot's pin after every frame, so a later call can resume at any frame
+/// (from `states[frames.start - 1]`) as long as the frames before it are unchanged.
 pub fn pin_feet(
     skeleton: &Skeleton,
     root_positions_m: &[Vec3],
@@ -150,90 +152,120 @@ pub fn pin_feet(
     contacts: &[[bool; 2]],
     frames: std::ops::Range<usize>,
     out_pins: &mut [[FootPin; 2]],
+    states: &mut [[PinState; 2]],
 ) {
-    for (side, leg) in LEGS.iter().enumerate() {
-        let mut state = Pin::Free;
-        for f in frames.clone() {
-            let planted = contacts[f][side];
-            let pose = &mut local_rotations[f * JOINT_COUNT..(f + 1) * JOINT_COUNT];
-            let chain = LegPose::new(skeleton, root_positions_m[f], pose, *leg);
-            let free = floor(chain.positions_m[2]);
+    let first = frames.start;
+    let count = frames.len();
+    // Both legs as the motion has them, before any IK (the legs do not move each other).
+    let legs: Vec<[LegPose; 2]> = frames
+        .clone()
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|f| {
+            let pose = &local_rotations[f * JOINT_COUNT..(f + 1) * JOINT_COUNT];
+            LEGS.map(|leg| LegPose::new(skeleton, root_positions_m[f], pose, leg))
+        })
+        .collect();
+    // Each foot's floor target per frame, from its contacts: a short sequential pass.
+    let mut targets: Vec<[Option<Vec2>; 2]> = vec![[None; 2]; count];
+    for side in 0..LEGS.len() {
+        let mut state = first
+            .checked_sub(1)
+            .map_or(PinState::Free, |previous| states[previous][side]);
+        for k in 0..count {
+            let planted = contacts[first + k][side];
+            let free = floor(legs[k][side].positions_m[2]);
             let released = |from: Vec2, frame: usize| {
                 let x = frame as f32 / (RELEASE_FRAMES + 1) as f32;
                 from.lerp(free, super::blend::ease_in_out(x))
             };
             let (next, target) = match (planted, state) {
-                (true, Pin::Free) => (Pin::Planted(free), None),
-                (true, Pin::Planted(p)) => (Pin::Planted(p), Some(p)),
+                (true, PinState::Free) => (PinState::Planted(free), None),
+                (true, PinState::Planted(p)) => (PinState::Planted(p), Some(p)),
                 // A new contact while easing back: plant where the foot is now.
-                (true, Pin::Releasing { from, frame }) => {
+                (true, PinState::Releasing { from, frame }) => {
                     let here = released(from, frame);
-                    (Pin::Planted(here), Some(here))
+                    (PinState::Planted(here), Some(here))
                 }
-                (false, Pin::Planted(from)) => {
-                    (Pin::Releasing { from, frame: 1 }, Some(released(from, 1)))
-                }
-                (false, Pin::Releasing { from, frame }) if frame < RELEASE_FRAMES => (
-                    Pin::Releasing {
+                (false, PinState::Planted(from)) => (
+                    PinState::Releasing { from, frame: 1 },
+                    Some(released(from, 1)),
+                ),
+                (false, PinState::Releasing { from, frame }) if frame < RELEASE_FRAMES => (
+                    PinState::Releasing {
                         from,
                         frame: frame + 1,
                     },
                     Some(released(from, frame + 1)),
                 ),
-                (false, _) => (Pin::Free, None),
+                (false, _) => (PinState::Free, None),
             };
             state = next;
-            let Some(target) = target else {
-                out_pins[f][side] = FootPin::Free;
-                continue;
-            };
-            let target_m = Vec3::new(target.x, chain.positions_m[2].y, target.y);
-            out_pins[f][side] = if chain.reach(target_m, pose) {
-                FootPin::Pinned
-            } else {
-                FootPin::Unreached
-            };
+            states[first + k][side] = next;
+            targets[k][side] = target;
         }
     }
+    // IK, frame by frame in parallel.
+    local_rotations[first * JOINT_COUNT..frames.end * JOINT_COUNT]
+        .par_chunks_mut(JOINT_COUNT)
+        .zip(out_pins[frames.clone()].par_iter_mut())
+        .zip(targets.par_iter())
+        .zip(legs.par_iter())
+        .with_min_len(64)
+        .for_each(|(((pose, pins), target), legs)| {
+            for (side, chain) in legs.iter().enumerate() {
+                let Some(target) = target[side] else {
+                    pins[side] = FootPin::Free;
+                    continue;
+                };
+                let target_m = Vec3::new(target.x, chain.positions_m[2].y, target.y);
+                pins[side] = if chain.reach(target_m, pose) {
+                    FootPin::Pinned
+                } else {
+                    FootPin::Unreached
+                };
+            }
+        });
 }
 
-/// Where one foot is held.
-#[derive(Clone, Copy, Debug)]
-enum Pin {
+/// Where one foot is held after a frame (what [`pin_feet`] resumes from).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum PinState {
+    #[default]
     Free,
+    /// Held at this floor position.
     Planted(Vec2),
     /// Easing from a pinned floor position back to the motion's, `frame` of `RELEASE_FRAMES`.
-    Releasing {
-        from: Vec2,
-        frame: usize,
-    },
+    Releasing { from: Vec2, frame: usize },
 }
 
-/// World positions and rotations of one leg chain (and the root's rotation) in one pose.
+/// World positions and rotations of one leg chain, and the root's rotation, in one pose.
+#[derive(Clone, Copy, Debug)]
 struct LegPose {
     leg: [Joint; 3],
     positions_m: [Vec3; 3],
-    world: [Quat; JOINT_COUNT],
+    root_world: Quat,
+    chain_world: [Quat; 3],
 }
 
 impl LegPose {
     fn new(skeleton: &Skeleton, root_m: Vec3, local: &[Quat], leg: [Joint; 3]) -> Self {
-        let mut world = [Quat::IDENTITY; JOINT_COUNT];
-        let root = Joint::ROOT.index();
-        world[root] = local[root];
+        let root_world = local[Joint::ROOT.index()];
         let mut position = root_m;
-        let mut parent_world = world[root];
+        let mut parent_world = root_world;
         let mut positions_m = [Vec3::ZERO; 3];
+        let mut chain_world = [Quat::IDENTITY; 3];
         for (k, joint) in leg.into_iter().enumerate() {
             position += parent_world * skeleton.offset_m(joint);
             positions_m[k] = position;
             parent_world *= local[joint.index()];
-            world[joint.index()] = parent_world;
+            chain_world[k] = parent_world;
         }
         Self {
             leg,
             positions_m,
-            world,
+            root_world,
+            chain_world,
         }
     }
 
@@ -245,11 +277,17 @@ impl LegPose {
             mid_m,
             end_m,
             target_m,
-            pole_hint: self.world[Joint::ROOT.index()] * Vec3::Z,
+            pole_hint: self.root_world * Vec3::Z,
             max_reach_ratio: 1.0,
         };
         let correction = job.run();
-        TwoBoneIkJob::apply(&correction, self.leg, &self.world, local);
+        TwoBoneIkJob::apply(
+            &correction,
+            self.leg,
+            self.root_world,
+            self.chain_world,
+            local,
+        );
         correction.reached
     }
 }

@@ -134,3 +134,45 @@ fn exports_of_a_real_dance_pass_the_khronos_validator() {
         }
     }
 }
+
+#[test]
+fn incremental_bakes_of_real_clips_equal_fresh_ones() {
+    let mut composition = dance();
+    let mut baker = Baker::new();
+    baker.bake(&composition).unwrap();
+    for edit in 0..5 {
+        match edit {
+            0 => {
+                composition
+                    .set_start(2, composition.clips()[2].start_s + 0.2)
+                    .unwrap();
+            }
+            1 => {
+                let p = composition.path().control_points_m()[3] + Vec2::new(0.3, -0.2);
+                composition.set_control_point(3, p).unwrap();
+            }
+            2 => {
+                composition
+                    .set_trim(
+                        1,
+                        Trim {
+                            in_s: 0.5,
+                            out_s: Some(6.5),
+                        },
+                    )
+                    .unwrap();
+            }
+            3 => {
+                composition.set_start(0, 0.3).unwrap();
+            }
+            _ => {
+                composition
+                    .set_start(3, composition.clips()[3].start_s + 0.1)
+                    .unwrap();
+            }
+        }
+        let incremental = baker.bake(&composition).unwrap().clone();
+        let fresh = super::Bake::new(&composition).unwrap();
+        super::bake::tests::assert_same(&incremental, &fresh, edit);
+    }
+}

@@ -201,7 +201,8 @@ impl CubicBSpline {
         ((index as f32 - DEGREE as f32) / spans).clamp(0.0, 1.0)
     }
 
-    /// Cox–de Boor (The NURBS Book, A2.2) plus first derivatives from the degree-2 functions.
+    /// The basis at `u`: the closed form of the uniform cubic B-spline on interior spans (whose
+    /// seven knots are evenly spaced), Cox–de Boor near the clamped ends.
     fn basis(&self, u: f32) -> Basis {
         let spans = self.span_count();
         let u = if u.is_finite() {
@@ -210,6 +211,32 @@ impl CubicBSpline {
             0.0
         };
         let span = ((u * spans as f32) as usize).min(spans - 1);
+        if span >= DEGREE && span + DEGREE < spans {
+            let m = spans as f32;
+            let t = u * m - span as f32;
+            let s = 1.0 - t;
+            let (t2, t3) = (t * t, t * t * t);
+            return Basis {
+                first: span,
+                values: [
+                    s * s * s / 6.0,
+                    (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0,
+                    (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0,
+                    t3 / 6.0,
+                ],
+                derivatives: [
+                    -0.5 * s * s * m,
+                    (1.5 * t2 - 2.0 * t) * m,
+                    (-1.5 * t2 + t + 0.5) * m,
+                    0.5 * t2 * m,
+                ],
+            };
+        }
+        self.basis_de_boor(u, span)
+    }
+
+    /// Cox–de Boor (The NURBS Book, A2.2) plus first derivatives from the degree-2 functions.
+    fn basis_de_boor(&self, u: f32, span: usize) -> Basis {
         let i = span + DEGREE;
         let mut n = [1.0f32, 0.0, 0.0, 0.0];
         let mut left = [0.0f32; 4];
@@ -486,6 +513,33 @@ mod tests {
             }
         }
         assert!(spline.point(0.45).y > 0.1);
+    }
+
+    #[test]
+    fn closed_form_interior_basis_matches_de_boor() {
+        let spline = CubicBSpline::from_control_points(
+            (0..12)
+                .map(|k| Vec2::new(k as f32, (k * k) as f32 * 0.1))
+                .collect(),
+        )
+        .unwrap();
+        for k in 0..=900 {
+            let u = k as f32 / 900.0;
+            let spans = spline.span_count();
+            let span = ((u * spans as f32) as usize).min(spans - 1);
+            let fast = spline.basis(u);
+            let reference = spline.basis_de_boor(u, span);
+            assert_eq!(fast.first, reference.first);
+            for c in 0..4 {
+                assert!((fast.values[c] - reference.values[c]).abs() < 1e-5, "u {u}");
+                assert!(
+                    (fast.derivatives[c] - reference.derivatives[c]).abs() < 1e-3,
+                    "u {u}: {:?} vs {:?}",
+                    fast.derivatives,
+                    reference.derivatives
+                );
+            }
+        }
     }
 
     #[test]

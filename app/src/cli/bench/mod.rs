@@ -3,6 +3,7 @@
 mod offscreen;
 pub mod search;
 pub mod stage;
+pub mod synth;
 
 use std::io::Write;
 
@@ -19,6 +20,8 @@ pub enum BenchCommand {
     Search(search::SearchBenchArgs),
     /// Stage frame time with skinned dancers against an empty egui window, offscreen.
     Stage(stage::StageArgs),
+    /// Recomposition after edits of a 10-clip, 2-minute dance, against a full recomposition.
+    Synth(synth::SynthArgs),
 }
 
 /// Runs one benchmark, writing its report to `out`.
@@ -26,6 +29,7 @@ pub fn run(cli: &Cli, command: &BenchCommand, out: &mut dyn Write) -> anyhow::Re
     match command {
         BenchCommand::Search(args) => search::run(cli, args, out),
         BenchCommand::Stage(args) => stage::run(args, out),
+        BenchCommand::Synth(args) => synth::run(cli, args, out),
     }
 }
 
