@@ -193,13 +193,19 @@ fn assert_dancers_floor_and_mirror(rendered: &Rendered) {
 fn stage_shows_two_dancers_on_the_floor_and_in_the_mirror() {
     let (mut harness, rendered) = render_with_kittest(StagePreset::Studio);
     assert_dancers_floor_and_mirror(&rendered);
-    harness.snapshot("stage_two_dancers");
+    harness.snapshot_options("stage_two_dancers", &stage_snapshot_options());
+}
+
+/// Lavapipe rasterises on several threads, so a few edge pixels of the dancers may differ between
+/// runs; the pixel probes below check what matters.
+fn stage_snapshot_options() -> egui_kittest::SnapshotOptions {
+    egui_kittest::SnapshotOptions::default().max_failed_pixels(64)
 }
 
 /// Renders `preset`, snapshots it as `name` and checks the dancers and the floor.
 fn check_preset(preset: StagePreset, name: &str) {
     let (mut harness, rendered) = render_with_kittest(preset);
-    harness.snapshot(name);
+    harness.snapshot_options(name, &stage_snapshot_options());
     let [mannequin, robot, floor, _] = probes().map(|p| rendered.colour_at(p));
     assert!(
         mannequin.x > 1.25 * mannequin.y && mannequin.x > 60.0,

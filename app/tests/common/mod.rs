@@ -26,6 +26,13 @@ pub fn sample_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db")
 }
 
+/// Snapshot comparison for pictures holding the 3D stage: lavapipe rasterises on several threads
+/// and a handful of edge pixels of the skinned dancers can differ between runs (seen: 1 pixel of
+/// 1280×800), so up to 64 pixels may exceed egui's default per-pixel threshold.
+pub fn snapshot_options() -> egui_kittest::SnapshotOptions {
+    egui_kittest::SnapshotOptions::default().max_failed_pixels(64)
+}
+
 /// Builds the app at `size` (points) on a fresh copy of the sample database.
 pub fn harness(kind: Kind, size: egui::Vec2) -> TestApp {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -82,7 +89,7 @@ impl TestApp {
     pub fn snapshot(&mut self, name: &str) {
         self.harness.remove_cursor();
         self.harness.run_ok();
-        self.harness.snapshot(name);
+        self.harness.snapshot_options(name, &snapshot_options());
     }
 
     /// Clicks the widget with this accessibility label and lets the app settle.
