@@ -11,6 +11,11 @@ fi
 bash packaging/install-deps.sh
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/choreo/target}"
 cargo build --release --locked -p choreo_app --bin choreo
+# Mesa's Wayland WSI complains without a runtime dir.
+if [[ -z "${XDG_RUNTIME_DIR:-}" ]]; then
+  XDG_RUNTIME_DIR=$(mktemp -d)
+  export XDG_RUNTIME_DIR
+fi
 # Without a display (a server, CI) run the window under a virtual X server.
 if [[ -z "${DISPLAY:-}${WAYLAND_DISPLAY:-}" && $# -eq 0 ]]; then
   echo "No display found: starting Choreo under xvfb-run (screen 1280x800)." >&2
