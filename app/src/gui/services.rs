@@ -165,6 +165,15 @@ impl Services {
         &self.catalog.clips
     }
 
+    /// The categories that have clips, sorted, each once.
+    pub fn categories(&self) -> Vec<Category> {
+        let mut categories: Vec<Category> =
+            self.clips().iter().map(|c| c.category.clone()).collect();
+        categories.sort();
+        categories.dedup();
+        categories
+    }
+
     /// True until the first clip list arrived.
     pub fn is_listing(&self) -> bool {
         self.list_job.as_ref().is_some_and(Job::is_running)

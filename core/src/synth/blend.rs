@@ -93,15 +93,7 @@ impl Timeline {
                     });
                 }
             }
-            let body_start = if index == 0 {
-                placed.start_frame()
-            } else {
-                seams[index - 1].window_end_frame
-            };
-            let body_end = seams
-                .get(index)
-                .map_or(placed.end_frame(), |s| s.window_start_frame);
-            for t in body_start..body_end {
+            for t in super::composition::body_frames(placed, index, &seams) {
                 let here = source(index, t);
                 mixes.push(FrameMix {
                     from: here,

@@ -342,14 +342,10 @@ impl Composition {
         for (index, placed) in self.clips.iter().enumerate() {
             // The body of clip `index` runs from the end of the window before it to the start
             // of the window after it; it needs at least one frame.
-            let body_start = if index == 0 {
-                placed.start_frame()
-            } else {
-                seams[index - 1].window_end_frame
-            };
-            let body_end = seams
-                .get(index)
-                .map_or(placed.end_frame(), |s| s.window_start_frame);
+            let std::ops::Range {
+                start: body_start,
+                end: body_end,
+            } = body_frames(placed, index, &seams);
             let inside = body_start >= placed.start_frame() && body_end <= placed.end_frame();
             if body_end <= body_start || !inside {
                 return Err(ComposeError::BlendsCollide {
@@ -360,6 +356,24 @@ impl Composition {
         }
         Ok(())
     }
+}
+
+/// Timeline frames of clip `index`'s body: from the end of the blend window before it to the
+/// start of the window after it (`seams` as [`Composition::seams`] returns them). Empty or
+/// reversed when the blends collide.
+pub(crate) fn body_frames(
+    placed: &PlacedClip,
+    index: usize,
+    seams: &[Seam],
+) -> std::ops::Range<i64> {
+    let start = match index.checked_sub(1) {
+        Some(before) => seams[before].window_end_frame,
+        None => placed.start_frame(),
+    };
+    let end = seams
+        .get(index)
+        .map_or(placed.end_frame(), |s| s.window_start_frame);
+    start..end
 }
 
 #[cfg(test)]

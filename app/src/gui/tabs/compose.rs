@@ -431,14 +431,7 @@ impl ComposeTab {
                 ui.spinner();
             }
         });
-        let mut categories: Vec<Category> = ctx
-            .services
-            .clips()
-            .iter()
-            .map(|c| c.category.clone())
-            .collect();
-        categories.sort();
-        categories.dedup();
+        let categories = ctx.services.categories();
         let before = self.settings.category.clone();
         ui.horizontal_wrapped(|ui| {
             ui.selectable_value(&mut self.settings.category, None, "All");

@@ -90,14 +90,7 @@ impl LibraryTab {
                 .hint_text("Search by name or source")
                 .desired_width(f32::INFINITY),
         );
-        let mut categories: Vec<Category> = ctx
-            .services
-            .clips()
-            .iter()
-            .map(|c| c.category.clone())
-            .collect();
-        categories.sort();
-        categories.dedup();
+        let categories = ctx.services.categories();
         ui.horizontal_wrapped(|ui| {
             if ui
                 .selectable_label(self.state.category.is_none(), "All")
