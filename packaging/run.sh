@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs what Choreo needs and opens the app on the bundled sample database.
+# Installs what Choreo needs and opens the app on your library (first run: a copy of the bundled
+# sample database, made in ~/.local/share/choreo; CHOREO_DATA_DIR moves it).
 # Usage: bash packaging/run.sh [choreo arguments…]   e.g. --kiosk, or a subcommand such as `db list`
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,6 +20,6 @@ fi
 # Without a display (a server, CI) run the window under a virtual X server.
 if [[ -z "${DISPLAY:-}${WAYLAND_DISPLAY:-}" && $# -eq 0 ]]; then
   echo "No display found: starting Choreo under xvfb-run (screen 1280x800)." >&2
-  exec xvfb-run -a -s '-screen 0 1280x800x24' "$CARGO_TARGET_DIR/release/choreo" --db sample-db/choreo.sqlite
+  exec xvfb-run -a -s '-screen 0 1280x800x24' "$CARGO_TARGET_DIR/release/choreo"
 fi
-exec "$CARGO_TARGET_DIR/release/choreo" --db sample-db/choreo.sqlite "$@"
+exec "$CARGO_TARGET_DIR/release/choreo" "$@"

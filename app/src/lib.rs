@@ -4,3 +4,4 @@ pub mod cli;
 pub mod gui;
 pub mod stage;
 pub mod stage_bridge;
+pub mod user_data;

@@ -348,19 +348,26 @@ fn a_killed_import_leaves_only_whole_clips() {
 }
 
 #[test]
-fn the_bundled_sample_is_the_default_and_choreo_db_overrides_it() {
+fn the_library_starts_as_the_sample_and_choreo_db_overrides_it() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("workspace root");
     let sample = root.join("sample-db/choreo.sqlite");
     let before = std::fs::read(&sample).unwrap();
-    // From a subfolder of the checkout, without --db: the sample database, read-only.
-    let output = Command::new(env!("CARGO_BIN_EXE_choreo"))
-        .args(["db", "list", "--category", "latin"])
-        .current_dir(root.join("app"))
-        .env_remove("CHOREO_DB")
-        .output()
-        .unwrap();
+    let data = tempfile::tempdir().unwrap();
+    let library = data.path().join("choreo-data").join("library.sqlite");
+    // From a subfolder of the checkout, without --db: the user's library, which starts as a copy
+    // of the bundled sample, and takes the edits.
+    let without_db = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_choreo"))
+            .args(args)
+            .current_dir(root.join("app"))
+            .env_remove("CHOREO_DB")
+            .env("CHOREO_DATA_DIR", data.path().join("choreo-data"))
+            .output()
+            .unwrap()
+    };
+    let output = without_db(&["db", "list", "--category", "latin"]);
     assert_success(&output);
     let text = stdout(&output);
     assert!(
@@ -368,10 +375,20 @@ fn the_bundled_sample_is_the_default_and_choreo_db_overrides_it() {
         "{text}"
     );
     assert!(text.contains("60_01") && text.contains("61_15"), "{text}");
+    assert!(library.is_file(), "the library was not made");
+
+    assert_success(&without_db(&["db", "delete", "93_04"]));
+    let output = without_db(&["db", "list"]);
+    assert_success(&output);
+    let text = stdout(&output);
+    assert!(
+        text.lines().last().unwrap().starts_with("50 clips, ") && !text.contains("93_04"),
+        "{text}"
+    );
     assert_eq!(
         std::fs::read(&sample).unwrap(),
         before,
-        "listing changed the sample"
+        "the sample database was written to"
     );
 
     let dir = tempfile::tempdir().unwrap();
@@ -385,6 +402,7 @@ fn the_bundled_sample_is_the_default_and_choreo_db_overrides_it() {
         .args(["db", "list"])
         .current_dir(root)
         .env("CHOREO_DB", &db)
+        .env("CHOREO_DATA_DIR", data.path().join("choreo-data"))
         .output()
         .unwrap();
     assert_success(&output);

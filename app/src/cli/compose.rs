@@ -389,7 +389,7 @@ mod example_tests {
     fn the_example_project_composes_to_bvh_and_glb() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         let project = root.join("sample-db/example.choreo");
-        let db = root.join(super::super::SAMPLE_DB_RELATIVE);
+        let db = root.join(crate::user_data::SAMPLE_DB_RELATIVE);
         let dir = tempfile::tempdir().unwrap();
         for name in ["dance.bvh", "dance.glb"] {
             let target = dir.path().join(name);

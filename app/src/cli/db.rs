@@ -56,7 +56,7 @@ pub enum DbCommand {
     /// Build the sample database from every clip in the shared mocap folders.
     BuildSample {
         /// Where to write it.
-        #[arg(long, default_value = super::SAMPLE_DB_RELATIVE)]
+        #[arg(long, default_value = crate::user_data::SAMPLE_DB_RELATIVE)]
         out: PathBuf,
     },
 }

@@ -13,15 +13,13 @@ use anyhow::Context as _;
 use choreo_core::db::{MotionDb, OpenMode};
 use clap::{CommandFactory as _, Parser, Subcommand};
 
-/// The bundled sample database, relative to the repository (or installation) root.
-pub const SAMPLE_DB_RELATIVE: &str = "sample-db/choreo.sqlite";
-
 /// Choreo: marker-free dance motion capture and dance composition.
 #[derive(Debug, Parser)]
 #[command(name = "choreo", version, about)]
 pub struct Cli {
-    /// The motion database [default: the bundled sample database, sample-db/choreo.sqlite, found
-    /// beside the current directory or the executable]
+    /// The motion database [default: your library, library.sqlite in the data folder
+    /// (CHOREO_DATA_DIR, else ~/.local/share/choreo), which starts as a copy of the bundled
+    /// sample database]
     #[arg(long, global = true, env = "CHOREO_DB", value_name = "PATH")]
     pub db: Option<PathBuf>,
 
@@ -54,18 +52,12 @@ pub enum Command {
 }
 
 impl Cli {
-    /// The database this invocation works on: `--db`/`CHOREO_DB`, else the bundled sample.
+    /// The database this invocation works on: `--db`/`CHOREO_DB`, else the user's library.
     pub fn db_path(&self) -> anyhow::Result<PathBuf> {
-        if let Some(path) = &self.db {
-            return Ok(path.clone());
+        match &self.db {
+            Some(path) => Ok(path.clone()),
+            None => crate::user_data::library(&crate::user_data::data_dir()),
         }
-        default_db_path().with_context(|| {
-            format!(
-                "no database given and the bundled sample database ({SAMPLE_DB_RELATIVE}) was \
-                 not found beside the current directory or the executable; pass --db PATH or set \
-                 CHOREO_DB"
-            )
-        })
     }
 }
 
@@ -78,23 +70,6 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Some(Command::Bench(command)) => bench::run(cli, command, out),
         None => session_summary(cli, out),
     }
-}
-
-/// The bundled sample database: `sample-db/choreo.sqlite` in the current directory or one of its
-/// ancestors, else beside the executable or one of its ancestors.
-pub fn default_db_path() -> Option<PathBuf> {
-    let cwd = std::env::current_dir().ok();
-    let exe = std::env::current_exe().ok();
-    let starts = cwd.iter().chain(exe.iter()).map(PathBuf::as_path);
-    for start in starts {
-        for ancestor in start.ancestors() {
-            let candidate = ancestor.join(SAMPLE_DB_RELATIVE);
-            if candidate.is_file() {
-                return Some(candidate);
-            }
-        }
-    }
-    None
 }
 
 /// Opens the database for reading.

@@ -46,12 +46,11 @@ pub fn run_from_cli(cli: &crate::cli::Cli) -> anyhow::Result<()> {
         .map(|dir| dir.join("example.choreo"))
         .filter(|p| p.is_file())
         .or_else(|| {
-            crate::cli::default_db_path()
+            crate::user_data::bundled_sample_db_path()
                 .and_then(|p| p.parent().map(|dir| dir.join("example.choreo")))
                 .filter(|p| p.is_file())
         });
-    let data_dir =
-        eframe::storage_dir("choreo").unwrap_or_else(|| std::path::PathBuf::from(".choreo"));
+    let data_dir = crate::user_data::data_dir();
     run(LaunchOptions {
         db_path,
         mode: if cli.kiosk {

@@ -500,6 +500,39 @@ impl MotionDb {
             .map_err(|(_, error)| DbError::Sqlite(error))
     }
 
+    /// Writes a consistent copy of the whole database to `dest`, which must not exist (seeding a
+    /// user's library from the bundled sample). The copy is made beside `dest`, synced and renamed
+    /// into place, so `dest` is either absent or complete, even after a crash.
+    pub fn copy_to(&self, dest: &Path) -> Result<(), DbError> {
+        if dest.exists() {
+            return Err(DbError::AlreadyExists {
+                path: dest.to_path_buf(),
+            });
+        }
+        let io_error = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| DbError::Io { path, source }
+        };
+        let mut partial = dest.as_os_str().to_owned();
+        partial.push(format!(".partial-{}", std::process::id()));
+        let partial = PathBuf::from(partial);
+        std::fs::remove_file(&partial).ok();
+        let result = (|| {
+            // SQLite's online backup copies page by page and restarts if a writer elsewhere
+            // changes the source, so the copy is one consistent state.
+            self.conn
+                .backup(rusqlite::MAIN_DB, &partial, rusqlite::backup::NO_PROGRESS)?;
+            std::fs::File::open(&partial)
+                .and_then(|file| file.sync_all())
+                .map_err(io_error(&partial))?;
+            std::fs::rename(&partial, dest).map_err(io_error(dest))
+        })();
+        if result.is_err() {
+            std::fs::remove_file(&partial).ok();
+        }
+        result
+    }
+
     /// Checks the whole database: SQLite's integrity and foreign-key checks, then every clip's
     /// blobs (sizes, decodable frames), content hash and features against its frames.
     pub fn check(&self) -> Result<CheckReport, DbError> {

@@ -740,3 +740,32 @@ fn file_imports_go_on_past_bad_files_and_stop_when_cancelled() {
         "only a was stored before the cancel"
     );
 }
+
+#[test]
+fn a_read_only_database_copies_whole_and_never_over_an_existing_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut db, path) = new_db(&dir);
+    for (seed, name) in [(1, "first"), (2, "second")] {
+        db.import_clip(&moving_clip(name, seed, 90)).unwrap();
+    }
+    drop(db);
+    let source = MotionDb::open(&path, OpenMode::ReadOnly).unwrap();
+    let copy_path = dir.path().join("library.sqlite");
+    source.copy_to(&copy_path).unwrap();
+    let mut copy = MotionDb::open(&copy_path, OpenMode::ReadWrite).unwrap();
+    assert_eq!(dump(&copy), dump(&source));
+    // The copy is a database of its own: writing to it leaves the source as it was.
+    let first = copy.find_clip("first").unwrap().clip_id;
+    copy.delete_clip(first).unwrap();
+    assert_eq!(copy.clips().unwrap().len(), 1);
+    assert_eq!(source.clips().unwrap().len(), 2);
+    let error = source.copy_to(&copy_path).unwrap_err();
+    assert!(matches!(error, DbError::AlreadyExists { .. }), "{error}");
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|name| name.contains(".partial-"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
