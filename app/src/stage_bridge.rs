@@ -100,8 +100,10 @@ pub fn stage_sized_ui(
         || response.dragged_by(egui::PointerButton::Middle)
         || response.dragged_by(egui::PointerButton::Primary)
     {
-        view.camera
-            .pan(glam::Vec2::new(delta.x, delta.y), rect.height());
+        view.camera.pan(
+            glam::Vec2::new(delta.x, delta.y),
+            glam::Vec2::new(rect.width(), rect.height()),
+        );
     }
     if response.hovered() {
         let (scroll, pinch) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));

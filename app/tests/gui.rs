@@ -3,12 +3,19 @@
 
 mod common;
 
+use std::path::PathBuf;
+
 use common::{Kind, harness};
 use egui::{Key, Modifiers, Pos2, vec2};
 use egui_kittest::kittest::Queryable as _;
 
+use choreo_app::gui::AppAction;
 use choreo_app::gui::app::Screen;
+use choreo_app::gui::characters::CharacterState;
+use choreo_app::gui::commands::{Edit, EditCommand};
+use choreo_app::gui::project::{ClipRef, Mirror};
 use choreo_app::gui::tabs::TabId;
+use choreo_core::synth::Character;
 
 const SIZE: egui::Vec2 = egui::Vec2::new(1280.0, 800.0);
 
@@ -222,4 +229,297 @@ fn stroke(app: &mut common::TestApp, points: &[Pos2]) {
         .drop_at(*path.last().expect("a stroke has points"));
     app.harness.step();
     app.harness.run_ok();
+}
+
+/// Adds the first `count` library clips to the composition, one after another.
+fn add_clips(app: &mut common::TestApp, count: usize) {
+    let clips: Vec<_> = app.harness.state().services.clips()[..count].to_vec();
+    let ctx = app.harness.ctx.clone();
+    for info in &clips {
+        app.harness.state_mut().perform(
+            &ctx,
+            AppAction::AddToComposition {
+                clip: ClipRef::from_info(info),
+            },
+        );
+    }
+    app.harness.run_ok();
+}
+
+#[test]
+fn dancers_in_formation_with_characters_persist_and_undo() {
+    let mut app = harness(Kind::Desktop, SIZE);
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    app.click("New composition");
+    add_clips(&mut app, 1);
+    let robot = app
+        .harness
+        .state()
+        .services
+        .characters
+        .robot()
+        .expect("the shared data has RobotExpressive");
+
+    // Three more dancers join in formation; the second becomes the robot through its picker.
+    for _ in 0..3 {
+        app.click("Add dancer");
+    }
+    let dancers = &app.harness.state().project.doc.dancers;
+    assert_eq!(dancers.len(), 4);
+    assert!(
+        dancers[1..].iter().all(|d| d.offset_m.length() > 0.5),
+        "new dancers stand apart from the lead: {dancers:?}"
+    );
+    app.click("Character of dancer 2");
+    app.click("RobotExpressive");
+    app.click("Mirror dancer 3");
+    let ctx = app.harness.ctx.clone();
+    let dancers = app.harness.state().project.doc.dancers.clone();
+    assert_eq!(dancers[1].character, robot);
+    assert_eq!(dancers[2].mirror, Mirror::Yes);
+
+    // Dragging an offset changes it continuously and undoes in one step.
+    let before = app.harness.state().project.doc.dancers[3].offset_m;
+    let field = app
+        .harness
+        .get_by_label("Dancer 4 x offset")
+        .rect()
+        .center();
+    app.drag(field, field + vec2(60.0, 0.0), 6);
+    let after = app.harness.state().project.doc.dancers[3].offset_m;
+    assert!(after.x > before.x + 0.3, "x offset {before} → {after}");
+    assert!(!app.harness.state().project.undo.gesture_open());
+    app.harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    app.harness.run_ok();
+    assert_eq!(app.harness.state().project.doc.dancers[3].offset_m, before);
+    app.harness
+        .key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    app.harness.run_ok();
+    assert_eq!(app.harness.state().project.doc.dancers[3].offset_m, after);
+
+    // A loaded glTF file goes through the dialog's path; the canon delay holds a dancer back.
+    let robot_path = match &robot {
+        Character::Gltf { path } => path.clone(),
+        Character::Mannequin => unreachable!("the robot is a glTF file"),
+    };
+    let copy = app.dir.path().join("Dancer.glb");
+    std::fs::copy(&robot_path, &copy).expect("copy the robot");
+    app.harness.state_mut().perform(
+        &ctx,
+        AppAction::SetCharacterFile {
+            dancer: 3,
+            path: copy.clone(),
+        },
+    );
+    let mut delayed = app.harness.state().project.doc.dancers[2].clone();
+    delayed.delay_s = 0.5;
+    app.harness.state_mut().perform(
+        &ctx,
+        AppAction::Edit(Edit::done(EditCommand::SetDancer {
+            index: 2,
+            dancer: delayed,
+        })),
+    );
+    app.settle();
+    assert_eq!(
+        app.harness
+            .state()
+            .services
+            .characters
+            .state(&Character::Gltf { path: copy.clone() }),
+        CharacterState::Ready
+    );
+    app.snapshot("compose_dancers");
+
+    // Saved and opened again, the formation is the same; removing a dancer undoes.
+    let file = app.dir.path().join("formation.choreo");
+    app.harness.state_mut().project.file = Some(file.clone());
+    app.harness.state_mut().perform(&ctx, AppAction::Save);
+    let saved = app.harness.state().project.doc.dancers.clone();
+    app.harness
+        .state_mut()
+        .perform(&ctx, AppAction::Open(file.clone()));
+    app.run_until("the project to open", |a| {
+        a.project.file.as_deref() == Some(file.as_path())
+            && !a.project.undo.can_undo()
+            && a.project.doc.dancers.len() == 4
+    });
+    assert_eq!(app.harness.state().project.doc.dancers, saved);
+    let text = std::fs::read_to_string(&file).expect("the project file");
+    assert!(
+        text.contains("\"path\": \"Dancer.glb\""),
+        "a character beside the project is stored relative to it"
+    );
+    app.click("Remove dancer 2");
+    assert_eq!(app.harness.state().project.doc.dancers.len(), 3);
+    app.harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    app.harness.run_ok();
+    assert_eq!(app.harness.state().project.doc.dancers, saved);
+}
+
+#[test]
+fn autosave_is_recovered_after_a_crash() {
+    let mut app = harness(Kind::Desktop, SIZE);
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    app.click("New composition");
+    add_clips(&mut app, 2);
+    app.click("Add dancer");
+    let doc = app.harness.state().project.doc.clone();
+    let autosave = app.dir.path().join("data/autosave.choreo");
+    app.run_until("the autosave", |a| a.is_autosaved());
+    assert!(autosave.is_file());
+    // The process dies: no clean exit, the autosave stays.
+    let common::TestApp {
+        harness: crashed,
+        dir,
+    } = app;
+    std::mem::forget(crashed);
+
+    let mut app = common::harness_in(Kind::Desktop, SIZE, dir);
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    assert!(app.harness.state().has_recovery());
+    app.click("Recover unsaved work");
+    app.run_until("the recovered project", |a| !a.project.doc.clips.is_empty());
+    let recovered = &app.harness.state().project;
+    assert_eq!(recovered.doc.clips, doc.clips);
+    assert_eq!(recovered.doc.dancers, doc.dancers);
+    assert!(recovered.is_dirty(), "recovered work is unsaved");
+    assert_eq!(recovered.file, None, "saving asks where");
+}
+
+/// `count` real shared BVH files, plus a shortened variant of the first (new content) and a
+/// malformed one, in a fresh folder under `dir`.
+fn import_folder(dir: &std::path::Path, count: usize) -> (PathBuf, usize) {
+    let data = choreo_core::shared_data::locate().expect("the shared data");
+    let mut sources: Vec<PathBuf> = std::fs::read_dir(data.join("mocap/cmu-charleston"))
+        .expect("the Charleston folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "bvh"))
+        .collect();
+    sources.sort();
+    assert!(sources.len() >= count, "{} Charleston files", sources.len());
+    let folder = dir.join(format!("import-{count}"));
+    std::fs::create_dir_all(&folder).expect("the import folder");
+    for source in &sources[..count] {
+        let name = source.file_name().expect("a file name");
+        std::fs::copy(source, folder.join(name)).expect("copy a BVH file");
+    }
+    // The first file's first half is motion the library does not have yet.
+    let text = std::fs::read_to_string(&sources[0]).expect("a BVH file");
+    let (head, motion) = text.split_once("MOTION").expect("a MOTION section");
+    let lines: Vec<&str> = motion.lines().collect();
+    let frames_at = lines
+        .iter()
+        .position(|l| l.starts_with("Frames:"))
+        .expect("a frame count");
+    let frames: usize = lines[frames_at]["Frames:".len()..]
+        .trim()
+        .parse()
+        .expect("a number of frames");
+    let half = frames / 2;
+    let mut short = format!("{head}MOTION\n");
+    for (i, line) in lines.iter().enumerate().skip(1) {
+        if i == frames_at {
+            short.push_str(&format!("Frames: {half}\n"));
+        } else if i <= frames_at + 1 + half {
+            short.push_str(line);
+            short.push('\n');
+        }
+    }
+    std::fs::write(folder.join("a-first-half.bvh"), short).expect("write the short file");
+    std::fs::write(
+        folder.join("z-broken.bvh"),
+        "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n}\n",
+    )
+    .expect("write the broken file");
+    (folder, count + 2)
+}
+
+#[test]
+fn bvh_import_reports_per_file_and_can_be_cancelled() {
+    let mut app = harness(Kind::Desktop, SIZE);
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    let before = app.harness.state().services.clips().len();
+    let ctx = app.harness.ctx.clone();
+    app.harness
+        .state_mut()
+        .perform(&ctx, AppAction::ShowTab(TabId::Library));
+    let (folder, files) = import_folder(app.dir.path(), 3);
+
+    // What the import dialog picked goes through the same action.
+    app.harness
+        .state_mut()
+        .perform(&ctx, AppAction::Import(vec![folder.clone()]));
+    let run = app
+        .harness
+        .state()
+        .services
+        .import()
+        .expect("an import runs");
+    let progress = run.progress.clone();
+    app.harness.step();
+    assert!(
+        app.harness.query_by_label("Cancel import").is_some() || progress.counts().0 == files,
+        "the progress bar shows while importing"
+    );
+    app.run_until("the import", |a| {
+        a.services.import().is_none() && !a.services.is_listing()
+    });
+    assert_eq!(progress.counts(), (files, files));
+    let outcomes = app.harness.state().services.last_import.clone();
+    assert_eq!(outcomes.len(), files, "{outcomes:?}");
+    let failed: Vec<_> = outcomes.iter().filter(|o| o.result.is_err()).collect();
+    assert_eq!(failed.len(), 1, "{outcomes:?}");
+    assert!(failed[0].path.ends_with("z-broken.bvh"));
+    let error = failed[0].result.as_ref().unwrap_err();
+    assert!(
+        error.contains("line 4"),
+        "the error names the line: {error}"
+    );
+    assert_eq!(
+        app.harness.state().services.clips().len(),
+        before + 1,
+        "the new half clip is listed; the copies were already there"
+    );
+    assert!(
+        app.harness
+            .query_by_label_contains("Last import: 4 ok, 1 failed")
+            .is_some()
+    );
+
+    // A big import stops when cancelled; files stored so far stay.
+    let data = choreo_core::shared_data::locate().expect("the shared data");
+    let all = vec![data.join("mocap")];
+    app.harness
+        .state_mut()
+        .perform(&ctx, AppAction::Import(all));
+    app.harness.state().services.cancel_import();
+    app.run_until("the cancelled import", |a| a.services.import().is_none());
+    let outcomes = &app.harness.state().services.last_import;
+    assert!(
+        outcomes.len() < 51,
+        "cancelled after {} of 51 files",
+        outcomes.len()
+    );
+}
+
+#[test]
+fn composition_exports_as_glb() {
+    let mut app = harness(Kind::Desktop, SIZE);
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    app.click("New composition");
+    add_clips(&mut app, 2);
+    let out = app.dir.path().join("dance.glb");
+    let ctx = app.harness.ctx.clone();
+    app.harness
+        .state_mut()
+        .perform(&ctx, AppAction::ExportDanceTo(out.clone()));
+    app.run_until("the export", |a| a.compose.last_export.is_some());
+    let result = app.harness.state().compose.last_export.clone();
+    assert_eq!(result, Some(Ok(out.clone())));
+    let bytes = std::fs::read(&out).expect("the glb file");
+    let gltf = gltf::Gltf::from_slice(&bytes).expect("a valid glb");
+    let animation = gltf.animations().next().expect("an animation");
+    assert!(animation.channels().count() > 20, "joint channels");
+    assert!(gltf.skins().next().is_some(), "a skinned character");
 }

@@ -84,13 +84,26 @@ pub enum AppAction {
     SaveAsDialog,
     RecoverAutosave,
     DiscardAutosave,
-    /// Import BVH files (`folder == false`) or whole folders.
+    /// Pick BVH files or whole folders to import.
     ImportDialog(ImportPick),
+    /// Import these BVH files and folders (what the import dialog picked).
+    Import(Vec<PathBuf>),
+    /// Pick a glTF character file for dancer `dancer`.
+    LoadCharacterDialog {
+        dancer: usize,
+    },
+    /// Make the glTF file at `path` dancer `dancer`'s character (what the dialog picked).
+    SetCharacterFile {
+        dancer: usize,
+        path: PathBuf,
+    },
+    /// Write the composed dance to this file: `.glb` (the lead's character) or else BVH.
+    ExportDanceTo(PathBuf),
     /// Export a database clip to BVH (desktop: save dialog; kiosk: the USB folder).
     ExportClip {
         clip_id: ClipId,
     },
-    /// Export the composed dance to BVH.
+    /// Export the composed dance to BVH or glTF (desktop: save dialog; kiosk: the USB folder).
     ExportDance,
     /// Adds a whole database clip at the end of the composition.
     AddToComposition {
@@ -135,6 +148,7 @@ enum DialogPurpose {
     Import,
     ExportClip(ClipId),
     ExportDance,
+    Character(usize),
 }
 
 /// The Choreo desktop app.
@@ -224,6 +238,11 @@ impl ChoreoApp {
         self.autosave.recovery_available()
     }
 
+    /// Whether the autosave file holds the composition as it is now.
+    pub fn is_autosaved(&self) -> bool {
+        self.autosave.is_current(&self.project)
+    }
+
     fn notify(&mut self, ctx: &egui::Context, text: impl Into<String>, is_error: bool) {
         let until_s = ctx.input(|i| i.time) + if is_error { 12.0 } else { 6.0 };
         self.notices.push(Notice {
@@ -285,6 +304,34 @@ impl ChoreoApp {
                         .map(|p| vec![p])
                 });
             }
+            AppAction::Import(paths) => {
+                let category = self.library.import_category();
+                self.services.start_import(ctx, paths, category);
+            }
+            AppAction::LoadCharacterDialog { dancer } if !kiosk => {
+                self.start_dialog(ctx, DialogPurpose::Character(dancer), |d| {
+                    d.add_filter("glTF character", &["glb", "gltf"])
+                        .pick_file()
+                        .map(|p| vec![p])
+                });
+            }
+            AppAction::SetCharacterFile { dancer, path } => {
+                if let Some(current) = self.project.doc.dancers.get(dancer) {
+                    let changed = super::project::Dancer {
+                        character: choreo_core::synth::Character::Gltf { path },
+                        ..current.clone()
+                    };
+                    self.project
+                        .apply(Edit::done(super::commands::EditCommand::SetDancer {
+                            index: dancer,
+                            dancer: changed,
+                        }));
+                }
+            }
+            AppAction::ExportDanceTo(path) => {
+                self.compose
+                    .export_dance(ctx, &self.services, &self.project, path);
+            }
             AppAction::ImportDialog(pick) if !kiosk => {
                 self.start_dialog(ctx, DialogPurpose::Import, move |d| match pick {
                     ImportPick::Files => d.add_filter("BVH motion", &["bvh"]).pick_files(),
@@ -320,6 +367,7 @@ impl ChoreoApp {
                 None if !kiosk => {
                     self.start_dialog(ctx, DialogPurpose::ExportDance, |d| {
                         d.add_filter("BVH motion", &["bvh"])
+                            .add_filter("glTF binary (animated character)", &["glb"])
                             .set_file_name("dance.bvh")
                             .save_file()
                             .map(|p| vec![p])
@@ -374,7 +422,10 @@ impl ChoreoApp {
                 _ => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
             },
             // File dialogs in kiosk mode are refused above by the guards.
-            AppAction::OpenDialog | AppAction::SaveAsDialog | AppAction::ImportDialog(_) => {
+            AppAction::OpenDialog
+            | AppAction::SaveAsDialog
+            | AppAction::ImportDialog(_)
+            | AppAction::LoadCharacterDialog { .. } => {
                 self.notify(ctx, "File dialogs are not available on this kiosk", true);
             }
         }
@@ -468,19 +519,25 @@ impl ChoreoApp {
         let Some(first) = paths.first().cloned() else {
             return;
         };
-        match purpose {
-            DialogPurpose::Open => self.open_project(ctx, first),
-            DialogPurpose::SaveAs => self.save_project(ctx, first.with_extension("choreo")),
-            DialogPurpose::Import => {
-                let category = self.library.import_category();
-                self.services.start_import(ctx, paths, category);
+        // A picked path becomes the same action a test or a drop would perform.
+        let action = match purpose {
+            DialogPurpose::Open => AppAction::Open(first),
+            DialogPurpose::SaveAs => {
+                self.save_project(ctx, first.with_extension("choreo"));
+                return;
             }
-            DialogPurpose::ExportClip(clip_id) => self.services.export_clip(ctx, clip_id, first),
-            DialogPurpose::ExportDance => {
-                self.compose
-                    .export_dance(ctx, &self.services, &self.project, first);
+            DialogPurpose::Import => AppAction::Import(paths),
+            DialogPurpose::ExportClip(clip_id) => {
+                self.services.export_clip(ctx, clip_id, first);
+                return;
             }
-        }
+            DialogPurpose::ExportDance => AppAction::ExportDanceTo(first),
+            DialogPurpose::Character(dancer) => AppAction::SetCharacterFile {
+                dancer,
+                path: first,
+            },
+        };
+        self.perform(ctx, action);
     }
 
     fn shortcuts(&self, ctx: &egui::Context, actions: &mut Vec<AppAction>) {
@@ -752,7 +809,7 @@ impl ChoreoApp {
                             &mut stage_ui,
                             backend,
                             &mut self.attract_view,
-                            &[(clip.as_ref(), frame)],
+                            &[preview::StageDancer::solo(clip.as_ref(), frame)],
                             stage.size(),
                         );
                     }

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
+use anyhow::Context as _;
+
 use super::jobs::Job;
 use super::project::ProjectSession;
 use super::project_io;
@@ -66,6 +68,11 @@ impl Autosave {
         }
     }
 
+    /// Whether the recovery file holds `project` as it is now (written, nothing pending).
+    pub fn is_current(&self, project: &ProjectSession) -> bool {
+        self.job.is_none() && self.last_error.is_none() && self.saved_revision == project.revision
+    }
+
     /// Called once per frame: starts a save when the project changed and then stayed quiet.
     pub fn tick(&mut self, ctx: &egui::Context, project: &ProjectSession, catalog: &Arc<Catalog>) {
         if let Some(job) = &mut self.job
@@ -95,6 +102,12 @@ impl Autosave {
         let doc = project.doc.clone();
         let catalog = Arc::clone(catalog);
         self.job = Some(Job::spawn("autosave", ctx, move || {
+            // On a first run the data folder may not exist yet (eframe makes it only when it
+            // first saves its own settings).
+            if let Some(folder) = path.parent() {
+                std::fs::create_dir_all(folder)
+                    .with_context(|| format!("creating {}", folder.display()))?;
+            }
             project_io::save(&path, &doc, &catalog)
         }));
     }

@@ -3,7 +3,9 @@
 
 use glam::Vec2;
 
-use super::project::ClipRef;
+use choreo_core::synth::Character;
+
+use super::project::{ClipRef, Dancer};
 
 /// One change to the composition. Clip indices refer to the composition's clip list.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,6 +36,12 @@ pub enum EditCommand {
     ClearPath,
     /// Shows the dance on another stage set (a `StagePreset` name, lower case).
     SetStage { stage: String },
+    /// Adds a dancer in the next formation place (up to `project::MAX_DANCERS`).
+    AddDancer { character: Character },
+    /// Takes a dancer off stage (never the lead, index 0).
+    RemoveDancer { index: usize },
+    /// Changes a dancer's character, place, mirroring or canon delay.
+    SetDancer { index: usize, dancer: Dancer },
 }
 
 /// Whether an edit finishes a user gesture: undo records one step per finished gesture.

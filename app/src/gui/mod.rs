@@ -6,6 +6,7 @@
 
 pub mod app;
 pub mod autosave;
+pub mod characters;
 pub mod commands;
 mod dbio;
 pub mod jobs;

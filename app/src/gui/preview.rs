@@ -7,17 +7,72 @@ use glam::Vec3;
 use choreo_core::motion::Clip;
 use choreo_core::skeleton::Joint;
 
+use super::project::Mirror;
 use super::widgets::path_canvas::STAGE_HALF_EXTENT_M;
 use crate::stage::{CharacterId, DancerPose, StagePreset};
 use crate::stage_bridge::{self, StageView};
 
 /// Colours given to dancers in order (linear RGB tints).
-const TINTS: [[f32; 3]; 4] = [
+pub const TINTS: [[f32; 3]; 8] = [
     [1.0, 1.0, 1.0],
     [0.55, 0.75, 1.0],
     [1.0, 0.7, 0.5],
     [0.7, 1.0, 0.6],
+    [1.0, 0.6, 0.85],
+    [1.0, 0.95, 0.5],
+    [0.6, 1.0, 0.95],
+    [0.8, 0.7, 1.0],
 ];
+
+/// One dancer in one frame, as a stage view shows it.
+#[derive(Clone, Copy, Debug)]
+pub struct StageDancer<'a> {
+    pub clip: &'a Clip,
+    /// Frame of `clip` (clamped to its last).
+    pub frame: usize,
+    pub character: CharacterId,
+    /// Added to the clip's root after mirroring (world, metres).
+    pub offset_m: Vec3,
+    pub mirror: Mirror,
+}
+
+impl<'a> StageDancer<'a> {
+    /// The mannequin dancing `clip` where it was recorded.
+    pub fn solo(clip: &'a Clip, frame: usize) -> Self {
+        Self {
+            clip,
+            frame,
+            character: CharacterId::MANNEQUIN,
+            offset_m: Vec3::ZERO,
+            mirror: Mirror::No,
+        }
+    }
+
+    /// The renderer's pose of this dancer, tinted.
+    pub fn pose(&self, tint: [f32; 3]) -> DancerPose {
+        let pose = DancerPose::from_clip(self.character, self.clip, self.frame, Vec3::ZERO, tint);
+        let mut pose = match self.mirror {
+            Mirror::No => pose,
+            Mirror::Yes => pose.mirrored_across_x(),
+        };
+        pose.root_m += self.offset_m;
+        pose
+    }
+
+    /// World joint positions (metres) for the flat view.
+    fn joint_positions_m(&self) -> [Vec3; choreo_core::skeleton::JOINT_COUNT] {
+        let frame = self.frame.min(self.clip.frame_count().saturating_sub(1));
+        let mut positions = self.clip.joint_positions(frame);
+        if self.mirror == Mirror::Yes {
+            let source = positions;
+            for joint in Joint::ALL {
+                let p = source[joint.mirrored().index()];
+                positions[joint.index()] = Vec3::new(-p.x, p.y, p.z);
+            }
+        }
+        positions.map(|p| p + self.offset_m)
+    }
+}
 
 /// Whether the 3D stage renderer is registered with egui's wgpu renderer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,12 +96,12 @@ pub fn preset_from_key(key: &str) -> StagePreset {
         .unwrap_or_default()
 }
 
-/// The stage in `size`, showing frame `frame` of each clip in `dancers`.
+/// The stage in `size`, showing `dancers` (tinted in order).
 pub fn stage_ui(
     ui: &mut egui::Ui,
     backend: StageBackend,
     view: &mut StageView,
-    dancers: &[(&Clip, usize)],
+    dancers: &[StageDancer<'_>],
     size: Vec2,
 ) -> egui::Response {
     let response = match backend {
@@ -54,15 +109,7 @@ pub fn stage_ui(
             let poses = dancers
                 .iter()
                 .enumerate()
-                .map(|(i, (clip, frame))| {
-                    DancerPose::from_clip(
-                        CharacterId::MANNEQUIN,
-                        clip,
-                        *frame,
-                        Vec3::ZERO,
-                        TINTS[i % TINTS.len()],
-                    )
-                })
+                .map(|(i, dancer)| dancer.pose(TINTS[i % TINTS.len()]))
                 .collect();
             stage_bridge::stage_sized_ui(ui, view, poses, size)
         }
@@ -97,7 +144,7 @@ fn project(rect: Rect, p: Vec3) -> Pos2 {
     )
 }
 
-fn flat_stage_ui(ui: &mut egui::Ui, dancers: &[(&Clip, usize)], size: Vec2) -> egui::Response {
+fn flat_stage_ui(ui: &mut egui::Ui, dancers: &[StageDancer<'_>], size: Vec2) -> egui::Response {
     let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
     let painter = ui.painter().with_clip_rect(rect);
     painter.rect_filled(rect, 6.0, Color32::from_rgb(24, 26, 34));
@@ -126,8 +173,8 @@ fn flat_stage_ui(ui: &mut egui::Ui, dancers: &[(&Clip, usize)], size: Vec2) -> e
         );
         painter.line_segment([project(rect, a), project(rect, b)], grid);
     }
-    for (clip, frame) in dancers {
-        let positions = clip.joint_positions((*frame).min(clip.frame_count().saturating_sub(1)));
+    for dancer in dancers {
+        let positions = dancer.joint_positions_m();
         let root = positions[Joint::SpineBase.index()];
         let shadow = project(rect, Vec3::new(root.x, 0.0, root.z));
         painter.add(egui::Shape::ellipse_filled(

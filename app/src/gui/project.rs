@@ -2,10 +2,12 @@
 //! [`ProjectSession::apply`], the one place where [`EditCommand`]s change the document.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec2;
 
 use choreo_core::db::ClipId;
+use choreo_core::synth::Character;
 
 use super::commands::{Edit, EditCommand, EditPhase};
 use super::undo::UndoStack;
@@ -52,6 +54,52 @@ impl PlacedClip {
     }
 }
 
+/// Most dancers on stage at once.
+pub const MAX_DANCERS: usize = 8;
+
+/// Whether a dancer dances the mirror image of the composition.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Mirror {
+    #[default]
+    No,
+    /// Left and right swapped, reflected across the stage's centre line (x = 0).
+    Yes,
+}
+
+/// One dancer of the formation; all of them dance the composition.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dancer {
+    pub character: Character,
+    /// Floor offset `[x, z]` from the composed dance, world axes, metres.
+    pub offset_m: Vec2,
+    pub mirror: Mirror,
+    /// Canon: starts this many seconds after the lead.
+    pub delay_s: f32,
+}
+
+impl Dancer {
+    /// The lead: the composed dance itself.
+    pub fn lead(character: Character) -> Self {
+        Self {
+            character,
+            offset_m: Vec2::ZERO,
+            mirror: Mirror::No,
+            delay_s: 0.0,
+        }
+    }
+
+    /// Where the `index`-th dancer stands by default: alternating left and right of the lead, a
+    /// row further back every two dancers (a V opening towards the audience).
+    pub fn in_formation(index: usize, character: Character) -> Self {
+        let rank = index.div_ceil(2) as f32;
+        let side = if index % 2 == 1 { -1.0 } else { 1.0 };
+        Self {
+            offset_m: Vec2::new(side * 1.2 * rank, -0.9 * rank),
+            ..Self::lead(character)
+        }
+    }
+}
+
 /// The editable composition: the drawn path and the placed clips. Undo snapshots this.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ComposeDoc {
@@ -64,6 +112,8 @@ pub struct ComposeDoc {
     /// Control points of the spline fitted to the stroke (editable).
     pub control_points_m: Vec<Vec2>,
     pub clips: Vec<PlacedClip>,
+    /// The formation, lead first (never empty).
+    pub dancers: Vec<Dancer>,
 }
 
 impl Default for ComposeDoc {
@@ -74,6 +124,7 @@ impl Default for ComposeDoc {
             raw_path_m: Vec::new(),
             control_points_m: Vec::new(),
             clips: Vec::new(),
+            dancers: vec![Dancer::lead(Character::Mannequin)],
         }
     }
 }
@@ -158,7 +209,38 @@ pub fn apply_command(doc: &mut ComposeDoc, command: EditCommand) {
             doc.raw_path_m.clear();
             doc.control_points_m.clear();
         }
+        EditCommand::AddDancer { character } => {
+            if doc.dancers.len() < MAX_DANCERS {
+                let dancer = Dancer::in_formation(doc.dancers.len(), character);
+                doc.dancers.push(dancer);
+            }
+        }
+        EditCommand::RemoveDancer { index } => {
+            // The lead stays: a composition always has someone dancing it.
+            if index > 0 && index < doc.dancers.len() {
+                doc.dancers.remove(index);
+            }
+        }
+        EditCommand::SetDancer { index, dancer } => {
+            if let Some(slot) = doc.dancers.get_mut(index) {
+                let finite = dancer.offset_m.is_finite() && dancer.delay_s.is_finite();
+                if finite {
+                    *slot = Dancer {
+                        delay_s: dancer.delay_s.max(0.0),
+                        ..dancer
+                    };
+                }
+            }
+        }
     }
+}
+
+/// Revisions are numbered across sessions, so a bake or autosave of a project closed earlier is
+/// never taken for one of the open project (a new session used to start again at 1).
+static NEXT_REVISION: AtomicU64 = AtomicU64::new(1);
+
+fn next_revision() -> u64 {
+    NEXT_REVISION.fetch_add(1, Ordering::Relaxed)
 }
 
 /// The open project: document, file, history and change counters.
@@ -168,7 +250,8 @@ pub struct ProjectSession {
     /// Where the project was opened from or last saved to.
     pub file: Option<PathBuf>,
     pub undo: UndoStack<ComposeDoc>,
-    /// Bumped on every change (edits, undo, redo, open); bakes and autosave key on it.
+    /// New on every change (edits, undo, redo, open), unique in the process; bakes and autosave
+    /// key on it.
     pub revision: u64,
     /// The revision that matches the file on disk.
     pub saved_revision: u64,
@@ -183,12 +266,13 @@ impl Default for ProjectSession {
 impl ProjectSession {
     /// A session over a freshly opened document.
     pub fn from_doc(doc: ComposeDoc, file: Option<PathBuf>) -> Self {
+        let revision = next_revision();
         Self {
             doc,
             file,
             undo: UndoStack::new(200),
-            revision: 1,
-            saved_revision: 1,
+            revision,
+            saved_revision: revision,
         }
     }
 
@@ -199,14 +283,14 @@ impl ProjectSession {
         if edit.phase == EditPhase::Done {
             self.undo.end_gesture(&self.doc);
         }
-        self.revision += 1;
+        self.revision = next_revision();
     }
 
     /// Undoes the last step. Returns false if there was none.
     pub fn undo(&mut self) -> bool {
         let changed = self.undo.undo(&mut self.doc);
         if changed {
-            self.revision += 1;
+            self.revision = next_revision();
         }
         changed
     }
@@ -215,7 +299,7 @@ impl ProjectSession {
     pub fn redo(&mut self) -> bool {
         let changed = self.undo.redo(&mut self.doc);
         if changed {
-            self.revision += 1;
+            self.revision = next_revision();
         }
         changed
     }

@@ -6,21 +6,39 @@ use anyhow::Context as _;
 use glam::Vec2;
 
 use choreo_core::synth::project::{
-    self, ClipEntry, PROJECT_FORMAT, PROJECT_VERSION, PathFile, ProjectFile,
+    ClipEntry, DancerEntry, PROJECT_FORMAT, PROJECT_VERSION, PathFile, ProjectFile,
 };
 use choreo_core::synth::{Character, PathParams};
 
 use super::dbio;
-use super::project::{ClipRef, ComposeDoc, PlacedClip};
+use super::project::{ClipRef, ComposeDoc, Dancer, Mirror, PlacedClip};
 use super::services::{Catalog, DbAccess};
 use super::synthio;
 
 /// Reads a project, resolving its clips in the database (by id, else by content hash).
 pub fn load(path: &Path, catalog: &Catalog) -> anyhow::Result<ComposeDoc> {
     let db = dbio::open(&catalog.db_path, DbAccess::ReadOnly)?;
-    let composition =
-        project::load(path, &db).with_context(|| format!("opening {}", path.display()))?;
+    let opening = || format!("opening {}", path.display());
+    let file = ProjectFile::load(path).with_context(opening)?;
+    let composition = file.resolve_in(path, &db).with_context(opening)?;
     let floor = composition.path();
+    // glTF characters are stored relative to the project's folder when they can be.
+    let folder = path.parent().unwrap_or_else(|| Path::new("."));
+    let dancers = file
+        .dancers
+        .iter()
+        .map(|d| Dancer {
+            character: match &d.character {
+                Character::Gltf { path } => Character::Gltf {
+                    path: folder.join(path),
+                },
+                Character::Mannequin => Character::Mannequin,
+            },
+            offset_m: Vec2::from_array(d.offset_m),
+            mirror: if d.mirror { Mirror::Yes } else { Mirror::No },
+            delay_s: d.delay_s,
+        })
+        .collect();
     Ok(ComposeDoc {
         name: composition.name.clone(),
         stage: composition.stage.clone(),
@@ -44,6 +62,7 @@ pub fn load(path: &Path, catalog: &Catalog) -> anyhow::Result<ComposeDoc> {
                 }
             })
             .collect(),
+        dancers,
     })
 }
 
@@ -74,8 +93,31 @@ pub fn save(path: &Path, doc: &ComposeDoc, _catalog: &Catalog) -> anyhow::Result
             })
             .collect(),
         stage: doc.stage.clone(),
-        character: Character::Mannequin,
+        dancers: doc
+            .dancers
+            .iter()
+            .map(|d| DancerEntry {
+                character: match &d.character {
+                    Character::Gltf { path: file } => Character::Gltf {
+                        path: relative_to(file, path.parent()),
+                    },
+                    Character::Mannequin => Character::Mannequin,
+                },
+                offset_m: d.offset_m.to_array(),
+                mirror: d.mirror == Mirror::Yes,
+                delay_s: d.delay_s,
+            })
+            .collect(),
     };
     file.save(path)
         .with_context(|| format!("saving {}", path.display()))
+}
+
+/// `file` relative to `folder` when it lies inside it (a project folder moved with its
+/// characters keeps working); otherwise as given.
+fn relative_to(file: &Path, folder: Option<&Path>) -> std::path::PathBuf {
+    folder
+        .filter(|f| !f.as_os_str().is_empty())
+        .and_then(|f| file.strip_prefix(f).ok())
+        .map_or_else(|| file.to_path_buf(), Path::to_path_buf)
 }

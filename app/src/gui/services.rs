@@ -9,6 +9,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use choreo_core::db::{ClipId, ClipSummary};
 use choreo_core::motion::{Category, Clip};
 
+use super::characters::CharacterShelf;
 use super::dbio::{self, FileOutcome};
 use super::jobs::{Job, Progress};
 use super::preview::StageBackend;
@@ -71,6 +72,8 @@ pub struct Services {
     pub last_import: Vec<FileOutcome>,
     exports: Vec<Job<anyhow::Result<PathBuf>>>,
     stage_backend: StageBackend,
+    /// Characters for the stage's dancers.
+    pub characters: CharacterShelf,
     /// Messages raised outside `poll` (start-up), handed out by the next `poll`.
     pending: Vec<Message>,
 }
@@ -133,6 +136,11 @@ impl Services {
             last_import: Vec::new(),
             exports: Vec::new(),
             stage_backend,
+            characters: CharacterShelf::new(
+                render_state
+                    .filter(|_| stage_backend == StageBackend::Wgpu)
+                    .cloned(),
+            ),
             pending: stage_error
                 .map(|text| Message {
                     text,
@@ -214,6 +222,11 @@ impl Services {
         self.clips.get(&clip_id)
     }
 
+    /// Whether any requested clip is still loading.
+    pub fn is_loading_clips(&self) -> bool {
+        self.clips.values().any(|s| matches!(s, ClipSlot::Loading))
+    }
+
     /// The import in progress.
     pub fn import(&self) -> Option<&ImportRun> {
         self.import.as_ref()
@@ -253,6 +266,7 @@ impl Services {
     /// Collects finished background work; returns messages for the status bar.
     pub fn poll(&mut self, ctx: &egui::Context) -> Vec<Message> {
         let mut messages = std::mem::take(&mut self.pending);
+        messages.extend(self.characters.poll());
         if let Some(job) = &mut self.list_job
             && let Some(result) = job.poll()
         {

@@ -9,11 +9,12 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use anyhow::Context as _;
 use glam::{Vec2, Vec3};
 
+use choreo_core::character::{gltf_character, mannequin};
 use choreo_core::db::{ClipId, MotionDb};
-use choreo_core::io::bvh;
+use choreo_core::io::{bvh, gltf};
 use choreo_core::motion::Clip;
 use choreo_core::skeleton::{Joint, JointPositions};
-use choreo_core::synth::{self, Baker, Composition, FloorPath, PathParams, Trim};
+use choreo_core::synth::{self, Baker, Character, Composition, FloorPath, PathParams, Trim};
 
 use super::dbio;
 use super::project::ComposeDoc;
@@ -264,8 +265,9 @@ impl BakeState {
     }
 }
 
-/// Bakes `doc` from scratch and writes the dance as BVH.
-pub fn export_bvh(
+/// Bakes `doc` from scratch and writes the dance: `.glb` as the lead dancer's character (the
+/// mannequin built for the dance's skeleton, or its glTF file), anything else as BVH.
+pub fn export_dance(
     db_path: &Path,
     access: DbAccess,
     doc: &ComposeDoc,
@@ -282,5 +284,23 @@ pub fn export_bvh(
     let clip = baked
         .clip
         .context("the composition has no clips to export")?;
-    bvh::write_file(out, &clip).with_context(|| format!("writing {}", out.display()))
+    let writing = || format!("writing {}", out.display());
+    let glb = out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    if !glb {
+        return bvh::write_file(out, &clip).with_context(writing);
+    }
+    let lead = doc
+        .dancers
+        .first()
+        .map_or(Character::Mannequin, |d| d.character.clone());
+    let character = match &lead {
+        Character::Mannequin => {
+            mannequin::mannequin(&clip.skeleton).context("building the mannequin")?
+        }
+        Character::Gltf { path } => gltf_character::load(path)
+            .with_context(|| format!("loading the character {}", path.display()))?,
+    };
+    gltf::write_glb(out, &clip, &character).with_context(writing)
 }

@@ -8,6 +8,10 @@ const DISTANCE_RANGE_M: (f32, f32) = (0.8, 60.0);
 /// Pitch limits: from just above the floor to nearly straight down.
 const PITCH_RANGE_RAD: (f32, f32) = (-0.2, 1.45);
 
+/// Views narrower than this keep the horizontal field of view such a view would have (the
+/// vertical one widens instead), so a tall stage panel still shows the whole stage width.
+const FIT_WIDTH_ASPECT: f32 = 1.6;
+
 /// An orbit camera around `target_m`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct OrbitCamera {
@@ -19,7 +23,8 @@ pub struct OrbitCamera {
     pub pitch_rad: f32,
     /// Distance from eye to target (m).
     pub distance_m: f32,
-    /// Vertical field of view.
+    /// Vertical field of view of views at least 1.6 times as wide as tall (narrower views widen
+    /// it to keep their horizontal field of view; see [`OrbitCamera::fov_y_for_aspect`]).
     pub fov_y_rad: f32,
 }
 
@@ -54,11 +59,22 @@ impl OrbitCamera {
         glam::camera::rh::view::look_at_mat4(self.eye_m(), self.target_m, Vec3::Y)
     }
 
+    /// The vertical field of view used for a viewport of this width / height: `fov_y_rad`, widened
+    /// for views narrower than 1.6 : 1 so they see as much of the stage's width as such a view.
+    pub fn fov_y_for_aspect(&self, aspect_ratio: f32) -> f32 {
+        let aspect_ratio = aspect_ratio.max(1e-3);
+        if aspect_ratio >= FIT_WIDTH_ASPECT {
+            return self.fov_y_rad;
+        }
+        let half_tan = (0.5 * self.fov_y_rad).tan() * FIT_WIDTH_ASPECT / aspect_ratio;
+        (2.0 * half_tan.atan()).min(120_f32.to_radians())
+    }
+
     /// `clip_from_view` for a viewport of this width / height.
     pub fn clip_from_view(&self, aspect_ratio: f32) -> Mat4 {
         let (near_m, far_m) = self.depth_range_m();
         glam::camera::rh::proj::directx::perspective(
-            self.fov_y_rad,
+            self.fov_y_for_aspect(aspect_ratio),
             aspect_ratio.max(1e-3),
             near_m,
             far_m,
@@ -84,10 +100,11 @@ impl OrbitCamera {
     }
 
     /// Moves target and eye in the view plane so the floor under the cursor follows a drag of
-    /// `delta_px` (x right, y down) in a viewport `viewport_height_px` tall.
-    pub fn pan(&mut self, delta_px: Vec2, viewport_height_px: f32) {
-        let metres_per_px =
-            2.0 * self.distance_m * (0.5 * self.fov_y_rad).tan() / viewport_height_px.max(1.0);
+    /// `delta_px` (x right, y down) in a viewport of `viewport_px` (width, height).
+    pub fn pan(&mut self, delta_px: Vec2, viewport_px: Vec2) {
+        let height_px = viewport_px.y.max(1.0);
+        let fov_y_rad = self.fov_y_for_aspect(viewport_px.x / height_px);
+        let metres_per_px = 2.0 * self.distance_m * (0.5 * fov_y_rad).tan() / height_px;
         let backward = self.backward();
         let right = Vec3::Y.cross(backward).try_normalize().unwrap_or(Vec3::X);
         let up = backward.cross(right);
@@ -128,6 +145,23 @@ mod tests {
     }
 
     #[test]
+    fn narrow_views_still_see_the_stage_width() {
+        let camera = OrbitCamera::default();
+        // A dancer at the side of the stage (x = 3.5 m, on the front line z = 0).
+        let side = Vec3::new(3.5, 1.0, 0.0).extend(1.0);
+        for aspect in [1.0, 1.1, 1.6, 2.4] {
+            let clip = camera.clip_from_world(aspect) * side;
+            assert!(
+                clip.x / clip.w < 0.95,
+                "aspect {aspect}: ndc x {}",
+                clip.x / clip.w
+            );
+        }
+        assert_eq!(camera.fov_y_for_aspect(2.0), camera.fov_y_rad);
+        assert!(camera.fov_y_for_aspect(1.0) > camera.fov_y_rad);
+    }
+
+    #[test]
     fn orbit_pan_and_zoom_stay_in_range() {
         let mut camera = OrbitCamera::default();
         camera.orbit(0.5, 10.0);
@@ -137,7 +171,7 @@ mod tests {
         camera.zoom(f32::NAN);
         assert_eq!(camera.distance_m, DISTANCE_RANGE_M.0);
         let before = camera.target_m;
-        camera.pan(Vec2::new(100.0, 0.0), 800.0);
+        camera.pan(Vec2::new(100.0, 0.0), Vec2::new(1280.0, 800.0));
         assert!(camera.target_m.distance(before) > 0.0);
         // Dragging right moves the target left in view space.
         let right_in_view = camera

@@ -20,7 +20,7 @@ pub mod scenery;
 pub mod shaders;
 
 use choreo_core::motion::Clip;
-use choreo_core::skeleton::{JOINT_COUNT, Skeleton};
+use choreo_core::skeleton::{JOINT_COUNT, Joint, Skeleton};
 use glam::{Quat, Vec3};
 
 pub use camera::OrbitCamera;
@@ -84,6 +84,21 @@ impl DancerPose {
             local_rotations,
             tint,
         }
+    }
+
+    /// The mirror image across the world plane x = 0: left and right joints swap, rotations are
+    /// reflected (a rotation's y and z components change sign) and the root's x flips.
+    #[must_use]
+    pub fn mirrored_across_x(&self) -> Self {
+        let reflect = |q: Quat| Quat::from_xyzw(q.x, -q.y, -q.z, q.w);
+        let mut mirrored = self.clone();
+        for joint in Joint::ALL {
+            let source = joint.mirrored().index();
+            mirrored.local_rotations[joint.index()] = reflect(self.local_rotations[source]);
+            mirrored.skeleton.bone_lengths_m[joint.index()] = self.skeleton.bone_lengths_m[source];
+        }
+        mirrored.root_m.x = -self.root_m.x;
+        mirrored
     }
 }
 

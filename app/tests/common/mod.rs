@@ -36,8 +36,18 @@ pub fn snapshot_options() -> egui_kittest::SnapshotOptions {
 /// Builds the app at `size` (points) on a fresh copy of the sample database.
 pub fn harness(kind: Kind, size: egui::Vec2) -> TestApp {
     let dir = tempfile::tempdir().expect("temp dir");
+    std::fs::copy(
+        sample_dir().join("choreo.sqlite"),
+        dir.path().join("choreo.sqlite"),
+    )
+    .expect("copy the sample database");
+    harness_in(kind, size, dir)
+}
+
+/// Builds the app at `size` on the database and data folder already in `dir` (a second run of
+/// the app on the same files, as after a crash).
+pub fn harness_in(kind: Kind, size: egui::Vec2, dir: tempfile::TempDir) -> TestApp {
     let db_path = dir.path().join("choreo.sqlite");
-    std::fs::copy(sample_dir().join("choreo.sqlite"), &db_path).expect("copy the sample database");
     let example = sample_dir().join("example.choreo");
     let example_project = example.is_file().then(|| {
         let copy = dir.path().join("example.choreo");
@@ -67,6 +77,16 @@ pub fn harness(kind: Kind, size: egui::Vec2) -> TestApp {
     TestApp { harness, dir }
 }
 
+/// Whether no background work the screen depends on is outstanding.
+pub fn settled(app: &ChoreoApp) -> bool {
+    !app.services.is_listing()
+        && !app.services.is_loading_clips()
+        && !app.services.characters.is_loading()
+        && app.services.import().is_none()
+        && !app.compose.search_pending()
+        && !app.compose.bake_pending(&app.project)
+}
+
 impl TestApp {
     /// Steps the app until `done` holds (worker threads answer asynchronously); panics after 60 s.
     pub fn run_until(&mut self, what: &str, mut done: impl FnMut(&ChoreoApp) -> bool) {
@@ -85,10 +105,16 @@ impl TestApp {
         self.harness.run_ok();
     }
 
+    /// Steps until every worker has answered: no search, bake, clip or character load or import
+    /// outstanding. Screens depend on all of them, so snapshots wait for this.
+    pub fn settle(&mut self) {
+        self.run_until("the workers to settle", settled);
+    }
+
     /// Hides the pointer, settles and compares with `tests/snapshots/<name>.png`.
     pub fn snapshot(&mut self, name: &str) {
         self.harness.remove_cursor();
-        self.harness.run_ok();
+        self.settle();
         self.harness.snapshot_options(name, &snapshot_options());
     }
 

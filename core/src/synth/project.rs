@@ -3,7 +3,7 @@
 //! ```json
 //! {
 //!   "format": "choreo-project",
-//!   "version": 1,
+//!   "version": 2,
 //!   "name": "Along the river",
 //!   "path": {
 //!     "drawn_points_m": [[0.0, 0.0], [0.1, 0.4]],
@@ -15,9 +15,17 @@
 //!       "trim_in_s": 0.0, "trim_out_s": 7.0 }
 //!   ],
 //!   "stage": "studio",
-//!   "character": { "kind": "mannequin" }
+//!   "dancers": [
+//!     { "character": { "kind": "mannequin" }, "offset_m": [0.0, 0.0], "mirror": false, "delay_s": 0.0 },
+//!     { "character": { "kind": "gltf", "path": "robot.glb" }, "offset_m": [1.2, -0.8],
+//!       "mirror": true, "delay_s": 0.5 }
+//!   ]
 //! }
 //! ```
+//!
+//! The first dancer is the lead: its character is the composition's (shown and exported); the
+//! others dance the same composition in formation. Version 1 files had a single `"character"`;
+//! they are migrated on load to one lead dancer with that character.
 //!
 //! Points are floor `[x, z]` in metres. Clips are referenced by database id *and* content hash:
 //! a clip whose id now holds other content (or nothing) is looked up by its hash, so a project
@@ -41,7 +49,7 @@ use crate::motion::Clip;
 /// The `format` tag of project files.
 pub const PROJECT_FORMAT: &str = "choreo-project";
 /// The newest project file version this build reads and the one it writes.
-pub const PROJECT_VERSION: u32 = 1;
+pub const PROJECT_VERSION: u32 = 2;
 
 /// Why a project could not be saved or loaded.
 #[derive(Debug, thiserror::Error)]
@@ -100,7 +108,37 @@ pub struct ProjectFile {
     pub path: PathFile,
     pub clips: Vec<ClipEntry>,
     pub stage: String,
+    /// The formation, lead first (never empty in a file this build wrote).
+    pub dancers: Vec<DancerEntry>,
+}
+
+/// One dancer of the formation. Every dancer dances the whole composition.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DancerEntry {
     pub character: Character,
+    /// Where the dancer stands relative to the composed dance, floor `[x, z]` in metres (world
+    /// axes, so the formation keeps its shape as the dance travels).
+    #[serde(default)]
+    pub offset_m: [f32; 2],
+    /// Dances the mirror image (left and right swapped, reflected across the stage's centre
+    /// line x = 0) before the offset is added.
+    #[serde(default)]
+    pub mirror: bool,
+    /// Canon: starts this many seconds after the lead (holds its first pose until then).
+    #[serde(default)]
+    pub delay_s: f32,
+}
+
+impl DancerEntry {
+    /// A dancer in the lead's place, not mirrored, not delayed.
+    pub fn lead(character: Character) -> Self {
+        Self {
+            character,
+            offset_m: [0.0, 0.0],
+            mirror: false,
+            delay_s: 0.0,
+        }
+    }
 }
 
 /// The drawn path and its fitted control points.
@@ -156,8 +194,16 @@ impl ProjectFile {
                 })
                 .collect(),
             stage: composition.stage.clone(),
-            character: composition.character.clone(),
+            dancers: vec![DancerEntry::lead(composition.character.clone())],
         }
+    }
+
+    /// The lead dancer's character (the mannequin if the formation is empty).
+    pub fn lead_character(&self) -> Character {
+        self.dancers
+            .first()
+            .map(|d| d.character.clone())
+            .unwrap_or_default()
     }
 
     /// Reads and checks a project file (format, version, field values) without resolving clips.
@@ -203,7 +249,17 @@ impl ProjectFile {
                 });
             }
         }
-        let file: Self = serde_json::from_str(text).map_err(syntax)?;
+        let version = version.unwrap_or_default();
+        let file: Self = if version == u64::from(PROJECT_VERSION) {
+            // Parsed from the text, so errors carry a line and column.
+            serde_json::from_str(text).map_err(syntax)?
+        } else {
+            serde_json::from_value(migrate(value, version)).map_err(|e| ProjectError::Field {
+                path: path.to_path_buf(),
+                field: format!("(version {version} file)"),
+                message: e.to_string(),
+            })?
+        };
         file.check(path)?;
         Ok(file)
     }
@@ -228,6 +284,20 @@ impl ProjectFile {
                 String::from("path.control_points_m"),
                 "a cubic B-spline needs at least 4 control points",
             ));
+        }
+        if self.dancers.is_empty() {
+            return Err(field(
+                String::from("dancers"),
+                "needs at least the lead dancer",
+            ));
+        }
+        for (i, dancer) in self.dancers.iter().enumerate() {
+            if !(dancer.offset_m.iter().all(|v| v.is_finite()) && dancer.delay_s.is_finite()) {
+                return Err(field(
+                    format!("dancers[{i}]"),
+                    "an offset or delay is not finite",
+                ));
+            }
         }
         for (i, clip) in self.clips.iter().enumerate() {
             let finite = clip.start_s.is_finite()
@@ -264,7 +334,7 @@ impl ProjectFile {
         })?;
         let mut composition = Composition::new(self.name.clone(), path);
         composition.stage = self.stage.clone();
-        composition.character = self.character.clone();
+        composition.character = self.lead_character();
         for (index, entry) in self.clips.iter().enumerate() {
             let (clip_ref, clip) = fetch(index, entry)?;
             let mut placed = PlacedClip::new(clip_ref, clip, entry.start_s);
@@ -351,6 +421,24 @@ impl ProjectFile {
         }
         Ok(())
     }
+}
+
+/// Brings the JSON of a file of `version` up to [`PROJECT_VERSION`], one step per version.
+fn migrate(mut value: serde_json::Value, version: u64) -> serde_json::Value {
+    if version < 2
+        && let Some(object) = value.as_object_mut()
+    {
+        // Version 1 had one character; it becomes the lead of a formation of one.
+        let character = object
+            .remove("character")
+            .unwrap_or_else(|| serde_json::json!({ "kind": "mannequin" }));
+        object.insert(
+            String::from("dancers"),
+            serde_json::json!([{ "character": character }]),
+        );
+        object.insert(String::from("version"), serde_json::json!(2));
+    }
+    value
 }
 
 /// Puts `[x, z]` pairs on one line: pretty JSON gives every number its own line, which makes a
@@ -470,14 +558,14 @@ mod tests {
     fn newer_versions_and_bad_fields_are_refused_clearly() {
         let file = Path::new("dance.choreo");
         let text = serde_json::to_string(&ProjectFile::from_composition(&composition())).unwrap();
-        let newer = text.replace("\"version\":1", "\"version\":7");
+        let newer = text.replace("\"version\":2", "\"version\":7");
         let error = ProjectFile::parse(&newer, file).unwrap_err().to_string();
         assert_eq!(
             error,
-            "dance.choreo: written by a newer Choreo (project version 7; this build reads up to 1); update Choreo to open it"
+            "dance.choreo: written by a newer Choreo (project version 7; this build reads up to 2); update Choreo to open it"
         );
         let error = ProjectFile::parse(
-            "{\"format\": \"choreo-project\",\n \"version\": 1,\n oops",
+            "{\"format\": \"choreo-project\",\n \"version\": 2,\n oops",
             file,
         )
         .unwrap_err()
@@ -498,6 +586,52 @@ mod tests {
         assert_eq!(
             error,
             "dance.choreo: path.control_points_m: a cubic B-spline needs at least 4 control points"
+        );
+    }
+
+    #[test]
+    fn version_1_files_load_as_a_formation_of_one() {
+        let file = Path::new("old.choreo");
+        let mut value =
+            serde_json::to_value(ProjectFile::from_composition(&composition())).unwrap();
+        let object = value.as_object_mut().unwrap();
+        object.remove("dancers");
+        object.insert(String::from("version"), serde_json::json!(1));
+        object.insert(
+            String::from("character"),
+            serde_json::json!({ "kind": "gltf", "path": "robot.glb" }),
+        );
+        let loaded = ProjectFile::parse(&value.to_string(), file).unwrap();
+        assert_eq!(loaded.version, PROJECT_VERSION);
+        let robot = Character::Gltf {
+            path: PathBuf::from("robot.glb"),
+        };
+        assert_eq!(loaded.dancers, vec![DancerEntry::lead(robot.clone())]);
+        assert_eq!(loaded.lead_character(), robot);
+        // The example project shipped beside the sample database is a version 1 file.
+        let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/example.choreo");
+        if example.is_file() {
+            let loaded = ProjectFile::load(&example).unwrap();
+            assert_eq!(loaded.dancers.len(), 1, "{}", example.display());
+        }
+        // A formation survives a save and load; bad numbers name the dancer.
+        let mut formation = ProjectFile::from_composition(&composition());
+        formation.dancers.push(DancerEntry {
+            character: Character::Mannequin,
+            offset_m: [1.2, -0.8],
+            mirror: true,
+            delay_s: 0.5,
+        });
+        let dir = tempfile::tempdir().unwrap();
+        let saved = dir.path().join("formation.choreo");
+        formation.save(&saved).unwrap();
+        assert_eq!(ProjectFile::load(&saved).unwrap(), formation);
+        let text = std::fs::read_to_string(&saved).unwrap();
+        let bad = text.replace("\"delay_s\": 0.5", "\"delay_s\": 1e99");
+        let error = ProjectFile::parse(&bad, file).unwrap_err().to_string();
+        assert_eq!(
+            error,
+            "old.choreo: dancers[1]: an offset or delay is not finite"
         );
     }
 

@@ -17,11 +17,12 @@ use super::{Tab, TabContext, TabId};
 use crate::gui::AppAction;
 use crate::gui::commands::{Edit, EditCommand};
 use crate::gui::jobs::Job;
-use crate::gui::preview;
+use crate::gui::preview::{self, StageDancer};
 use crate::gui::project::{ClipRef, ProjectSession};
 use crate::gui::searchio::{self, SearchHit, SearchRequest, SearchWorker};
 use crate::gui::services::{DbAccess, Services};
 use crate::gui::synthio::{self, BakeWorker, Baked};
+use crate::gui::widgets::dancers::{DancersView, dancers_panel_height, dancers_ui};
 use crate::gui::widgets::mannequin::{Mannequin, mannequin_ui};
 use crate::gui::widgets::path_canvas::{PathView, path_canvas_ui};
 use crate::gui::widgets::stick_figure::{FigureView, stick_figure_ui};
@@ -127,6 +128,8 @@ pub struct ComposeTab {
     pub baked: Option<Arc<Baked>>,
     bake_error: Option<String>,
     export_job: Option<Job<anyhow::Result<PathBuf>>>,
+    /// How the last export ended: the file written, or why not.
+    pub last_export: Option<Result<PathBuf, String>>,
     pub playback: Playback,
     pub selected: Option<usize>,
 }
@@ -149,6 +152,7 @@ impl ComposeTab {
             baked: None,
             bake_error: None,
             export_job: None,
+            last_export: None,
             playback: Playback::default(),
             selected: None,
         }
@@ -164,7 +168,6 @@ impl ComposeTab {
         self.selected = None;
         self.playback = Playback::default();
         self.baked = None;
-        // A new session numbers its revisions from the start again.
         self.bake_requested = None;
         self.inputs.mannequin = Mannequin::default();
         self.inputs
@@ -184,7 +187,7 @@ impl ComposeTab {
         self.search_sent != self.search_answered || self.pending_since_s.is_some()
     }
 
-    /// Exports the composed dance to BVH (baked on a worker thread).
+    /// Exports the composed dance to BVH or, for a `.glb` path, glTF (baked on a worker thread).
     pub fn export_dance(
         &mut self,
         ctx: &egui::Context,
@@ -196,7 +199,7 @@ impl ComposeTab {
         let db_path = services.catalog().db_path.clone();
         let access = DbAccess::ReadOnly;
         self.export_job = Some(Job::spawn("export-dance", ctx, move || {
-            synthio::export_bvh(&db_path, access, &doc, &path)?;
+            synthio::export_dance(&db_path, access, &doc, &path)?;
             Ok(path)
         }));
     }
@@ -297,7 +300,11 @@ impl ComposeTab {
             && let Some(result) = job.poll()
         {
             self.export_job = None;
-            self.bake_error = result.err().map(|e| format!("export failed: {e:#}"));
+            self.bake_error = result
+                .as_ref()
+                .err()
+                .map(|e| format!("export failed: {e:#}"));
+            self.last_export = Some(result.map_err(|e| format!("{e:#}")));
         }
     }
 
@@ -541,7 +548,10 @@ impl ComposeTab {
         let mut edits = Vec::new();
         let timeline_h = 150.0;
         let plot_h = 90.0;
-        let top_h = (ui.available_height() - timeline_h - plot_h - 70.0).max(200.0);
+        let dancers_h = dancers_panel_height(project.doc.dancers.len());
+        // The rest: transport and tool rows, spacing.
+        let rows_h = 30.0;
+        let top_h = (ui.available_height() - timeline_h - plot_h - dancers_h - rows_h).max(200.0);
         ui.horizontal(|ui| {
             let canvas_w = (ui.available_width() * 0.48).max(240.0);
             let baked = self.baked.clone();
@@ -558,13 +568,26 @@ impl ComposeTab {
                 dancer,
             };
             path_canvas_ui(ui, &view, egui::vec2(canvas_w, top_h), &mut edits);
-            let shown = baked
-                .as_ref()
-                .and_then(|b| Some((b.clip.clone()?, b.frame_at(self.playback.time_s)?)));
-            let dancers: Vec<(&choreo_core::motion::Clip, usize)> = shown
-                .iter()
-                .map(|(clip, frame)| (clip.as_ref(), *frame))
-                .collect();
+            let dance = baked.as_ref().and_then(|b| b.clip.clone());
+            let mut dancers = Vec::new();
+            if let (Some(baked), Some(clip)) = (&baked, &dance) {
+                for dancer in &project.doc.dancers {
+                    // A canon dancer holds the first pose until its delay has passed.
+                    let Some(frame) = baked.frame_at(self.playback.time_s - dancer.delay_s) else {
+                        continue;
+                    };
+                    dancers.push(StageDancer {
+                        clip: clip.as_ref(),
+                        frame,
+                        character: ctx
+                            .services
+                            .characters
+                            .stage_id(ui.ctx(), &dancer.character),
+                        offset_m: glam::Vec3::new(dancer.offset_m.x, 0.0, dancer.offset_m.y),
+                        mirror: dancer.mirror,
+                    });
+                }
+            }
             // The set belongs to the project (saved, undoable); camera moves do not.
             self.settings.stage.preset = preview::preset_from_key(&project.doc.stage);
             preview::stage_ui(
@@ -582,6 +605,26 @@ impl ComposeTab {
         ui.horizontal(|ui| {
             transport_ui(ui, &mut self.playback, duration_s);
         });
+        let states: Vec<_> = project
+            .doc
+            .dancers
+            .iter()
+            .map(|d| ctx.services.characters.state(&d.character))
+            .collect();
+        let choices = ctx.services.characters.choices();
+        let asked = dancers_ui(
+            ui,
+            &DancersView {
+                dancers: &project.doc.dancers,
+                choices: &choices,
+                states: &states,
+                file_dialogs: !ctx.kiosk,
+            },
+            &mut edits,
+        );
+        if let Some(dancer) = asked.load_character_for {
+            ctx.actions.push(AppAction::LoadCharacterDialog { dancer });
+        }
         ui.horizontal(|ui| {
             ui.label("Tempo");
             ui.add(

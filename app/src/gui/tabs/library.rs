@@ -27,6 +27,8 @@ pub struct LibraryState {
     pub selected: Option<i64>,
     /// Category given to imported clips.
     pub import_category: String,
+    /// Who dances the preview.
+    pub character: choreo_core::synth::Character,
     /// Camera and set of the preview stage.
     pub stage: crate::stage_bridge::StageView,
 }
@@ -290,7 +292,7 @@ impl LibraryTab {
     fn clip_preview_ui(
         &mut self,
         ui: &mut egui::Ui,
-        ctx: &TabContext<'_>,
+        ctx: &mut TabContext<'_>,
         clip_id: ClipId,
         clip: &Arc<Clip>,
     ) {
@@ -303,13 +305,36 @@ impl LibraryTab {
         let frame = self.playback.frame(clip.fps, clip.frame_count());
         let plot_h = 110.0;
         let stage_h = (ui.available_height() - plot_h - 60.0).max(160.0);
-        preview::stage_ui(
+        let character = ctx
+            .services
+            .characters
+            .stage_id(ui.ctx(), &self.state.character);
+        let dancer = preview::StageDancer {
+            character,
+            ..preview::StageDancer::solo(clip.as_ref(), frame)
+        };
+        let stage = preview::stage_ui(
             ui,
             ctx.services.stage_backend(),
             &mut self.state.stage,
-            &[(clip.as_ref(), frame)],
+            &[dancer],
             egui::vec2(ui.available_width(), stage_h),
         );
+        // The character picker sits in the stage's top-left corner.
+        let picker = egui::Rect::from_min_size(
+            stage.rect.left_top() + egui::vec2(6.0, 6.0),
+            egui::vec2(200.0, 24.0),
+        );
+        let mut picker_ui = ui.new_child(egui::UiBuilder::new().max_rect(picker));
+        let choices = ctx.services.characters.choices();
+        egui::ComboBox::from_label("Dancer")
+            .width(136.0)
+            .selected_text(crate::gui::characters::label(&self.state.character))
+            .show_ui(&mut picker_ui, |ui| {
+                for (label, choice) in &choices {
+                    ui.selectable_value(&mut self.state.character, choice.clone(), label);
+                }
+            });
         transport_ui(ui, &mut self.playback, duration_s);
         if self
             .root_speed

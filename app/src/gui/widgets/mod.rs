@@ -1,5 +1,6 @@
 //! Reusable widgets; each takes plain data and reports edits instead of changing documents.
 
+pub mod dancers;
 pub mod mannequin;
 pub mod path_canvas;
 pub mod stick_figure;
