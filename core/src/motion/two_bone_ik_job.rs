@@ -38,38 +38,35 @@ pub struct TwoBoneIkCorrection {
     pub reached: bool,
 }
 
-impl TwoBoneIkJob {
-    /// Solves the chain: bends the middle joint so the start–end distance matches the target's,
-    /// then swings the chain about the start joint to point at the target.
-    pub fn run(&self) -> TwoBoneIkCorrection {
-        let Self {
-            start_m,
-            mid_m,
-            end_m,
-            target_m,
-            pole_hint,
-            max_reach_ratio,
-        } = *self;
+/// A two-bone chain measured once (bone lengths, bend plane, current bend) so it can be solved
+/// for many targets: a planted foot is solved every frame of its contact against the same
+/// recorded leg.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoBoneChain {
+    start_m: Vec3,
+    mid_m: Vec3,
+    end_m: Vec3,
+    /// `end_m − mid_m`.
+    lower_m: Vec3,
+    upper_length_m: f32,
+    lower_length_m: f32,
+    /// The bend axis: the chain's plane, or the pole hint's when the chain is straight.
+    axis: Vec3,
+    /// Cosine and sine of half the current angle at the middle joint between its two bones.
+    half_bend_cos_sin: (f32, f32),
+}
+
+impl TwoBoneChain {
+    /// Measures a chain; `None` if a bone has (nearly) zero length. `pole_hint` is the direction
+    /// the middle joint bends towards when the chain is straight, any length.
+    pub fn new(start_m: Vec3, mid_m: Vec3, end_m: Vec3, pole_hint: Vec3) -> Option<Self> {
         let upper = mid_m - start_m;
         let lower = end_m - mid_m;
         let a = upper.length();
         let b = lower.length();
-        let identity = TwoBoneIkCorrection {
-            start_rotation: Quat::IDENTITY,
-            mid_rotation: Quat::IDENTITY,
-            reached: false,
-        };
-        if !(a > 1e-6 && b > 1e-6 && target_m.is_finite()) {
-            return identity;
+        if !(a > 1e-6 && b > 1e-6) {
+            return None;
         }
-        let wanted = (target_m - start_m).length();
-        let min_reach = (a - b).abs() * 1.001;
-        let max_reach = (a + b) * max_reach_ratio.clamp(0.5, 1.0);
-        // Within a millimetre counts as reached: a straight leg asked to stay straight is fine.
-        let reached = (min_reach - 1e-3..=max_reach + 1e-3).contains(&wanted);
-        let d = wanted.clamp(min_reach, max_reach);
-
-        // Bend axis: the chain's plane, or the pole hint's when the chain is straight.
         let to_start = -upper;
         let axis = to_start
             .cross(lower)
@@ -77,12 +74,61 @@ impl TwoBoneIkJob {
             .or_else(|| upper.cross(pole_hint).try_normalize())
             .or_else(|| upper.any_orthonormal_vector().try_normalize())
             .unwrap_or(Vec3::X);
-        let current = to_start.angle_between(lower);
-        let desired = ((a * a + b * b - d * d) / (2.0 * a * b))
-            .clamp(-1.0, 1.0)
-            .acos();
-        let mid_rotation = Quat::from_axis_angle(axis, desired - current);
-        let new_end = mid_m + mid_rotation * lower;
+        let (half_bend_sin, half_bend_cos) = (0.5 * to_start.angle_between(lower)).sin_cos();
+        Some(Self {
+            start_m,
+            mid_m,
+            end_m,
+            lower_m: lower,
+            upper_length_m: a,
+            lower_length_m: b,
+            axis,
+            half_bend_cos_sin: (half_bend_cos, half_bend_sin),
+        })
+    }
+
+    /// Position of the end joint, metres.
+    pub fn end_m(&self) -> Vec3 {
+        self.end_m
+    }
+
+    /// Solves the chain for a target: bends the middle joint so the start–end distance matches
+    /// the target's, then swings the chain about the start joint to point at the target. The
+    /// chain never stretches beyond `max_reach_ratio` of its full length (clamped to [0.5, 1]).
+    pub fn solve(&self, target_m: Vec3, max_reach_ratio: f32) -> TwoBoneIkCorrection {
+        let Self {
+            start_m,
+            mid_m,
+            lower_m,
+            upper_length_m: a,
+            lower_length_m: b,
+            axis,
+            half_bend_cos_sin: (cos_b, sin_b),
+            ..
+        } = *self;
+        if !target_m.is_finite() {
+            return TwoBoneIkCorrection::NONE;
+        }
+        let wanted = (target_m - start_m).length();
+        let min_reach = (a - b).abs() * 1.001;
+        let max_reach = (a + b) * max_reach_ratio.clamp(0.5, 1.0);
+        // Within a millimetre counts as reached: a straight leg asked to stay straight is fine.
+        let reached = (min_reach - 1e-3..=max_reach + 1e-3).contains(&wanted);
+        let d = wanted.clamp(min_reach, max_reach);
+        // The bend that gives the reach (law of cosines), and the turn from the current bend to
+        // it about the bend axis, from half-angle identities (both angles lie in [0, π]).
+        let cos_desired = ((a * a + b * b - d * d) / (2.0 * a * b)).clamp(-1.0, 1.0);
+        let cos_d = (0.5 * (1.0 + cos_desired)).sqrt();
+        let sin_d = (0.5 * (1.0 - cos_desired)).sqrt();
+        let half_turn_sin = sin_d * cos_b - cos_d * sin_b;
+        let half_turn_cos = cos_d * cos_b + sin_d * sin_b;
+        let mid_rotation = Quat::from_xyzw(
+            axis.x * half_turn_sin,
+            axis.y * half_turn_sin,
+            axis.z * half_turn_sin,
+            half_turn_cos,
+        );
+        let new_end = mid_m + mid_rotation * lower_m;
         let start_rotation = match (
             (new_end - start_m).try_normalize(),
             (target_m - start_m).try_normalize(),
@@ -95,6 +141,26 @@ impl TwoBoneIkJob {
             mid_rotation,
             reached,
         }
+    }
+}
+
+impl TwoBoneIkCorrection {
+    /// No correction (a degenerate chain or target).
+    pub const NONE: Self = Self {
+        start_rotation: Quat::IDENTITY,
+        mid_rotation: Quat::IDENTITY,
+        reached: false,
+    };
+}
+
+impl TwoBoneIkJob {
+    /// Solves the chain (see [`TwoBoneChain::solve`]); a chain with a zero-length bone gets no
+    /// correction.
+    pub fn run(&self) -> TwoBoneIkCorrection {
+        TwoBoneChain::new(self.start_m, self.mid_m, self.end_m, self.pole_hint)
+            .map_or(TwoBoneIkCorrection::NONE, |chain| {
+                chain.solve(self.target_m, self.max_reach_ratio)
+            })
     }
 
     /// Applies a correction to a pose's local rotations. `parent_world` is the world rotation of

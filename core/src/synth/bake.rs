@@ -19,13 +19,19 @@
 //! over the whole dance ([`foot_contact::pin_feet`]), so neither blends nor path bending skate.
 //!
 //! ## Incremental recomposition
-//! [`Baker`] caches each clip's analysis (travel fit and foot contacts) by [`ClipRef`], keeps the
+//! [`Baker`] caches by [`ClipRef`] what does not depend on the path or the timing: each clip's
+//! analysis (travel fit and foot contacts) and its [`BodyFrame`]s (root tilt and both legs, with
+//! their IK set-up, in each source frame's heading frame, on the output skeleton). It keeps the
 //! last bake, and after an edit recomputes only output frames from the first frame the edit can
 //! reach: an edit of clip `k` (move, trim, replace) changes nothing before clip `k`'s first blend
 //! window, and a control-point edit nothing before the first frame whose arc position reaches the
-//! edited spans. Everything after such a frame does change (later clips continue from where
-//! earlier ones end), and is recomputed in parallel chunks.
+//! edited spans. Everything after such a frame does change — later clips continue from where
+//! earlier ones end, so their roots move along the path by other than a rigid motion and their
+//! pinned feet need new IK — and is recomputed in parallel chunks, each frame re-mapping its
+//! root along the path (one arc-length lookup that walks on from the previous frame's) and
+//! solving IK against its cached legs.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -34,9 +40,11 @@ use rayon::prelude::*;
 
 use super::blend::{FrameMix, FrameSource, Timeline, ease_in_out};
 use super::composition::{ClipRef, ComposeError, Composition, PlacedClip};
-use super::foot_contact::{self, ContactParams, FootPin, FootPlanting, PinReport, PinState};
-use super::path::{FloorPath, PathSample};
-use super::travel::{ClipTravel, rotate_yaw, wrap_angle};
+use super::foot_contact::{
+    self, BodyFrame, ContactParams, FootPin, FootPlanting, PinFrames, PinReport, PinState, Stance,
+};
+use super::path::{FloorPath, PathCursor, PathSample};
+use super::travel::{ClipTravel, rotate_to, rotate_yaw, wrap_angle};
 use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
 use crate::skeleton::{JOINT_COUNT, Skeleton};
 
@@ -103,6 +111,10 @@ impl Bake {
 #[derive(Debug, Default)]
 pub struct Baker {
     analyses: HashMap<ClipRef, Arc<ClipAnalysis>>,
+    /// Each clip's body frames on `bodies_skeleton`.
+    bodies: HashMap<ClipRef, Arc<[BodyFrame]>>,
+    /// The output skeleton the body frames were measured on.
+    bodies_skeleton: Option<Skeleton>,
     planting: FootPlanting,
     last: Option<Baked>,
 }
@@ -152,6 +164,50 @@ impl Baker {
             .collect()
     }
 
+    /// Each clip's [`BodyFrame`]s on the output `skeleton` in timeline order, one per source
+    /// frame, measuring (in parallel) and caching those not seen before.
+    fn bodies(
+        &mut self,
+        composition: &Composition,
+        analyses: &[Arc<ClipAnalysis>],
+        skeleton: &Skeleton,
+    ) -> Vec<Arc<[BodyFrame]>> {
+        if self.bodies_skeleton.as_ref() != Some(skeleton) {
+            self.bodies.clear();
+            self.bodies_skeleton = Some(skeleton.clone());
+        }
+        let clips = composition.clips();
+        let mut missing: Vec<(&PlacedClip, &ClipAnalysis)> = clips
+            .iter()
+            .zip(analyses)
+            .filter(|(p, _)| !self.bodies.contains_key(&p.clip_ref))
+            .map(|(p, a)| (p, a.as_ref()))
+            .collect();
+        missing.dedup_by(|a, b| a.0.clip_ref == b.0.clip_ref);
+        let fresh: Vec<(ClipRef, Arc<[BodyFrame]>)> = missing
+            .par_iter()
+            .map(|(placed, analysis)| {
+                let clip = &placed.clip;
+                let bodies: Vec<BodyFrame> = (0..clip.frame_count())
+                    .into_par_iter()
+                    .with_min_len(256)
+                    .map(|frame| {
+                        let pose = clip.pose(frame);
+                        let facing_rad = analysis.travel.facing_rad[frame];
+                        let tilt = Quat::from_rotation_y(-facing_rad) * pose[0];
+                        BodyFrame::new(skeleton, tilt, pose)
+                    })
+                    .collect();
+                (placed.clip_ref.clone(), Arc::from(bodies))
+            })
+            .collect();
+        self.bodies.extend(fresh);
+        clips
+            .iter()
+            .filter_map(|p| self.bodies.get(&p.clip_ref).cloned())
+            .collect()
+    }
+
     /// The last successful bake.
     pub fn last(&self) -> Option<&Bake> {
         self.last.as_ref().map(|b| &b.bake)
@@ -168,7 +224,8 @@ impl Baker {
         let clips = composition.clips();
         let analyses = self.analyses(composition);
         let skeleton = clips[0].clip.skeleton.clone();
-        let placements = place_clips(composition, &timeline, &analyses, &skeleton);
+        let bodies = self.bodies(composition, &analyses, &skeleton);
+        let placements = place_clips(composition, &timeline, &analyses, &bodies, &skeleton);
         let frames = timeline.frame_count();
 
         let reuse_from = self
@@ -202,12 +259,14 @@ impl Baker {
             notes: composition_notes(composition),
             ..ClipMeta::default()
         };
-        bake.clip.skeleton = skeleton;
+        bake.clip.skeleton.clone_from(&skeleton);
         bake.first_frame = timeline.first_frame;
         let context = FrameContext {
             path: composition.path(),
+            skeleton: &skeleton,
             clips,
             analyses: &analyses,
+            bodies: &bodies,
             placements: &placements,
             first_frame: timeline.first_frame,
         };
@@ -313,47 +372,89 @@ struct RootPose {
     arc_m: f32,
 }
 
-impl RootPose {
-    fn rotation(&self) -> Quat {
-        Quat::from_rotation_y(self.facing_rad) * self.tilt
-    }
+/// One clip of the composition with what baking measured of it.
+#[derive(Clone, Copy)]
+struct SourceClip<'a> {
+    placed: &'a PlacedClip,
+    analysis: &'a ClipAnalysis,
+    /// One per source frame.
+    bodies: &'a [BodyFrame],
 }
 
 /// Everything the per-frame composition reads.
 struct FrameContext<'a> {
     path: &'a FloorPath,
+    skeleton: &'a Skeleton,
     clips: &'a [PlacedClip],
     analyses: &'a [Arc<ClipAnalysis>],
+    bodies: &'a [Arc<[BodyFrame]>],
     placements: &'a [Placement],
     first_frame: i64,
 }
 
 impl FrameContext<'_> {
-    fn root_pose(&self, source: FrameSource, t: i64) -> RootPose {
+    fn source(&self, clip_index: u32) -> SourceClip<'_> {
+        let index = clip_index as usize;
+        SourceClip {
+            placed: &self.clips[index],
+            analysis: &self.analyses[index],
+            bodies: &self.bodies[index],
+        }
+    }
+
+    fn root_pose(&self, source: FrameSource, t: i64, cursor: &mut PathCursor) -> RootPose {
         root_pose(
             self.path,
-            &self.clips[source.clip_index as usize],
-            &self.analyses[source.clip_index as usize],
+            &self.source(source.clip_index),
             &self.placements[source.clip_index as usize],
             source.source_frame as usize,
             t,
+            cursor,
         )
+    }
+
+    /// The root tilt of a frame (see [`RootPose`]): its source frame's, or the blend of two.
+    fn tilt(&self, mix: &FrameMix) -> Quat {
+        let tilt =
+            |s: FrameSource| self.bodies[s.clip_index as usize][s.source_frame as usize].tilt;
+        if mix.is_blend() {
+            tilt(mix.from).slerp(tilt(mix.to), mix.weight)
+        } else {
+            tilt(mix.from)
+        }
+    }
+
+    /// The body of output frame `mix` whose pose (before pinning) is `pose`: measured once per
+    /// source frame, or measured here for the blended poses of a seam.
+    fn body(&self, mix: &FrameMix, pose: &[Quat]) -> Cow<'_, BodyFrame> {
+        if mix.is_blend() {
+            Cow::Owned(BodyFrame::new(self.skeleton, self.tilt(mix), pose))
+        } else {
+            Cow::Borrowed(
+                &self.bodies[mix.from.clip_index as usize][mix.from.source_frame as usize],
+            )
+        }
     }
 }
 
-/// Places clip `placed`'s root at one of its source frames, seen at timeline frame `t`.
+/// Places a clip's root at one of its source frames, seen at timeline frame `t`.
 fn root_pose(
     path: &FloorPath,
-    placed: &PlacedClip,
-    analysis: &ClipAnalysis,
+    source: &SourceClip<'_>,
     placement: &Placement,
     frame: usize,
     t: i64,
+    cursor: &mut PathCursor,
 ) -> RootPose {
+    let SourceClip {
+        placed,
+        analysis,
+        bodies,
+    } = *source;
     let travel = &analysis.travel;
     let source_root = placed.clip.root_positions_m[frame];
     let source_facing = travel.facing_rad[frame];
-    let tilt = Quat::from_rotation_y(-source_facing) * placed.clip.pose(frame)[0];
+    let tilt = bodies[frame].tilt;
     let r = placement.scale;
     let (mut ground_m, mut yaw_rad, arc_m) = match &placement.in_place {
         Some(in_place) => {
@@ -369,12 +470,12 @@ fn root_pose(
             let arc_m =
                 placement.origin_arc_m + r * (travel.progress_m[frame] - travel.progress_m[i]);
             let lateral_m = r * (travel.lateral_m[frame] - travel.lateral_m[i]);
-            let at = path.sample(arc_m);
+            let at = path.sample_near(arc_m, cursor);
             let left = Vec2::new(at.tangent.y, -at.tangent.x);
             (
                 at.position_m
                     + left * lateral_m
-                    + rotate_yaw(travel.sway_local_m[frame] * r, at.heading_rad),
+                    + rotate_to(travel.sway_local_m[frame] * r, at.tangent),
                 at.heading_rad - travel.heading_rad[frame],
                 arc_m,
             )
@@ -399,6 +500,7 @@ fn place_clips(
     composition: &Composition,
     timeline: &Timeline,
     analyses: &[Arc<ClipAnalysis>],
+    bodies: &[Arc<[BodyFrame]>],
     skeleton: &Skeleton,
 ) -> Vec<Placement> {
     let path = composition.path();
@@ -407,6 +509,13 @@ fn place_clips(
     let seams = composition.seams();
     let settle_frames = SETTLE_S * ARCHIVE_FPS;
     let mut placements: Vec<Placement> = Vec::with_capacity(clips.len());
+    let source = |index: usize| SourceClip {
+        placed: &clips[index],
+        analysis: &analyses[index],
+        bodies: &bodies[index],
+    };
+    // Clips are placed in order along the path, so one cursor serves them all.
+    let mut cursor = PathCursor::default();
     for (index, (placed, analysis)) in clips.iter().zip(analyses).enumerate() {
         let travel = &analysis.travel;
         let clip_height_m = placed.clip.skeleton.standing_height_m();
@@ -454,11 +563,11 @@ fn place_clips(
         };
         let previous = root_pose(
             path,
-            previous_placed,
-            &analyses[previous_index],
+            &source(previous_index),
             &placements[previous_index],
             previous_frame,
             t,
+            &mut cursor,
         );
         let frame = source_at(t);
         if travel.in_place {
@@ -473,7 +582,7 @@ fn place_clips(
             placement.origin_arc_m =
                 previous.arc_m - scale * (travel.progress_m[frame] - travel.progress_m[in_frame]);
         }
-        let unaligned = root_pose(path, placed, analysis, &placement, frame, t);
+        let unaligned = root_pose(path, &source(index), &placement, frame, t, &mut cursor);
         let yaw_rad = wrap_angle(previous.facing_rad - unaligned.facing_rad);
         placement.align = Align {
             offset_m: previous.ground_m - unaligned.ground_m,
@@ -580,6 +689,7 @@ fn compose_frames(
 ) {
     let frames = mixes.len();
     let from = from.min(frames);
+    let mut stances = vec![Stance::default(); frames - from];
     let roots = &mut bake.clip.root_positions_m[from..];
     let rotations = &mut bake.clip.local_rotations[from * JOINT_COUNT..];
     let arcs = &mut bake.path_arc_m[from..];
@@ -589,67 +699,100 @@ fn compose_frames(
         .zip(rotations.par_chunks_mut(CHUNK_FRAMES * JOINT_COUNT))
         .zip(arcs.par_chunks_mut(CHUNK_FRAMES))
         .zip(contacts.par_chunks_mut(CHUNK_FRAMES))
+        .zip(stances.par_chunks_mut(CHUNK_FRAMES))
         .enumerate()
-        .for_each(|(chunk, (((roots, rotations), arcs), contacts))| {
-            let start = from + chunk * CHUNK_FRAMES;
-            for (k, root) in roots.iter_mut().enumerate() {
-                let i = start + k;
-                let pose = &mut rotations[k * JOINT_COUNT..(k + 1) * JOINT_COUNT];
-                let (position, arc) = compose_frame(context, &mixes[i], i, pose);
-                *root = position;
-                arcs[k] = arc;
-                let dominant = mixes[i].dominant();
-                contacts[k] = context.analyses[dominant.clip_index as usize].contacts
-                    [dominant.source_frame as usize];
-            }
-        });
+        .for_each(
+            |(chunk, ((((roots, rotations), arcs), contacts), stances))| {
+                let start = from + chunk * CHUNK_FRAMES;
+                let mut cursor = PathCursor::default();
+                for (k, root) in roots.iter_mut().enumerate() {
+                    let i = start + k;
+                    let mix = &mixes[i];
+                    let pose = &mut rotations[k * JOINT_COUNT..(k + 1) * JOINT_COUNT];
+                    let composed = compose_frame(context, mix, i, pose, &mut cursor);
+                    *root = composed.root_m;
+                    arcs[k] = composed.arc_m;
+                    let dominant = mix.dominant();
+                    contacts[k] = context.analyses[dominant.clip_index as usize].contacts
+                        [dominant.source_frame as usize];
+                    if planting == FootPlanting::On {
+                        let body = context.body(mix, pose);
+                        stances[k] = Stance::new(&body, composed.root_m, composed.yaw);
+                    }
+                }
+            },
+        );
     if planting == FootPlanting::Off {
         bake.pins[from..].fill([FootPin::Free; 2]);
         bake.pin_states[from..].fill([PinState::Free; 2]);
         return;
     }
+    let input = PinFrames {
+        frames: from..frames,
+        root_positions_m: &bake.clip.root_positions_m,
+        contacts: &bake.contacts,
+        stances: &stances,
+    };
     foot_contact::pin_feet(
-        &bake.clip.skeleton,
-        &bake.clip.root_positions_m,
+        &input,
+        |frame, pose| context.body(&mixes[frame], pose),
         &mut bake.clip.local_rotations,
-        &bake.contacts,
-        from..frames,
         &mut bake.pins,
         &mut bake.pin_states,
     );
 }
 
-/// One output frame: writes its 21 local rotations, returns the root position and arc position.
+/// What [`compose_frame`] returns besides the pose.
+struct ComposedFrame {
+    /// Root position, world, metres.
+    root_m: Vec3,
+    /// The root's facing rotation (its world rotation is `yaw · tilt`).
+    yaw: Quat,
+    /// Arc position along the drawn path, metres.
+    arc_m: f32,
+}
+
+/// One output frame: writes its 21 local rotations.
 fn compose_frame(
     context: &FrameContext<'_>,
     mix: &FrameMix,
     frame: usize,
     out: &mut [Quat],
-) -> (Vec3, f32) {
+    cursor: &mut PathCursor,
+) -> ComposedFrame {
     let t = context.first_frame + frame as i64;
-    let a = context.root_pose(mix.from, t);
+    let a = context.root_pose(mix.from, t, cursor);
     let pose_a = context.clips[mix.from.clip_index as usize]
         .clip
         .pose(mix.from.source_frame as usize);
     if !mix.is_blend() {
+        let yaw = Quat::from_rotation_y(a.facing_rad);
         out.copy_from_slice(pose_a);
-        out[0] = a.rotation();
-        return (Vec3::new(a.ground_m.x, a.height_m, a.ground_m.y), a.arc_m);
+        out[0] = yaw * a.tilt;
+        return ComposedFrame {
+            root_m: Vec3::new(a.ground_m.x, a.height_m, a.ground_m.y),
+            yaw,
+            arc_m: a.arc_m,
+        };
     }
-    let b = context.root_pose(mix.to, t);
+    let b = context.root_pose(mix.to, t, cursor);
     let pose_b = context.clips[mix.to.clip_index as usize]
         .clip
         .pose(mix.to.source_frame as usize);
     let w = mix.weight;
     super::blend::blend_poses(pose_a, pose_b, w, out);
-    let facing_rad = a.facing_rad + (b.facing_rad - a.facing_rad) * w;
-    out[0] = Quat::from_rotation_y(facing_rad) * a.tilt.slerp(b.tilt, w);
+    let yaw = Quat::from_rotation_y(a.facing_rad + (b.facing_rad - a.facing_rad) * w);
+    out[0] = yaw * context.tilt(mix);
     let ground = a.ground_m.lerp(b.ground_m, w);
-    let height = a.height_m + (b.height_m - a.height_m) * w;
-    (
-        Vec3::new(ground.x, height, ground.y),
-        a.arc_m + (b.arc_m - a.arc_m) * w,
-    )
+    ComposedFrame {
+        root_m: Vec3::new(
+            ground.x,
+            a.height_m + (b.height_m - a.height_m) * w,
+            ground.y,
+        ),
+        yaw,
+        arc_m: a.arc_m + (b.arc_m - a.arc_m) * w,
+    }
 }
 
 #[cfg(test)]

@@ -1,11 +1,13 @@
 //! Foot contacts and foot planting: detect when a foot is planted from the ankle's height and
 //! speed, and pin planted feet with two-bone IK so blends and path bending do not make them skate.
 
+use std::borrow::Borrow;
+
 use glam::{Quat, Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::motion::Clip;
-use crate::motion::two_bone_ik_job::TwoBoneIkJob;
+use crate::motion::two_bone_ik_job::{TwoBoneChain, TwoBoneIkJob};
 use crate::skeleton::{JOINT_COUNT, Joint, Skeleton};
 
 /// The two leg chains, left then right: hip, knee, ankle.
@@ -139,42 +141,67 @@ impl PinReport {
     }
 }
 
-/// Pins planted feet of a motion over `frames` (a range of its frames): during each contact the
-/// ankle keeps the floor position it had on the contact's first frame (its height follows the
-/// motion), and for [`RELEASE_FRAMES`] after it eases back. `local_rotations` (frame-major, 21
-/// per frame) are changed in place; `out_pins` says per frame what happened to each foot, and
-/// `states` keeps each foot's pin after every frame, so a later call can resume at any frame
-/// (from `states[frames.start - 1]`) as long as the frames before it are unchanged.
-pub fn pin_feet(
-    skeleton: &Skeleton,
-    root_positions_m: &[Vec3],
+/// Where one frame of a motion stands, as far as planting its feet is concerned.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stance {
+    /// The root's facing, a rotation about +Y: the root's world rotation is `yaw · tilt`
+    /// ([`BodyFrame::tilt`]).
+    pub yaw: Quat,
+    /// Floor positions of the ankles as the motion has them (before pinning), `[left, right]`.
+    pub free_ankles_m: [Vec2; 2],
+}
+
+impl Stance {
+    /// The stance of a body whose root is at `root_m`, facing `yaw`.
+    pub fn new(body: &BodyFrame, root_m: Vec3, yaw: Quat) -> Self {
+        Self {
+            yaw,
+            free_ankles_m: body
+                .legs
+                .map(|leg| floor(root_m + yaw * leg.chain_world_m[2])),
+        }
+    }
+}
+
+/// The frames of a motion to plant the feet of, and what planting reads of the whole motion.
+#[derive(Clone, Debug)]
+pub struct PinFrames<'a> {
+    /// Frames to plant (later calls resume where earlier ones left off).
+    pub frames: std::ops::Range<usize>,
+    /// Root positions of every frame of the motion, world, metres.
+    pub root_positions_m: &'a [Vec3],
+    /// Planted feet of every frame, `[left, right]`.
+    pub contacts: &'a [[bool; 2]],
+    /// One per frame of `frames`.
+    pub stances: &'a [Stance],
+}
+
+/// Pins planted feet over `input.frames`: during each contact the ankle keeps the floor position
+/// it had on the contact's first frame (its height follows the motion), and for
+/// [`RELEASE_FRAMES`] after it eases back. `body_at(frame, pose)` gives a frame's
+/// [`BodyFrame`] from its pose before pinning. `local_rotations` (frame-major, 21 per frame) are
+/// changed in place; `out_pins` says per frame what happened to each foot, and `states` keeps
+/// each foot's pin after every frame, so a later call can resume at any frame (from
+/// `states[frames.start - 1]`) as long as the frames before it are unchanged.
+pub fn pin_feet<B: Borrow<BodyFrame>>(
+    input: &PinFrames<'_>,
+    body_at: impl Fn(usize, &[Quat]) -> B + Sync,
     local_rotations: &mut [Quat],
-    contacts: &[[bool; 2]],
-    frames: std::ops::Range<usize>,
     out_pins: &mut [[FootPin; 2]],
     states: &mut [[PinState; 2]],
 ) {
+    let frames = input.frames.clone();
     let first = frames.start;
-    let count = frames.len();
-    // Both legs as the motion has them, before any IK (the legs do not move each other).
-    let legs: Vec<[LegPose; 2]> = frames
-        .clone()
-        .into_par_iter()
-        .with_min_len(64)
-        .map(|f| {
-            let pose = &local_rotations[f * JOINT_COUNT..(f + 1) * JOINT_COUNT];
-            LEGS.map(|leg| LegPose::new(skeleton, root_positions_m[f], pose, leg))
-        })
-        .collect();
+    debug_assert_eq!(input.stances.len(), frames.len());
     // Each foot's floor target per frame, from its contacts: a short sequential pass.
-    let mut targets: Vec<[Option<Vec2>; 2]> = vec![[None; 2]; count];
+    let mut targets: Vec<[Option<Vec2>; 2]> = vec![[None; 2]; frames.len()];
     for side in 0..LEGS.len() {
         let mut state = first
             .checked_sub(1)
             .map_or(PinState::Free, |previous| states[previous][side]);
-        for k in 0..count {
-            let planted = contacts[first + k][side];
-            let free = floor(legs[k][side].positions_m[2]);
+        for (k, stance) in input.stances.iter().enumerate() {
+            let planted = input.contacts[first + k][side];
+            let free = stance.free_ankles_m[side];
             let released = |from: Vec2, frame: usize| {
                 let x = frame as f32 / (RELEASE_FRAMES + 1) as f32;
                 from.lerp(free, super::blend::ease_in_out(x))
@@ -210,19 +237,27 @@ pub fn pin_feet(
         .par_chunks_mut(JOINT_COUNT)
         .zip(out_pins[frames.clone()].par_iter_mut())
         .zip(targets.par_iter())
-        .zip(legs.par_iter())
+        .zip(input.stances.par_iter())
+        .enumerate()
         .with_min_len(64)
-        .for_each(|(((pose, pins), target), legs)| {
-            for (side, chain) in legs.iter().enumerate() {
-                let Some(target) = target[side] else {
-                    pins[side] = FootPin::Free;
-                    continue;
-                };
-                let target_m = Vec3::new(target.x, chain.positions_m[2].y, target.y);
-                pins[side] = if chain.reach(target_m, pose) {
-                    FootPin::Pinned
-                } else {
-                    FootPin::Unreached
+        .for_each(|(k, (((pose, pins), target), stance))| {
+            if target.iter().all(Option::is_none) {
+                *pins = [FootPin::Free; 2];
+                return;
+            }
+            let frame = first + k;
+            let body = body_at(frame, pose);
+            let body = body.borrow();
+            for (side, target) in target.iter().enumerate() {
+                pins[side] = match target {
+                    None => FootPin::Free,
+                    Some(target_m) => body.pin(
+                        side,
+                        *target_m,
+                        input.root_positions_m[frame],
+                        stance.yaw,
+                        pose,
+                    ),
                 };
             }
         });
@@ -239,56 +274,76 @@ pub enum PinState {
     Releasing { from: Vec2, frame: usize },
 }
 
-/// World positions and rotations of one leg chain, and the root's rotation, in one pose.
-#[derive(Clone, Copy, Debug)]
-struct LegPose {
-    leg: [Joint; 3],
-    positions_m: [Vec3; 3],
-    root_world: Quat,
+/// Both legs of one pose in its *heading frame* — the root at the origin and its facing turned
+/// to zero, so what is left of its rotation is its tilt. Nothing here depends on where a dance
+/// puts the pose, so a clip's body frames are measured once per source frame and reused by every
+/// bake, whatever the path and timing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyFrame {
+    /// The root's rotation in the heading frame (its world rotation without the facing yaw).
+    pub tilt: Quat,
+    legs: [LegChain; 2],
+}
+
+/// One leg chain (hip, knee, ankle) of a [`BodyFrame`], in its heading frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LegChain {
+    /// `None` when a bone has zero length (the foot is then never moved).
+    ik: Option<TwoBoneChain>,
+    chain_world_m: [Vec3; 3],
+    /// Rotations of the three joints in the heading frame.
     chain_world: [Quat; 3],
 }
 
-impl LegPose {
-    fn new(skeleton: &Skeleton, root_m: Vec3, local: &[Quat], leg: [Joint; 3]) -> Self {
-        let root_world = local[Joint::ROOT.index()];
-        let mut position = root_m;
-        let mut parent_world = root_world;
-        let mut positions_m = [Vec3::ZERO; 3];
-        let mut chain_world = [Quat::IDENTITY; 3];
-        for (k, joint) in leg.into_iter().enumerate() {
-            position += parent_world * skeleton.offset_m(joint);
-            positions_m[k] = position;
-            parent_world *= local[joint.index()];
-            chain_world[k] = parent_world;
-        }
-        Self {
-            leg,
-            positions_m,
-            root_world,
-            chain_world,
-        }
+impl BodyFrame {
+    /// Measures a pose on `skeleton` whose root's rotation without its facing is `tilt` (the
+    /// pose's own root rotation, `local[0]`, is not read).
+    pub fn new(skeleton: &Skeleton, tilt: Quat, local: &[Quat]) -> Self {
+        let legs = LEGS.map(|leg| {
+            let mut position = Vec3::ZERO;
+            let mut parent_world = tilt;
+            let mut chain_world_m = [Vec3::ZERO; 3];
+            let mut chain_world = [Quat::IDENTITY; 3];
+            for (k, joint) in leg.into_iter().enumerate() {
+                position += parent_world * skeleton.offset_m(joint);
+                chain_world_m[k] = position;
+                parent_world *= local[joint.index()];
+                chain_world[k] = parent_world;
+            }
+            let [start_m, mid_m, end_m] = chain_world_m;
+            LegChain {
+                ik: TwoBoneChain::new(start_m, mid_m, end_m, tilt * Vec3::Z),
+                chain_world_m,
+                chain_world,
+            }
+        });
+        Self { tilt, legs }
     }
 
-    /// Moves the ankle to `target_m` by two-bone IK; returns whether it was within reach.
-    fn reach(&self, target_m: Vec3, local: &mut [Quat]) -> bool {
-        let [start_m, mid_m, end_m] = self.positions_m;
-        let job = TwoBoneIkJob {
-            start_m,
-            mid_m,
-            end_m,
-            target_m,
-            pole_hint: self.root_world * Vec3::Z,
-            max_reach_ratio: 1.0,
+    /// Moves foot `side`'s ankle by two-bone IK to the floor position `target_m` (world), at the
+    /// height the motion gives it, for a root at `root_m` facing `yaw`; returns what happened.
+    fn pin(
+        &self,
+        side: usize,
+        target_m: Vec2,
+        root_m: Vec3,
+        yaw: Quat,
+        local: &mut [Quat],
+    ) -> FootPin {
+        let leg = &self.legs[side];
+        let Some(ik) = &leg.ik else {
+            return FootPin::Unreached;
         };
-        let correction = job.run();
-        TwoBoneIkJob::apply(
-            &correction,
-            self.leg,
-            self.root_world,
-            self.chain_world,
-            local,
-        );
-        correction.reached
+        let mut target_in_heading_m =
+            yaw.inverse() * Vec3::new(target_m.x - root_m.x, 0.0, target_m.y - root_m.z);
+        target_in_heading_m.y = ik.end_m().y;
+        let correction = ik.solve(target_in_heading_m, 1.0);
+        TwoBoneIkJob::apply(&correction, LEGS[side], self.tilt, leg.chain_world, local);
+        if correction.reached {
+            FootPin::Pinned
+        } else {
+            FootPin::Unreached
+        }
     }
 }
 

@@ -29,6 +29,6 @@ pub use blend::{FrameMix, FrameSource, Timeline};
 pub use composition::{
     Character, ClipRef, ComposeError, Composition, PlacedClip, Seam, SeamKind, Trim,
 };
-pub use path::{FloorPath, PathError, PathParams, PathSample};
+pub use path::{FloorPath, PathCursor, PathError, PathParams, PathSample};
 pub use spline::FitError;
 pub use travel::ClipTravel;

@@ -90,6 +90,13 @@ pub struct PathSample {
     pub heading_rad: f32,
 }
 
+/// Where the last [`FloorPath::sample_near`] found its arc length, so the next search starts
+/// there.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PathCursor {
+    chord: usize,
+}
+
 /// A fitted path: the drawn points, their smoothed resampling, the spline and its arc length.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FloorPath {
@@ -222,9 +229,20 @@ impl FloorPath {
     /// The point and direction at arc length `arc_m`; beyond either end the path continues
     /// straight along its end tangent.
     pub fn sample(&self, arc_m: f32) -> PathSample {
-        let length_m = self.length_m();
-        let clamped = arc_m.clamp(0.0, length_m);
-        let u = self.arc.u_at_arc(clamped);
+        let clamped = arc_m.clamp(0.0, self.length_m());
+        self.sample_at_u(arc_m, self.arc.u_at_arc(clamped))
+    }
+
+    /// [`Self::sample`] for arc lengths met in order (the frames of a dance): the arc-length
+    /// search starts where `cursor` last left off. Gives exactly what `sample` gives.
+    pub fn sample_near(&self, arc_m: f32, cursor: &mut PathCursor) -> PathSample {
+        let clamped = arc_m.clamp(0.0, self.length_m());
+        self.sample_at_u(arc_m, self.arc.u_at_arc_near(clamped, &mut cursor.chord))
+    }
+
+    /// The sample at arc length `arc_m`, whose clamped arc length is at curve parameter `u`.
+    fn sample_at_u(&self, arc_m: f32, u: f32) -> PathSample {
+        let clamped = arc_m.clamp(0.0, self.length_m());
         let (position_m, derivative) = self.spline.point_and_derivative(u);
         // Below a micrometre per unit parameter the derivative is rounding noise.
         let direction = |v: Vec2| (v.length() > 1e-6).then(|| v / v.length());

@@ -176,3 +176,87 @@ fn incremental_bakes_of_real_clips_equal_fresh_ones() {
         super::bake::tests::assert_same(&incremental, &fresh, edit);
     }
 }
+
+/// Random edit sequences (moves, trims, control points, removals and insertions, several at once)
+/// on real clips: every incremental bake equals a full recomposition bit for bit.
+#[test]
+fn random_edits_of_real_clips_bake_as_full_recompositions() {
+    use rand::rngs::StdRng;
+    use rand::{Rng as _, SeedableRng as _};
+
+    let spare = shared_clip("cmu-modern/05_18.bvh");
+    let mut composition = dance();
+    let mut rng = StdRng::seed_from_u64(4);
+    let mut baker = Baker::new();
+    let mut full = Baker::new();
+    baker.bake(&composition).unwrap();
+    let mut baked = 0;
+    for step in 0..40 {
+        let before = composition.clone();
+        // One to three edits before each bake.
+        for _ in 0..rng.random_range(1..=3) {
+            let clips = composition.clips().len();
+            let index = rng.random_range(0..clips);
+            match rng.random_range(0..5) {
+                0 => {
+                    let start_s =
+                        composition.clips()[index].start_s + rng.random_range(-0.4..0.4f32);
+                    composition.set_start(index, start_s.max(0.0)).unwrap();
+                }
+                1 => {
+                    let placed = &composition.clips()[index];
+                    let out_s = placed.trim.out_s.unwrap_or(placed.clip.duration_s());
+                    let trim = Trim {
+                        in_s: (placed.trim.in_s + rng.random_range(-0.3..0.3f32)).max(0.0),
+                        out_s: Some(out_s + rng.random_range(-0.3..0.3f32)),
+                    };
+                    composition.set_trim(index, trim).unwrap();
+                }
+                2 | 3 => {
+                    let points = composition.path().control_points_m().len();
+                    // The first control points move the whole dance along: pick them often.
+                    let point = if rng.random_bool(0.5) {
+                        rng.random_range(0..2)
+                    } else {
+                        rng.random_range(0..points)
+                    };
+                    let offset = Vec2::new(
+                        rng.random_range(-0.3..0.3f32),
+                        rng.random_range(-0.3..0.3f32),
+                    );
+                    let p = composition.path().control_points_m()[point] + offset;
+                    composition.set_control_point(point, p).unwrap();
+                }
+                _ if clips > 2 => {
+                    // Swap a clip for another (possibly on another skeleton) at the same time.
+                    let removed = composition.remove_clip(index).unwrap();
+                    let mut placed =
+                        PlacedClip::new(spare.0.clone(), spare.1.clone(), removed.start_s);
+                    placed.trim = Trim {
+                        in_s: 0.0,
+                        out_s: Some(removed.duration_s()),
+                    };
+                    composition.add_clip(placed);
+                }
+                _ => {}
+            }
+        }
+        if composition.validate().is_err() {
+            composition = before;
+            continue;
+        }
+        let incremental = baker.bake(&composition).unwrap().clone();
+        full.forget_bake();
+        let fresh = if step % 8 == 0 {
+            super::Bake::new(&composition).unwrap()
+        } else {
+            full.bake(&composition).unwrap().clone()
+        };
+        super::bake::tests::assert_same(&incremental, &fresh, step);
+        baked += 1;
+    }
+    assert!(
+        baked >= 25,
+        "only {baked} of 40 edit steps gave valid compositions"
+    );
+}

@@ -419,6 +419,29 @@ impl ArcLengthTable {
 
     /// `Â⁻¹(s)`: the parameter at arc length `arc_m` (clamped to [0, length]).
     pub fn u_at_arc(&self, arc_m: f32) -> f32 {
+        self.u_at_arc_from(arc_m, |table| table.partition_point(|&a| a <= arc_m))
+    }
+
+    /// [`Self::u_at_arc`] for arc lengths met in order (the frames of a dance): the search starts
+    /// from the chord `chord` found last time and walks, and `chord` is updated. Gives exactly
+    /// what `u_at_arc` gives.
+    pub fn u_at_arc_near(&self, arc_m: f32, chord: &mut usize) -> f32 {
+        self.u_at_arc_from(arc_m, |table| {
+            // `partition_point` of a sorted table: one past the last entry ≤ arc_m.
+            let mut end = (*chord + 1).min(table.len());
+            while end < table.len() && table[end] <= arc_m {
+                end += 1;
+            }
+            while end > 0 && table[end - 1] > arc_m {
+                end -= 1;
+            }
+            *chord = end.saturating_sub(1);
+            end
+        })
+    }
+
+    /// The parameter at `arc_m`, with `end_of_chord` giving the number of table entries ≤ `arc_m`.
+    fn u_at_arc_from(&self, arc_m: f32, end_of_chord: impl FnOnce(&[f32]) -> usize) -> f32 {
         let chords = self.chord_lengths_m.len();
         let length = self.length_m();
         if length <= 0.0 || !arc_m.is_finite() || arc_m <= 0.0 {
@@ -427,8 +450,8 @@ impl ArcLengthTable {
         if arc_m >= length {
             return 1.0;
         }
-        // The last table entry ≤ arc_m; chords of zero length are skipped by `partition_point`.
-        let chord = (self.arc_m.partition_point(|&a| a <= arc_m) - 1).min(chords - 1);
+        // The last table entry ≤ arc_m; chords of zero length are skipped.
+        let chord = (end_of_chord(&self.arc_m) - 1).min(chords - 1);
         let chord_length = self.chord_lengths_m[chord];
         let fraction = if chord_length > 0.0 {
             ((arc_m - self.arc_m[chord]) / chord_length).clamp(0.0, 1.0)

@@ -114,6 +114,14 @@ pub fn rotate_yaw(v: Vec2, yaw_rad: f32) -> Vec2 {
     Vec2::new(v.x * cos + v.y * sin, -v.x * sin + v.y * cos)
 }
 
+/// Rotates a floor vector by the yaw whose heading is the unit vector `direction` (`rotate_yaw`
+/// by `atan2(direction.x, direction.y)`, without the trigonometry).
+#[inline]
+pub fn rotate_to(v: Vec2, direction: Vec2) -> Vec2 {
+    let (sin, cos) = (direction.x, direction.y);
+    Vec2::new(v.x * cos + v.y * sin, -v.x * sin + v.y * cos)
+}
+
 /// The angle in (−π, π] equal to `angle_rad` modulo 2π.
 pub fn wrap_angle(angle_rad: f32) -> f32 {
     let wrapped =

@@ -20,6 +20,10 @@ pub struct SynthArgs {
     /// Timed repetitions of each measurement (the median is reported).
     #[arg(long, default_value_t = 60)]
     pub repeats: usize,
+    /// Only time the edits whose name contains this text (the full recompositions, the baseline
+    /// of the ratios, always run).
+    #[arg(long)]
+    pub only: Option<String>,
 }
 
 /// The dance: (clip name, trim in, trim out) from the sample database, about 2 minutes in all.
@@ -140,7 +144,10 @@ pub fn run(cli: &Cli, args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<(
     };
     row(out, "full (fresh caches)", full_s, "≤ 5 ms")?;
     row(out, "every frame (clip analyses cached)", rebake_s, "")?;
-    for (name, edit) in &edits {
+    let selected = edits
+        .iter()
+        .filter(|(name, _)| args.only.as_deref().is_none_or(|only| name.contains(only)));
+    for (name, edit) in selected {
         let mut edited = composition.clone();
         let mut baker = Baker::new();
         baker.bake(&edited)?;
