@@ -4,23 +4,26 @@
 
 use super::score::Align;
 use super::windows::{FoldedTerms, WINDOW_DIMS};
-use crate::motion::features::FEATURE_DIMS;
+use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
 
 /// Windows per block of the quantised scan.
 const LANES: usize = 8;
 
+// The scan reads whole lane blocks, and the window table's blocks hold whole lane blocks.
+const _: () = assert!(super::bounds::BLOCK_WINDOWS.is_multiple_of(LANES));
+
 /// Windows per block of the sequence correlation (accumulators stay in registers).
 pub(crate) const SEQUENCE_BLOCK: usize = 16;
 
-/// Scores `windows` windows from their quantised codes (`codes[d][w]`, padded past `windows`)
-/// with each term set and keeps, per window, the smallest: `out[w]`. Returns the smallest score.
+/// Scores `windows` windows from their quantised codes (`codes[d][w]`, padded past `windows` to
+/// whole lane blocks) with each term set and keeps, per window, the smallest: `out[w]`.
 pub(crate) fn score_quantised(
     codes: &[&[u16]; WINDOW_DIMS],
     windows: usize,
     terms: &[FoldedTerms],
     align: Align,
     out: &mut Vec<f32>,
-) -> f32 {
+) {
     out.clear();
     out.resize(windows.div_ceil(LANES) * LANES, f32::INFINITY);
     pulp::Arch::new().dispatch(QuantisedScan {
@@ -31,7 +34,6 @@ pub(crate) fn score_quantised(
         out,
     });
     out.truncate(windows);
-    out.iter().copied().fold(f32::INFINITY, f32::min)
 }
 
 /// The quantised scan as a `pulp` operation: `with_simd` is inlined into the function compiled
@@ -76,11 +78,15 @@ fn score_blocks<const ALIGN: u8>(
     for (block, out) in out.chunks_exact_mut(LANES).enumerate() {
         let w0 = block * LANES;
         debug_assert!(w0 < windows, "blocks cover the windows only");
-        let load = |d: usize| -> [f32; LANES] {
-            let c = &codes[d][w0..w0 + LANES];
-            std::array::from_fn(|l| f32::from(c[l]))
-        };
-        let x: [[f32; LANES]; WINDOW_DIMS] = std::array::from_fn(load);
+        // Plain loops, not `std::array::from_fn`: that is not always inlined, and out of line
+        // it runs on the baseline instruction set.
+        let mut x = [[0.0f32; LANES]; WINDOW_DIMS];
+        for (x, codes) in x.iter_mut().zip(codes) {
+            let c = &codes[w0..w0 + LANES];
+            for l in 0..LANES {
+                x[l] = f32::from(c[l]);
+            }
+        }
         for t in terms {
             let score = score_lanes::<ALIGN>(&x, t);
             for l in 0..LANES {
@@ -115,75 +121,170 @@ fn score_lanes<const ALIGN: u8>(x: &[[f32; LANES]; WINDOW_DIMS], t: &FoldedTerms
         }
     }
     let energy = &x[FEATURE_DIMS];
+    let [hx, hz] = t.query_centroid;
     let mut score = [0.0; LANES];
     for l in 0..LANES {
         let base = t.energy.mul_add(energy[l], kappa[l]);
-        score[l] = match ALIGN {
-            0 => base - a[l],
-            1 => base - a[l].mul_add(a[l], b[l] * b[l]).sqrt(),
-            _ => {
-                let [hx, hz] = t.query_centroid;
-                let inv_w = t.inv_vector_total;
-                let (g_x, g_z) = (gx[l], gz[l]);
-                let a2 = a[l] - 2.0 * inv_w * hx.mul_add(g_x, hz * g_z);
-                let b2 = b[l] - 2.0 * inv_w * hx.mul_add(g_z, -(hz * g_x));
-                let centroids = hx.mul_add(hx, hz.mul_add(hz, g_x.mul_add(g_x, g_z * g_z)));
-                base - inv_w * centroids - a2.mul_add(a2, b2 * b2).sqrt()
-            }
-        };
+        score[l] = aligned_score::<ALIGN>(
+            base,
+            a[l],
+            b[l],
+            [gx[l], gz[l]],
+            [hx, hz],
+            t.inv_vector_total,
+        );
     }
     score
 }
 
-/// Correlation coefficients of a posture sequence, per slot (5 vectors, 2 normals) and window
-/// offset `j`: `[cos·x, cos·z, sin·x, sin·z, vertical·y]`, taper folded in.
-pub(crate) type SequenceCoefficients = Vec<[[f32; 5]; 7]>;
-
-/// Sums, for each of `windows` windows starting at `t`, over the window offsets `j` and slots:
-/// `a_t = Σ cos·f_{t+j}`, `b_t = Σ sin·f_{t+j}`, `y_t = Σ vertical·f_{t+j}` (columns padded by at
-/// least [`SEQUENCE_BLOCK`] frames past the clip).
-pub(crate) fn correlate_sequence(
-    columns: &[&[f32]; FEATURE_DIMS],
-    windows: usize,
-    coefficients: &[[[f32; 5]; 7]],
-    out: &mut [Vec<f32>; 3],
-) {
-    let blocks = windows.div_ceil(SEQUENCE_BLOCK);
-    for o in out.iter_mut() {
-        o.clear();
-        o.resize(blocks * SEQUENCE_BLOCK, 0.0);
-    }
-    pulp::Arch::new().dispatch(SequenceCorrelation {
-        columns,
-        blocks,
-        coefficients,
-        out,
-    });
-    for o in out.iter_mut() {
-        o.truncate(windows);
+/// The eq. 11 score from a window's sums (see `WindowSums::score`, here in `f32`): `base` is the
+/// alignment-free part, `a`, `b` the coefficients of `cos θ`, `sin θ`, `g` the window's and `h`
+/// the query's weighted x–z centroid, `inv_w = 1 / W`.
+#[inline(always)]
+fn aligned_score<const ALIGN: u8>(
+    base: f32,
+    a: f32,
+    b: f32,
+    g: [f32; 2],
+    h: [f32; 2],
+    inv_w: f32,
+) -> f32 {
+    match ALIGN {
+        0 => base - a,
+        1 => base - a.mul_add(a, b * b).sqrt(),
+        _ => {
+            let ([gx, gz], [hx, hz]) = (g, h);
+            let a2 = a - 2.0 * inv_w * hx.mul_add(gx, hz * gz);
+            let b2 = b - 2.0 * inv_w * hx.mul_add(gz, -(hz * gx));
+            let centroids = hx.mul_add(hx, hz.mul_add(hz, gx.mul_add(gx, gz * gz)));
+            base - inv_w * centroids - a2.mul_add(a2, b2 * b2).sqrt()
+        }
     }
 }
 
-/// The correlation as a `pulp` operation (see [`QuantisedScan`] for why not a closure).
-struct SequenceCorrelation<'a> {
+/// One frame of the subset of a sequence query that bounds its window scores: the window offset
+/// `j`, per slot (5 vectors, 2 normals) `[cos·x, cos·z, sin·x, sin·z, vertical·y]` with the taper
+/// folded in, and the taper weight `τ_j`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SubsetFrame {
+    pub offset: usize,
+    pub slot: [[f32; 5]; 7],
+    pub taper: f32,
+}
+
+/// What the subset bound adds to every window: the query's constant (with every correction and
+/// margin folded in), its x–z centroid `H` over the subset and `1 / W` of the subset.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SubsetTotals {
+    pub constant: f32,
+    pub centroid: [f32; 2],
+    pub inv_vector_total: f32,
+}
+
+/// Per-frame database values the subset bound needs besides the 21 features: `Σ_i w_i |v_i|²` and
+/// the weighted x–z centroid `Σ_i w_i v_i`.
+pub(crate) type FrameExtras<'a> = [&'a [f32]; 3];
+
+/// Fills the per-frame extras of `frames` frames (`Σ_i w_i |v_i|²`, `Σ_i w_i v_i` x and z) into
+/// `out`, each as long as the columns (zero past `frames`).
+pub(crate) fn frame_extras(
+    columns: &[&[f32]; FEATURE_DIMS],
+    frames: usize,
+    vector_weights: &[f32; VECTOR_COUNT],
+    out: &mut [Vec<f32>; 3],
+) {
+    let len = columns[0].len();
+    for o in out.iter_mut() {
+        o.clear();
+        o.resize(len, 0.0);
+    }
+    pulp::Arch::new().dispatch(ExtrasScan {
+        columns,
+        frames,
+        vector_weights,
+        out,
+    });
+}
+
+/// The extras as a `pulp` operation (see [`QuantisedScan`] for why not a closure).
+struct ExtrasScan<'a> {
     columns: &'a [&'a [f32]; FEATURE_DIMS],
-    blocks: usize,
-    coefficients: &'a [[[f32; 5]; 7]],
+    frames: usize,
+    vector_weights: &'a [f32; VECTOR_COUNT],
     out: &'a mut [Vec<f32>; 3],
 }
 
-impl pulp::WithSimd for SequenceCorrelation<'_> {
+impl pulp::WithSimd for ExtrasScan<'_> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        let [out_a, out_b, out_y] = self.out;
-        for block in 0..self.blocks {
-            let t0 = block * SEQUENCE_BLOCK;
-            let (a, b, y) = correlate_block(self.columns, t0, self.coefficients);
-            out_a[t0..t0 + SEQUENCE_BLOCK].copy_from_slice(&a);
-            out_b[t0..t0 + SEQUENCE_BLOCK].copy_from_slice(&b);
-            out_y[t0..t0 + SEQUENCE_BLOCK].copy_from_slice(&y);
+        let [energy, centroid_x, centroid_z] = self.out;
+        let (energy, centroid_x, centroid_z) = (
+            &mut energy[..self.frames],
+            &mut centroid_x[..self.frames],
+            &mut centroid_z[..self.frames],
+        );
+        for (i, &w) in self.vector_weights.iter().enumerate() {
+            let x = &self.columns[3 * i][..self.frames];
+            let y = &self.columns[3 * i + 1][..self.frames];
+            let z = &self.columns[3 * i + 2][..self.frames];
+            for f in 0..self.frames {
+                energy[f] = w.mul_add(
+                    x[f].mul_add(x[f], y[f].mul_add(y[f], z[f] * z[f])),
+                    energy[f],
+                );
+                centroid_x[f] = w.mul_add(x[f], centroid_x[f]);
+                centroid_z[f] = w.mul_add(z[f], centroid_z[f]);
+            }
+        }
+    }
+}
+
+/// For each of `windows` windows starting at `t`, the score of the subset query (its frames
+/// only, aligned on its own) against the window's frames `t + offset` (columns padded by at least
+/// [`SEQUENCE_BLOCK`] frames past the last window's last frame), into `out`.
+pub(crate) fn subset_scores(
+    columns: &[&[f32]; FEATURE_DIMS],
+    extras: &FrameExtras<'_>,
+    windows: usize,
+    frames: &[SubsetFrame],
+    totals: &SubsetTotals,
+    align: Align,
+    out: &mut Vec<f32>,
+) {
+    out.clear();
+    out.resize(windows.div_ceil(SEQUENCE_BLOCK) * SEQUENCE_BLOCK, 0.0);
+    pulp::Arch::new().dispatch(SubsetScan {
+        columns,
+        extras,
+        frames,
+        totals,
+        align,
+        out,
+    });
+    out.truncate(windows);
+}
+
+/// The subset scan as a `pulp` operation (see [`QuantisedScan`] for why not a closure).
+struct SubsetScan<'a> {
+    columns: &'a [&'a [f32]; FEATURE_DIMS],
+    extras: &'a FrameExtras<'a>,
+    frames: &'a [SubsetFrame],
+    totals: &'a SubsetTotals,
+    align: Align,
+    out: &'a mut [f32],
+}
+
+impl pulp::WithSimd for SubsetScan<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        match self.align {
+            Align::Off => subset_blocks::<0>(self),
+            Align::Yaw => subset_blocks::<1>(self),
+            Align::YawShift => subset_blocks::<2>(self),
         }
     }
 }
@@ -191,31 +292,58 @@ impl pulp::WithSimd for SequenceCorrelation<'_> {
 type Block = [f32; SEQUENCE_BLOCK];
 
 #[inline(always)]
-fn correlate_block(
-    columns: &[&[f32]; FEATURE_DIMS],
-    t0: usize,
-    coefficients: &[[[f32; 5]; 7]],
-) -> (Block, Block, Block) {
-    let mut a = [0.0; SEQUENCE_BLOCK];
-    let mut b = [0.0; SEQUENCE_BLOCK];
-    let mut y = [0.0; SEQUENCE_BLOCK];
-    for slot in 0..7 {
-        let (cx, cy, cz) = (
-            columns[3 * slot],
-            columns[3 * slot + 1],
-            columns[3 * slot + 2],
-        );
-        for (j, c) in coefficients.iter().enumerate() {
-            let [ax, az, bx, bz, vy] = c[slot];
-            let x = &cx[t0 + j..t0 + j + SEQUENCE_BLOCK];
-            let z = &cz[t0 + j..t0 + j + SEQUENCE_BLOCK];
-            let v = &cy[t0 + j..t0 + j + SEQUENCE_BLOCK];
+fn subset_blocks<const ALIGN: u8>(scan: SubsetScan<'_>) {
+    let SubsetScan {
+        columns,
+        extras,
+        frames,
+        totals,
+        out,
+        ..
+    } = scan;
+    let [energy, centroid_x, centroid_z] = *extras;
+    for (block, out) in out.chunks_exact_mut(SEQUENCE_BLOCK).enumerate() {
+        let t0 = block * SEQUENCE_BLOCK;
+        let mut kappa: Block = [totals.constant; SEQUENCE_BLOCK];
+        let mut a: Block = [0.0; SEQUENCE_BLOCK];
+        let mut b: Block = [0.0; SEQUENCE_BLOCK];
+        let mut gx: Block = [0.0; SEQUENCE_BLOCK];
+        let mut gz: Block = [0.0; SEQUENCE_BLOCK];
+        for frame in frames {
+            let f0 = t0 + frame.offset;
+            for slot in 0..7 {
+                let [ax, az, bx, bz, vy] = frame.slot[slot];
+                let x = &columns[3 * slot][f0..f0 + SEQUENCE_BLOCK];
+                let y = &columns[3 * slot + 1][f0..f0 + SEQUENCE_BLOCK];
+                let z = &columns[3 * slot + 2][f0..f0 + SEQUENCE_BLOCK];
+                for l in 0..SEQUENCE_BLOCK {
+                    a[l] = ax.mul_add(x[l], az.mul_add(z[l], a[l]));
+                    b[l] = bx.mul_add(x[l], bz.mul_add(z[l], b[l]));
+                    kappa[l] = (-vy).mul_add(y[l], kappa[l]);
+                }
+            }
+            let e = &energy[f0..f0 + SEQUENCE_BLOCK];
             for l in 0..SEQUENCE_BLOCK {
-                a[l] = ax.mul_add(x[l], az.mul_add(z[l], a[l]));
-                b[l] = bx.mul_add(x[l], bz.mul_add(z[l], b[l]));
-                y[l] = vy.mul_add(v[l], y[l]);
+                kappa[l] = frame.taper.mul_add(e[l], kappa[l]);
+            }
+            if ALIGN == 2 {
+                let cx = &centroid_x[f0..f0 + SEQUENCE_BLOCK];
+                let cz = &centroid_z[f0..f0 + SEQUENCE_BLOCK];
+                for l in 0..SEQUENCE_BLOCK {
+                    gx[l] = frame.taper.mul_add(cx[l], gx[l]);
+                    gz[l] = frame.taper.mul_add(cz[l], gz[l]);
+                }
             }
         }
+        for l in 0..SEQUENCE_BLOCK {
+            out[l] = aligned_score::<ALIGN>(
+                kappa[l],
+                a[l],
+                b[l],
+                [gx[l], gz[l]],
+                totals.centroid,
+                totals.inv_vector_total,
+            );
+        }
     }
-    (a, b, y)
 }

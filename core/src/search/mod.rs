@@ -17,6 +17,8 @@
 //!
 //! [`PostureFeatures`]: crate::motion::features::PostureFeatures
 
+mod best_first;
+mod bounds;
 mod kernel;
 pub mod pose_json;
 mod query;
@@ -33,7 +35,8 @@ use std::path::PathBuf;
 
 pub use crate::db::ClipId;
 
-pub use query::{Mirror, Query, SearchHit, SearchOptions, search};
+pub use best_first::PruningStats;
+pub use query::{Mirror, Query, SearchHit, SearchOptions, search, search_with_stats};
 pub use score::{Align, Alignment, SearchWeights};
 pub use table::{COLUMN_PAD_FRAMES, ClipRange, FeatureTable, FeatureTableBuilder};
 pub use windows::{WINDOW_DIMS, WindowTable, window_count};

@@ -3,16 +3,18 @@
 
 use rayon::prelude::*;
 
-use super::kernel::{self, SequenceCoefficients};
+use std::borrow::Cow;
+
+use super::best_first::{BlockSpan, PruningStats, WindowSource, best_first, push_blocks};
+use super::bounds::{BLOCK_WINDOWS, PostureProbe, f32_down};
+use super::kernel::{self, FrameExtras, SubsetFrame, SubsetTotals};
 use super::score::{
     Align, Alignment, PostureTerms, QueryTotals, SearchWeights, Taper, WindowSums, facing_yaw_rad,
     mirrored_about_yaw, similarity_pct,
 };
 use super::table::{ClipColumns, FeatureTable};
-use super::topk::{Candidate, TopK, select_in_clip};
-use super::windows::{
-    ENERGY_DIM, FoldedTerms, WINDOW_DIMS, WindowTable, window_count, window_features,
-};
+use super::topk::Candidate;
+use super::windows::{ENERGY_DIM, FoldedTerms, WINDOW_DIMS, WindowTable, window_count};
 use super::{ClipId, SearchError};
 use crate::motion::Category;
 use crate::motion::features::{FEATURE_DIMS, PostureFeatures, VECTOR_COUNT};
@@ -130,22 +132,32 @@ pub struct SearchHit {
 
 /// Runs a query: the `top_k` best windows, best first, ties broken by (clip id, start frame).
 ///
-/// A single posture scans the quantised window table ([`FeatureTable::window_table`], built on
-/// first use) and re-ranks with exact features the clips whose best window could be in the top k;
-/// a sequence correlates the query with the `f32` frame columns of every clip.
+/// The result is that of scoring every window exactly and selecting greedily, but most windows
+/// are never scored: a single posture bounds blocks of windows from yaw-invariant summaries of
+/// the quantised window table ([`FeatureTable::window_table`], built on first use), a sequence
+/// bounds every window from a few of its frames, and only the windows those bounds cannot rule
+/// out are scored exactly (see [`search_with_stats`]).
 pub fn search(
     table: &FeatureTable,
     query: &Query,
     options: &SearchOptions,
 ) -> Result<Vec<SearchHit>, SearchError> {
+    search_with_stats(table, query, options).map(|(hits, _)| hits)
+}
+
+/// [`search`], also saying how much of the data the bounds let it skip.
+pub fn search_with_stats(
+    table: &FeatureTable,
+    query: &Query,
+    options: &SearchOptions,
+) -> Result<(Vec<SearchHit>, PruningStats), SearchError> {
     options.validate()?;
     let variants = query_variants(query, options)?;
-    let heap = match query {
+    let (picks, stats) = match query {
         Query::Posture(_) => search_posture(table, &variants, options)?,
         Query::Sequence(_) => search_sequence(table, &variants, options)?,
     };
-    Ok(heap
-        .into_sorted()
+    let hits = picks
         .into_iter()
         .map(|c| SearchHit {
             clip_id: c.clip_id,
@@ -156,11 +168,13 @@ pub fn search(
             mirrored: c.mirrored,
             alignment: c.alignment,
         })
-        .collect())
+        .collect();
+    Ok((hits, stats))
 }
 
 /// The query (and its mirror) as per-frame terms.
 struct Variant {
+    postures: Vec<PostureFeatures>,
     terms: Vec<PostureTerms>,
     totals: QueryTotals,
     mirrored: bool,
@@ -198,6 +212,7 @@ fn query_variants(query: &Query, options: &SearchOptions) -> Result<Vec<Variant>
             .collect();
         let totals = QueryTotals::from_terms(&terms, weights);
         Variant {
+            postures: postures.to_vec(),
             terms,
             totals,
             mirrored,
@@ -216,79 +231,80 @@ fn query_variants(query: &Query, options: &SearchOptions) -> Result<Vec<Variant>
     Ok(variants)
 }
 
-fn eligible_clips<'a>(
-    table: &'a FeatureTable,
-    options: &'a SearchOptions,
-) -> impl ParallelIterator<Item = (usize, usize)> + 'a {
+/// The clips a query looks at, with their window counts (clips shorter than a window have none).
+fn eligible_clips(table: &FeatureTable, options: &SearchOptions) -> Vec<(usize, usize)> {
     table
         .clips()
-        .par_iter()
+        .iter()
         .enumerate()
         .filter(|(_, c)| options.categories.is_empty() || options.categories.contains(&c.category))
         .filter_map(|(i, c)| {
             let windows = window_count(c.frame_count, options.window_frames) as usize;
             (windows > 0).then_some((i, windows))
         })
+        .collect()
 }
 
-/// Scratch buffers of one worker.
-#[derive(Default)]
-struct Scratch {
-    frames: Vec<f32>,
-    quantised: Vec<f32>,
-    prefix: Vec<[f64; WINDOW_DIMS]>,
-    features: Vec<f64>,
-    scores: Vec<f64>,
-    best_variant: Vec<u8>,
-    correlations: [Vec<f32>; 3],
+/// The candidate of a window from its best variant: `(variant, score, alignment)` per variant.
+fn best_variant(
+    variants: &[Variant],
+    scores: impl Iterator<Item = (f64, Alignment)>,
+) -> (usize, f64, Alignment) {
+    scores
+        .enumerate()
+        .map(|(i, (score, alignment))| (i, score, alignment))
+        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+        .filter(|(i, _, _)| *i < variants.len())
+        .unwrap_or((0, f64::INFINITY, Alignment::default()))
 }
 
+/// A single posture: block bounds from the yaw-invariant summaries, then the quantised scores of
+/// the blocks reached, then exact scores of the windows reached (see [`super::best_first`]).
 fn search_posture(
     table: &FeatureTable,
     variants: &[Variant],
     options: &SearchOptions,
-) -> Result<TopK, SearchError> {
-    let k = options.top_k;
+) -> Result<(Vec<Candidate>, PruningStats), SearchError> {
     let windows_table = table.window_table(options.posture_taper(), &options.weights)?;
     let folded: Vec<FoldedTerms> = variants
         .iter()
         .map(|v| windows_table.fold(&v.terms[0], &v.totals))
         .collect();
-    let bound = variants
+    let quantised_error = variants
         .iter()
         .map(|v| windows_table.score_error_bound(&v.terms[0], &v.totals, options.align))
         .fold(0.0, f64::max);
-
-    // Phase 1: every clip's smallest quantised score.
-    let minima: Vec<(usize, usize, f64)> = eligible_clips(table, options)
-        .map_init(Vec::new, |out, (index, windows)| {
-            let min = windows_table.score_clip(index, windows, &folded, options.align, out);
-            (index, windows, f64::from(min))
+    let probes: Vec<PostureProbe> = variants
+        .iter()
+        .map(|v| {
+            PostureProbe::new(
+                &v.postures[0],
+                &options.weights,
+                options.align,
+                windows_table.feature_max_abs(),
+            )
         })
         .collect();
-    // Each clip's best window is the first it contributes, so the k-th smallest upper bound of
-    // the clips' minima bounds the k-th result; a clip whose lower bound exceeds it has nothing
-    // to contribute.
-    let mut upper: Vec<f64> = minima.iter().map(|&(_, _, m)| m + bound).collect();
-    let threshold = if k == 0 || upper.len() < k {
-        f64::INFINITY
+    let summaries = windows_table.summaries();
+    let bounds = summaries.lower_bounds(&probes, options.align);
+    let (blocks, bounds) = if options.categories.is_empty() {
+        (Cow::Borrowed(summaries.blocks()), bounds)
     } else {
-        *upper.select_nth_unstable_by(k - 1, f64::total_cmp).1
+        let mut blocks = Vec::new();
+        let mut kept = Vec::new();
+        for (index, _) in eligible_clips(table, options) {
+            let range = summaries.clip_blocks(index);
+            blocks.extend_from_slice(&summaries.blocks()[range.clone()]);
+            kept.extend_from_slice(&bounds[range]);
+        }
+        (Cow::Owned(blocks), kept)
     };
-    let candidates: Vec<(usize, usize)> = minima
-        .iter()
-        .filter(|&&(_, _, m)| m - bound <= threshold)
-        .map(|&(i, windows, _)| (i, windows))
-        .collect();
-
-    // Phase 2: exact scores of the candidate clips' windows that could be in the top k.
-    let pass = PosturePass {
+    let source = PostureSource {
         table,
         windows_table: &windows_table,
         variants,
         folded: &folded,
-        bound,
-        threshold,
+        quantised_error,
         taper: options
             .posture_taper()
             .weights()
@@ -297,94 +313,80 @@ fn search_posture(
             .filter(|&(_, w)| w > 0.0)
             .collect(),
         options,
-        min_gap: options.min_gap_frames(),
     };
-    candidates
-        .par_iter()
-        .try_fold(
-            || (Scratch::default(), TopK::new(k)),
-            |(mut scratch, mut heap), &(index, windows)| {
-                pass.exact_clip(index, windows, &mut scratch, &mut heap)?;
-                Ok((scratch, heap))
-            },
-        )
-        .map(|r| r.map(|(_, heap)| heap))
-        .try_reduce(|| TopK::new(k), |a, b| Ok(a.merge(b)))
+    best_first(
+        &source,
+        &blocks,
+        bounds,
+        options.top_k,
+        options.min_gap_frames(),
+    )
 }
 
-/// What the exact phase of a single-posture query shares between clips.
-struct PosturePass<'a> {
+/// The windows of a single-posture query.
+struct PostureSource<'a> {
     table: &'a FeatureTable,
     windows_table: &'a WindowTable,
     variants: &'a [Variant],
     folded: &'a [FoldedTerms],
     /// Largest quantisation error of a score.
-    bound: f64,
-    /// No window scoring above this can be in the top k.
-    threshold: f64,
+    quantised_error: f64,
     /// The taper's non-zero weights by window frame.
     taper: Vec<(usize, f64)>,
     options: &'a SearchOptions,
-    min_gap: usize,
 }
 
-impl PosturePass<'_> {
-    /// Scores the windows of one clip whose quantised score leaves them a chance exactly (the
-    /// others can neither be taken nor, untaken, remove any other window), then selects.
-    fn exact_clip(
+impl WindowSource for PostureSource<'_> {
+    type Scratch = (Vec<f32>, Vec<f32>);
+
+    fn open(
         &self,
-        index: usize,
-        windows: usize,
-        scratch: &mut Scratch,
-        heap: &mut TopK,
+        block: &BlockSpan,
+        (quantised, _): &mut Self::Scratch,
+        out: &mut Vec<f32>,
     ) -> Result<(), SearchError> {
-        let clip = &self.table.clips()[index];
-        let align = self.options.align;
         self.windows_table
-            .score_clip(index, windows, self.folded, align, &mut scratch.quantised);
-        let columns = self.table.clip_columns(index, &mut scratch.frames)?;
-        let weights = &self.options.weights;
-        let best = |t: usize| -> (usize, f64, Alignment) {
-            let values = exact_window_values(&columns, t, &self.taper, weights);
-            self.variants
+            .score_block(block, self.folded, self.options.align, quantised);
+        out.clear();
+        out.extend(
+            quantised
                 .iter()
-                .enumerate()
-                .map(|(i, v)| {
-                    let (score, alignment) =
-                        posture_window_sums(&values, &v.terms[0], weights).score(&v.totals, align);
-                    (i, score, alignment)
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
-                .unwrap_or((0, f64::INFINITY, Alignment::default()))
-        };
-        scratch.scores.clear();
-        scratch.best_variant.clear();
-        for t in 0..windows {
-            if f64::from(scratch.quantised[t]) - self.bound > self.threshold {
-                scratch.scores.push(f64::INFINITY);
-                scratch.best_variant.push(0);
-            } else {
-                let (variant, score, _) = best(t);
-                scratch.scores.push(score);
-                scratch.best_variant.push(variant as u8);
-            }
-        }
-        select_in_clip(
-            &mut scratch.scores,
-            clip.clip_id,
-            self.min_gap,
-            heap,
-            |t, score| {
-                let (variant, _, alignment) = best(t);
-                Candidate {
-                    score,
-                    clip_id: clip.clip_id,
-                    start_frame: t as u32,
-                    mirrored: self.variants[variant].mirrored,
-                    alignment,
-                }
-            },
+                .map(|&q| f32_down(f64::from(q) - self.quantised_error)),
         );
+        Ok(())
+    }
+
+    fn exact(
+        &self,
+        block: &BlockSpan,
+        offsets: &[u32],
+        (_, frames): &mut Self::Scratch,
+        out: &mut Vec<Candidate>,
+    ) -> Result<(), SearchError> {
+        let clip = &self.table.clips()[block.clip_index as usize];
+        let first = block.first_window as usize;
+        let span = first..first + block.windows as usize - 1 + self.options.window_frames as usize;
+        let columns = self
+            .table
+            .frame_columns(block.clip_index as usize, span, frames)?;
+        let weights = &self.options.weights;
+        for &offset in offsets {
+            let values = exact_window_values(&columns, offset as usize, &self.taper, weights);
+            let (variant, score, alignment) = best_variant(
+                self.variants,
+                self.variants.iter().map(|v| {
+                    posture_window_sums(&values, &v.terms[0], weights)
+                        .score(&v.totals, self.options.align)
+                }),
+            );
+            out.push(Candidate {
+                score,
+                clip_id: clip.clip_id,
+                start_frame: block.first_window + offset,
+                mirrored: self.variants[variant].mirrored,
+                alignment,
+            });
+        }
         Ok(())
     }
 }
@@ -436,136 +438,347 @@ fn posture_window_sums(
     sums
 }
 
-/// `G` of window `t`: `Σ w_i` times the window-mean x and z of each vector.
-fn window_centroid(
-    features: &[f64],
-    windows: usize,
-    t: usize,
-    weights: &SearchWeights,
-) -> [f64; 2] {
-    let mut g = [0.0; 2];
-    for i in 0..VECTOR_COUNT {
-        let w = f64::from(weights.vectors[i]);
-        g[0] += w * features[3 * i * windows + t];
-        g[1] += w * features[(3 * i + 2) * windows + t];
-    }
-    g
-}
+/// Query frames whose partial score bounds a sequence window's score: the largest taper weights.
+/// More frames bound tighter and cost more per window (all windows get this bound).
+const SEQUENCE_BOUND_FRAMES: usize = 10;
 
-fn sequence_coefficients(terms: &[PostureTerms]) -> SequenceCoefficients {
-    terms
-        .iter()
-        .map(|t| {
-            std::array::from_fn(|slot| {
+/// The subset query of a sequence variant that bounds its window scores below.
+///
+/// Every frame's term of the score is at least 0 for any alignment (a squared distance, and
+/// `ω (1 − m · R n) ≥ ω (1 − |m| |n|)` with unit normals), so the score of the window's frames
+/// `J` alone, aligned on their own, is at most the window's score: the frames left out add at
+/// least 0, and the window's own alignment is one the subset could have chosen. Normals longer
+/// than 1 could make a left-out term negative; the table's longest normal bounds by how much,
+/// and that is subtracted. So is the worst rounding of the `f32` kernel.
+fn subset_bound(
+    variant: &Variant,
+    taper: &[f64],
+    weights: &SearchWeights,
+    max_normal_norm: f64,
+    vector_max_norm: f64,
+) -> (Vec<SubsetFrame>, SubsetTotals) {
+    let mut order: Vec<usize> = (0..taper.len()).filter(|&j| taper[j] > 0.0).collect();
+    order.sort_by(|&a, &b| taper[b].total_cmp(&taper[a]).then(a.cmp(&b)));
+    let chosen = &order[..SEQUENCE_BOUND_FRAMES.min(order.len())];
+    let mut frames = Vec::with_capacity(chosen.len());
+    let (mut constant, mut hx, mut hz, mut taper_sum, mut magnitude) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &j in chosen {
+        let t = &variant.terms[j];
+        frames.push(SubsetFrame {
+            offset: j,
+            slot: std::array::from_fn(|slot| {
                 let (x, y, z) = (3 * slot, 3 * slot + 1, 3 * slot + 2);
                 [t.cos[x], t.cos[z], t.sin[x], t.sin[z], t.vertical[y]]
-            })
-        })
-        .collect()
+            }),
+            taper: taper[j] as f32,
+        });
+        constant += t.constant;
+        hx += t.centroid_xz[0];
+        hz += t.centroid_xz[1];
+        taper_sum += taper[j];
+        let p = &variant.postures[j];
+        let vectors: f64 = p
+            .vectors
+            .iter()
+            .zip(weights.vectors)
+            .map(|(u, w)| f64::from(w) * (f64::from(u.length()) + vector_max_norm).powi(2))
+            .sum();
+        let normals: f64 = p
+            .normals
+            .iter()
+            .zip(weights.normals)
+            .map(|(m, w)| f64::from(w) * (1.0 + f64::from(m.length()) * max_normal_norm))
+            .sum();
+        magnitude += taper[j] * 2.0 * (vectors + normals);
+    }
+    // The left-out frames' normal terms are at least ω (1 − |m| max |n|).
+    let mut left_out = 0.0;
+    for j in (0..taper.len()).filter(|j| taper[*j] > 0.0 && !chosen.contains(j)) {
+        for (m, w) in variant.postures[j].normals.iter().zip(weights.normals) {
+            left_out +=
+                taper[j] * f64::from(w) * (1.0 - f64::from(m.length()) * max_normal_norm).min(0.0);
+        }
+    }
+    // Each sum has at most 16 roundings of 2^-24 per subset frame, plus the final steps.
+    let roundings = 16.0 * chosen.len() as f64 + 64.0;
+    let margin = roundings * f64::from(f32::EPSILON) * 0.5 * magnitude;
+    let totals = SubsetTotals {
+        constant: f32_down(constant + left_out - margin),
+        centroid: [hx as f32, hz as f32],
+        inv_vector_total: (1.0 / (taper_sum * weights.vector_total())) as f32,
+    };
+    (frames, totals)
 }
 
+/// A sequence: a bound for every window from the subset query, then exact scores of the windows
+/// reached (see [`super::best_first`]).
 fn search_sequence(
     table: &FeatureTable,
     variants: &[Variant],
     options: &SearchOptions,
-) -> Result<TopK, SearchError> {
-    let k = options.top_k;
-    let min_gap = options.min_gap_frames();
-    let coefficients: Vec<SequenceCoefficients> = variants
-        .iter()
-        .map(|v| sequence_coefficients(&v.terms))
-        .collect();
-    eligible_clips(table, options)
-        .try_fold(
-            || (Scratch::default(), TopK::new(k)),
-            |(mut scratch, mut heap), (index, windows)| {
-                sequence_clip(
-                    table,
-                    index,
-                    windows,
-                    variants,
-                    &coefficients,
-                    options,
-                    min_gap,
-                    &mut scratch,
-                    &mut heap,
-                )?;
-                Ok((scratch, heap))
-            },
-        )
-        .map(|r| r.map(|(_, heap)| heap))
-        .try_reduce(|| TopK::new(k), |a, b| Ok(a.merge(b)))
+) -> Result<(Vec<Candidate>, PruningStats), SearchError> {
+    let taper = options.sequence_taper().weights();
+    let clips = eligible_clips(table, options);
+    let clip_bounds = sequence_bounds(table, &clips, variants, options)?;
+    let mut window_bounds = vec![Vec::new(); table.clips().len()];
+    let mut blocks = Vec::new();
+    let mut block_bounds = Vec::new();
+    for (&(index, windows), bounds) in clips.iter().zip(clip_bounds) {
+        let first_block = blocks.len();
+        push_blocks(index, windows, BLOCK_WINDOWS, &mut blocks);
+        for block in &blocks[first_block..] {
+            let first = block.first_window as usize;
+            let slice = &bounds[first..first + block.windows as usize];
+            block_bounds.push(slice.iter().copied().fold(f32::INFINITY, f32::min));
+        }
+        window_bounds[index] = bounds;
+    }
+    let source = SequenceSource {
+        table,
+        window_bounds,
+        variants,
+        taper: &taper,
+        options,
+    };
+    best_first(
+        &source,
+        &blocks,
+        block_bounds,
+        options.top_k,
+        options.min_gap_frames(),
+    )
 }
 
-#[expect(
-    clippy::too_many_arguments,
-    reason = "one worker step; all borrowed context"
-)]
-fn sequence_clip(
+/// The subset bounds of every window of each of `clips` (index, windows), in that order.
+fn sequence_bounds(
+    table: &FeatureTable,
+    clips: &[(usize, usize)],
+    variants: &[Variant],
+    options: &SearchOptions,
+) -> Result<Vec<Vec<f32>>, SearchError> {
+    let taper = options.sequence_taper().weights();
+    let weights = &options.weights;
+    let vector_max_norm = table.ranges()[..3 * VECTOR_COUNT]
+        .iter()
+        .map(|[lo, hi]| f64::from(lo.abs().max(hi.abs())).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let subsets: Vec<_> = variants
+        .iter()
+        .map(|v| {
+            subset_bound(
+                v,
+                &taper,
+                weights,
+                f64::from(table.max_normal_norm()),
+                vector_max_norm,
+            )
+        })
+        .collect();
+    clips
+        .par_iter()
+        .map_init(SequenceScratch::default, |scratch, &(index, windows)| {
+            sequence_window_bounds(table, index, windows, &subsets, options, scratch)
+        })
+        .collect()
+}
+
+/// The lower bound the search uses for every window of every clip it looks at: (clip index,
+/// bound per window). A single posture's windows get their block's bound.
+#[cfg(test)]
+pub(super) fn window_lower_bounds(
+    table: &FeatureTable,
+    query: &Query,
+    options: &SearchOptions,
+) -> Result<Vec<(usize, Vec<f32>)>, SearchError> {
+    let variants = query_variants(query, options)?;
+    let clips = eligible_clips(table, options);
+    match query {
+        Query::Sequence(_) => {
+            let bounds = sequence_bounds(table, &clips, &variants, options)?;
+            Ok(clips.iter().map(|c| c.0).zip(bounds).collect())
+        }
+        Query::Posture(_) => {
+            let windows_table = table.window_table(options.posture_taper(), &options.weights)?;
+            let probes: Vec<PostureProbe> = variants
+                .iter()
+                .map(|v| {
+                    PostureProbe::new(
+                        &v.postures[0],
+                        &options.weights,
+                        options.align,
+                        windows_table.feature_max_abs(),
+                    )
+                })
+                .collect();
+            let summaries = windows_table.summaries();
+            let bounds = summaries.lower_bounds(&probes, options.align);
+            Ok(clips
+                .iter()
+                .map(|&(index, windows)| {
+                    let mut per_window = Vec::with_capacity(windows);
+                    for b in summaries.clip_blocks(index) {
+                        let block = summaries.blocks()[b];
+                        per_window.extend(std::iter::repeat_n(bounds[b], block.windows as usize));
+                    }
+                    (index, per_window)
+                })
+                .collect())
+        }
+    }
+}
+
+/// Buffers of one worker of the sequence bound pass.
+#[derive(Default)]
+struct SequenceScratch {
+    frames: Vec<f32>,
+    extras: [Vec<f32>; 3],
+    scores: Vec<f32>,
+}
+
+/// The subset bounds of every window of clip `index` (the smallest over the variants).
+fn sequence_window_bounds(
     table: &FeatureTable,
     index: usize,
     windows: usize,
-    variants: &[Variant],
-    coefficients: &[SequenceCoefficients],
+    subsets: &[(Vec<SubsetFrame>, SubsetTotals)],
     options: &SearchOptions,
-    min_gap: usize,
-    scratch: &mut Scratch,
-    heap: &mut TopK,
-) -> Result<(), SearchError> {
-    let clip = &table.clips()[index];
-    let Scratch {
+    scratch: &mut SequenceScratch,
+) -> Result<Vec<f32>, SearchError> {
+    let SequenceScratch {
         frames,
-        prefix,
-        features,
+        extras,
         scores,
-        best_variant,
-        correlations,
-        ..
     } = scratch;
     let columns = table.clip_columns(index, frames)?;
-    // The window energies and centroids do not depend on the query frames.
-    window_features(
-        &columns,
-        clip.frame_count as usize,
-        options.sequence_taper(),
-        &options.weights,
-        prefix,
-        features,
-    );
-    scores.clear();
-    scores.resize(windows, f64::INFINITY);
-    best_variant.clear();
-    best_variant.resize(windows, 0);
-    let mut all_sums: Vec<Vec<WindowSums>> = Vec::with_capacity(variants.len());
-    for (vi, (variant, coefficients)) in variants.iter().zip(coefficients).enumerate() {
-        kernel::correlate_sequence(&columns, windows, coefficients, correlations);
-        let [a, b, y] = &*correlations;
-        let sums: Vec<WindowSums> = (0..windows)
-            .map(|t| WindowSums {
-                kappa: features[ENERGY_DIM * windows + t] - f64::from(y[t]),
-                a: f64::from(a[t]),
-                b: f64::from(b[t]),
-                centroid_xz: window_centroid(features, windows, t, &options.weights),
-            })
-            .collect();
-        for (t, s) in sums.iter().enumerate() {
-            let score = s.score(&variant.totals, options.align).0;
-            if score < scores[t] {
-                scores[t] = score;
-                best_variant[t] = vi as u8;
+    let frame_count = table.clips()[index].frame_count as usize;
+    kernel::frame_extras(&columns, frame_count, &options.weights.vectors, extras);
+    let [energy, centroid_x, centroid_z] = &*extras;
+    let extras: FrameExtras<'_> = [energy, centroid_x, centroid_z];
+    let mut bounds = vec![f32::INFINITY; windows];
+    for (frames, totals) in subsets {
+        kernel::subset_scores(
+            &columns,
+            &extras,
+            windows,
+            frames,
+            totals,
+            options.align,
+            scores,
+        );
+        for (bound, &s) in bounds.iter_mut().zip(scores.iter()) {
+            *bound = bound.min(s);
+        }
+    }
+    Ok(bounds)
+}
+
+/// The windows of a sequence query.
+struct SequenceSource<'a> {
+    table: &'a FeatureTable,
+    /// Per clip index: the subset bound of each window (empty for clips not searched).
+    window_bounds: Vec<Vec<f32>>,
+    variants: &'a [Variant],
+    taper: &'a [f64],
+    options: &'a SearchOptions,
+}
+
+impl WindowSource for SequenceSource<'_> {
+    type Scratch = Vec<f32>;
+
+    fn open(
+        &self,
+        block: &BlockSpan,
+        _: &mut Self::Scratch,
+        out: &mut Vec<f32>,
+    ) -> Result<(), SearchError> {
+        let first = block.first_window as usize;
+        out.clear();
+        out.extend_from_slice(
+            &self.window_bounds[block.clip_index as usize][first..first + block.windows as usize],
+        );
+        Ok(())
+    }
+
+    fn exact(
+        &self,
+        block: &BlockSpan,
+        offsets: &[u32],
+        frames: &mut Self::Scratch,
+        out: &mut Vec<Candidate>,
+    ) -> Result<(), SearchError> {
+        let clip = &self.table.clips()[block.clip_index as usize];
+        let first = block.first_window as usize;
+        let span = first..first + block.windows as usize - 1 + self.options.window_frames as usize;
+        let columns = self
+            .table
+            .frame_columns(block.clip_index as usize, span, frames)?;
+        for &offset in offsets {
+            let sums: Vec<WindowSums> = self
+                .variants
+                .iter()
+                .map(|v| {
+                    exact_sequence_sums(
+                        &columns,
+                        offset as usize,
+                        &v.terms,
+                        self.taper,
+                        &self.options.weights,
+                    )
+                })
+                .collect();
+            let (variant, score, alignment) = best_variant(
+                self.variants,
+                self.variants
+                    .iter()
+                    .zip(&sums)
+                    .map(|(v, s)| s.score(&v.totals, self.options.align)),
+            );
+            out.push(Candidate {
+                score,
+                clip_id: clip.clip_id,
+                start_frame: block.first_window + offset,
+                mirrored: self.variants[variant].mirrored,
+                alignment,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The exact (`f64`) sums of a sequence query against window `t` of `columns`.
+fn exact_sequence_sums(
+    columns: &ClipColumns<'_>,
+    t: usize,
+    terms: &[PostureTerms],
+    taper: &[f64],
+    weights: &SearchWeights,
+) -> WindowSums {
+    let mut sums = WindowSums::default();
+    let w = weights.vectors.map(f64::from);
+    for (j, (terms, &tau)) in terms.iter().zip(taper).enumerate() {
+        if tau == 0.0 {
+            continue;
+        }
+        let f = t + j;
+        let (mut energy, mut gx, mut gz) = (0.0, 0.0, 0.0);
+        for d in 0..FEATURE_DIMS {
+            let x = f64::from(columns[d][f]);
+            sums.a += f64::from(terms.cos[d]) * x;
+            sums.b += f64::from(terms.sin[d]) * x;
+            sums.kappa -= f64::from(terms.vertical[d]) * x;
+            if d < 3 * VECTOR_COUNT {
+                energy += w[d / 3] * x * x;
+                match d % 3 {
+                    0 => gx += w[d / 3] * x,
+                    2 => gz += w[d / 3] * x,
+                    _ => {}
+                }
             }
         }
-        all_sums.push(sums);
+        sums.kappa += tau * energy;
+        sums.centroid_xz[0] += tau * gx;
+        sums.centroid_xz[1] += tau * gz;
     }
-    select_in_clip(scores, clip.clip_id, min_gap, heap, |t, score| {
-        let vi = usize::from(best_variant[t]);
-        Candidate {
-            score,
-            clip_id: clip.clip_id,
-            start_frame: t as u32,
-            mirrored: variants[vi].mirrored,
-            alignment: all_sums[vi][t].score(&variants[vi].totals, options.align).1,
-        }
-    });
-    Ok(())
+    sums
 }

@@ -18,7 +18,7 @@ use super::score::Taper;
 use super::windows::WindowTable;
 use super::{ClipId, SearchError, SearchWeights};
 use crate::db::StoredFeatures;
-use crate::motion::features::{FEATURE_DIMS, PostureFeatures};
+use crate::motion::features::{FEATURE_DIMS, NORMAL_COUNT, PostureFeatures, VECTOR_COUNT};
 use crate::motion::{Category, Clip};
 
 /// Zero frames after each column, so a kernel may read up to this many frames past a clip's end.
@@ -57,6 +57,9 @@ pub struct FeatureTable {
     clips: Vec<ClipRange>,
     /// Smallest and largest value of each dimension over all frames.
     ranges: [[f32; 2]; FEATURE_DIMS],
+    /// Largest length of a torso normal over all frames (1 for unit normals; bounds below how
+    /// negative a frame's normal term can be).
+    max_normal_norm: f32,
     /// Window tables built so far, one per (window length, vector weights).
     windows: Mutex<Vec<Arc<WindowTable>>>,
 }
@@ -134,9 +137,10 @@ impl FeatureTable {
             frame_count,
             clips,
             ranges: [[0.0; 2]; FEATURE_DIMS],
+            max_normal_norm: 0.0,
             windows: Mutex::new(Vec::new()),
         };
-        table.ranges = table.scan_ranges()?;
+        (table.ranges, table.max_normal_norm) = table.scan_ranges()?;
         Ok(table)
     }
 
@@ -193,6 +197,11 @@ impl FeatureTable {
         &self.ranges
     }
 
+    /// Largest length of a torso normal over all frames.
+    pub(crate) fn max_normal_norm(&self) -> f32 {
+        self.max_normal_norm
+    }
+
     /// The features of one frame of a clip.
     pub fn frame_features(
         &self,
@@ -219,15 +228,29 @@ impl FeatureTable {
         Ok(PostureFeatures::from_array(&values))
     }
 
-    /// The columns of clip `index` (borrowed from memory, or read into `scratch` from the file).
+    /// The columns of clip `index` (borrowed from memory, or read into `scratch` from the file),
+    /// each its `frame_count` frames followed by [`COLUMN_PAD_FRAMES`] more values.
     pub(crate) fn clip_columns<'a>(
         &'a self,
         index: usize,
         scratch: &'a mut Vec<f32>,
     ) -> Result<ClipColumns<'a>, SearchError> {
+        let len = self.clips[index].frame_count as usize + COLUMN_PAD_FRAMES;
+        self.frame_columns(index, 0..len, scratch)
+    }
+
+    /// Frames `frames` (clip frame numbers, up to [`COLUMN_PAD_FRAMES`] past the clip's end) of
+    /// clip `index`, one slice per dimension, borrowed from memory or read into `scratch`.
+    pub(crate) fn frame_columns<'a>(
+        &'a self,
+        index: usize,
+        frames: std::ops::Range<usize>,
+        scratch: &'a mut Vec<f32>,
+    ) -> Result<ClipColumns<'a>, SearchError> {
         let clip = &self.clips[index];
-        let len = clip.frame_count as usize + COLUMN_PAD_FRAMES;
-        let first = clip.first_frame as usize;
+        debug_assert!(frames.end <= clip.frame_count as usize + COLUMN_PAD_FRAMES);
+        let first = clip.first_frame as usize + frames.start;
+        let len = frames.len();
         match &self.store {
             FrameStore::Memory(data) => Ok(std::array::from_fn(|d| {
                 &data[d * self.stride + first..d * self.stride + first + len]
@@ -235,7 +258,7 @@ impl FeatureTable {
             FrameStore::File { file, path } => {
                 scratch.clear();
                 scratch.resize(FEATURE_DIMS * len, 0.0);
-                for (d, column) in scratch.chunks_exact_mut(len).enumerate() {
+                for (d, column) in scratch.chunks_exact_mut(len.max(1)).enumerate() {
                     let offset = ((d * self.stride + first) * 4) as u64;
                     file.read_exact_at(bytemuck::cast_slice_mut(column), offset)
                         .map_err(|source| SearchError::Io {
@@ -278,12 +301,15 @@ impl FeatureTable {
         Ok(table)
     }
 
-    fn scan_ranges(&self) -> Result<[[f32; 2]; FEATURE_DIMS], SearchError> {
+    /// The ranges of the dimensions and the largest normal length.
+    fn scan_ranges(&self) -> Result<([[f32; 2]; FEATURE_DIMS], f32), SearchError> {
         let mut ranges = [[f32::INFINITY, f32::NEG_INFINITY]; FEATURE_DIMS];
+        let mut max_normal_norm = 0.0f32;
         let mut scratch = Vec::new();
         for index in 0..self.clips.len() {
             let n = self.clips[index].frame_count as usize;
             let columns = self.clip_columns(index, &mut scratch)?;
+            max_normal_norm = max_normal_norm.max(largest_normal_norm(&columns, n));
             for (range, column) in ranges.iter_mut().zip(columns) {
                 for &v in &column[..n] {
                     if !v.is_finite() {
@@ -296,8 +322,25 @@ impl FeatureTable {
                 }
             }
         }
-        Ok(ranges)
+        Ok((ranges, max_normal_norm))
     }
+}
+
+/// The largest length of a torso normal over the first `frames` frames of columns.
+fn largest_normal_norm(columns: &[&[f32]], frames: usize) -> f32 {
+    let mut largest = 0.0f32;
+    for slot in VECTOR_COUNT..VECTOR_COUNT + NORMAL_COUNT {
+        let (x, y, z) = (
+            columns[3 * slot],
+            columns[3 * slot + 1],
+            columns[3 * slot + 2],
+        );
+        for f in 0..frames {
+            largest = largest.max((x[f] * x[f] + y[f] * y[f] + z[f] * z[f]).sqrt());
+        }
+    }
+    // Rounding of the square root above.
+    largest * (1.0 + 4.0 * f32::EPSILON)
 }
 
 /// Checks that clip ranges tile the frame axis in order; returns the total frame count.
@@ -392,12 +435,19 @@ impl FeatureTableBuilder {
                 [lo, hi]
             };
         }
+        let columns: Vec<&[f32]> = self.columns.iter().map(Vec::as_slice).collect();
+        let max_normal_norm = if columns.is_empty() {
+            0.0
+        } else {
+            largest_normal_norm(&columns, self.frame_count)
+        };
         FeatureTable {
             store: FrameStore::Memory(data),
             stride,
             frame_count: self.frame_count,
             clips: self.clips,
             ranges,
+            max_normal_norm,
             windows: Mutex::new(Vec::new()),
         }
     }

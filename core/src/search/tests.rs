@@ -490,11 +490,12 @@ fn quantised_scores_stay_within_their_bound() {
         let bound = windows.score_error_bound(&terms, &totals, align);
         assert!(bound < 1e-3, "the 16-bit bound is tight: {bound}");
         let mut worst: f64 = 0.0;
-        for (index, clip) in db.clips.iter().enumerate() {
-            let n = window_count(clip.frames.len() as u32, 30) as usize;
+        for block in windows.summaries().blocks() {
+            let clip = &db.clips[block.clip_index as usize];
             let mut out = Vec::new();
-            windows.score_clip(index, n, &[folded], align, &mut out);
-            for t in 0..n {
+            windows.score_block(block, &[folded], align, &mut out);
+            for (o, &quantised) in out.iter().enumerate() {
+                let t = block.first_window as usize + o;
                 let exact = reference_window_score(
                     &[posture],
                     &clip.frames[t..t + 30],
@@ -502,11 +503,12 @@ fn quantised_scores_stay_within_their_bound() {
                     &weights,
                     align,
                 );
-                let error = (f64::from(out[t]) - exact).abs();
+                let error = (f64::from(quantised) - exact).abs();
                 worst = worst.max(error);
                 assert!(
                     error <= bound,
-                    "{align:?} clip {index} window {t}: {error} > {bound}"
+                    "{align:?} clip {} window {t}: {error} > {bound}",
+                    block.clip_index
                 );
             }
         }
@@ -541,6 +543,12 @@ fn column_file_table_searches_like_the_in_memory_one() {
     let posture = perturbed(&mut rng, &db.clips[2].frames[40], 0.02);
     let a = search(&db.table, &Query::Posture(posture), &options).unwrap();
     let b = search(&on_disk, &Query::Posture(posture), &options).unwrap();
+    assert_eq!(a, b);
+    assert!(!a.is_empty());
+    let long = db.clips.iter().find(|c| c.frames.len() >= 60).unwrap();
+    let sequence = Query::Sequence(long.frames[..60].to_vec());
+    let a = search(&db.table, &sequence, &options).unwrap();
+    let b = search(&on_disk, &sequence, &options).unwrap();
     assert_eq!(a, b);
     assert!(!a.is_empty());
     // A short file is refused.
@@ -586,5 +594,231 @@ fn bad_queries_and_options_are_errors() {
         search(&db.table, &Query::Posture(p), &options)
             .unwrap()
             .is_empty()
+    );
+}
+
+#[test]
+fn every_bound_is_at_most_the_score_of_its_window() {
+    let mut checked = 0usize;
+    for seed in 0..4u64 {
+        let mut rng = StdRng::seed_from_u64(100 + seed);
+        let db = random_database(&mut rng, 6);
+        for align in [Align::Off, Align::Yaw, Align::YawShift] {
+            let options = SearchOptions {
+                window_frames: [7, 30, 60][rng.random_range(0..3)],
+                posture_taper_frames: [1, 3, 9][rng.random_range(0..3)],
+                mirror: if seed % 2 == 1 {
+                    Mirror::Both
+                } else {
+                    Mirror::Off
+                },
+                align,
+                weights: if seed >= 2 {
+                    SearchWeights {
+                        vectors: [1.0, 0.5, 2.0, 0.0, 0.25],
+                        normals: [0.5, 0.0],
+                    }
+                } else {
+                    SearchWeights::default()
+                },
+                ..SearchOptions::default()
+            };
+            let n = options.window_frames as usize;
+            let source = &db.clips[rng.random_range(0..db.clips.len())];
+            let frame = rng.random_range(0..source.frames.len());
+            let posture = perturbed(&mut rng, &source.frames[frame], 0.03);
+            let long: Vec<&RefClip> = db.clips.iter().filter(|c| c.frames.len() >= n).collect();
+            let stretch = long[rng.random_range(0..long.len())];
+            let start = rng.random_range(0..=stretch.frames.len() - n);
+            let sequence: Vec<PostureFeatures> = stretch.frames[start..start + n]
+                .iter()
+                .map(|p| perturbed(&mut rng, p, 0.02))
+                .collect();
+            for (query, taper) in [
+                (Query::Posture(posture), options.posture_taper()),
+                (Query::Sequence(sequence), options.sequence_taper()),
+            ] {
+                let variants: Vec<Vec<PostureFeatures>> = {
+                    let original = match &query {
+                        Query::Posture(p) => vec![*p],
+                        Query::Sequence(s) => s.clone(),
+                    };
+                    let mut v = vec![original.clone()];
+                    if options.mirror == Mirror::Both {
+                        let yaw = facing_yaw_rad(&original[original.len() / 2]);
+                        v.push(
+                            original
+                                .iter()
+                                .map(|p| mirrored_about_yaw(p, yaw))
+                                .collect(),
+                        );
+                    }
+                    v
+                };
+                let bounds = query::window_lower_bounds(&db.table, &query, &options).unwrap();
+                for (index, bounds) in bounds {
+                    let clip = &db.clips[index];
+                    for (t, &bound) in bounds.iter().enumerate() {
+                        let score = variants
+                            .iter()
+                            .map(|q| {
+                                reference_window_score(
+                                    q,
+                                    &clip.frames[t..t + n],
+                                    taper,
+                                    &options.weights,
+                                    align,
+                                )
+                            })
+                            .fold(f64::INFINITY, f64::min);
+                        assert!(
+                            f64::from(bound) <= score,
+                            "{align:?} {query:?}: clip {index} window {t} bound {bound} > score {score}",
+                            query = matches!(query, Query::Sequence(_))
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 10_000, "{checked} windows checked");
+}
+
+/// A database like the benchmark's: clips copied many times, each copy turned to another facing
+/// and jittered a little, so that most windows have near twins and the bounds must separate
+/// near-equal scores.
+fn replicated_database(rng: &mut StdRng, clips: usize, copies: usize) -> Database {
+    let categories = [Category::Ballet, Category::Latin];
+    let originals: Vec<Clip> = (0..clips)
+        .map(|i| {
+            let frames = rng.random_range(90..220);
+            synthetic_clip(rng, frames, &format!("clip{i}"))
+        })
+        .collect();
+    let base = database_from_clips(
+        &originals
+            .iter()
+            .enumerate()
+            .map(|(i, c)| (ClipId(i as i64), c.clone()))
+            .collect::<Vec<_>>(),
+    );
+    let mut builder = FeatureTableBuilder::default();
+    let mut ref_clips = Vec::new();
+    for copy in 0..copies {
+        for (i, clip) in base.clips.iter().enumerate() {
+            let turn = Quat::from_rotation_y(rng.random_range(-3.1..3.1));
+            let frames: Vec<PostureFeatures> = clip
+                .frames
+                .iter()
+                .map(|p| {
+                    let mut jitter = || {
+                        0.002
+                            * Vec3::new(
+                                rng.random_range(-1.0..1.0),
+                                rng.random_range(-1.0..1.0),
+                                rng.random_range(-1.0..1.0),
+                            )
+                    };
+                    PostureFeatures {
+                        vectors: p.vectors.map(|v| turn * v + jitter()),
+                        normals: p.normals.map(|n| (turn * n + jitter()).normalize_or_zero()),
+                    }
+                })
+                .collect();
+            let mut columns = vec![0.0; frames.len() * crate::motion::features::FEATURE_DIMS];
+            for (f, p) in frames.iter().enumerate() {
+                for (d, v) in p.to_array().into_iter().enumerate() {
+                    columns[d * frames.len() + f] = v;
+                }
+            }
+            let clip_id = ClipId((copy * clips + i) as i64 + 1);
+            let category = categories[(copy + i) % 2].clone();
+            builder
+                .push(clip_id, category.clone(), 30.0, &columns)
+                .unwrap();
+            ref_clips.push(RefClip {
+                clip_id,
+                category,
+                frames,
+            });
+        }
+    }
+    Database {
+        table: builder.finish(),
+        clips: ref_clips,
+    }
+}
+
+#[test]
+fn bounded_search_equals_the_reference_on_a_replicated_database_and_skips_most_of_it() {
+    let mut rng = StdRng::seed_from_u64(21);
+    let db = replicated_database(&mut rng, 4, 8);
+    let mut skipped_posture = 0;
+    let mut skipped_sequence = 0;
+    for round in 0..6 {
+        let options = SearchOptions {
+            align: [Align::Yaw, Align::YawShift, Align::Off][round % 3],
+            mirror: if round % 2 == 1 {
+                Mirror::Both
+            } else {
+                Mirror::Off
+            },
+            categories: if round == 4 {
+                vec![Category::Latin]
+            } else {
+                Vec::new()
+            },
+            // Fewer than the copies of each clip: the best windows are near twins.
+            top_k: 5,
+            ..SearchOptions::default()
+        };
+        let source = &db.clips[rng.random_range(0..db.clips.len())];
+        let frame = rng.random_range(0..source.frames.len() - 60);
+        let posture = Query::Posture(perturbed(&mut rng, &source.frames[frame + 30], 0.02));
+        // One facing for the whole sequence, as a sensor sees a dancer, and jitter per frame.
+        let turn = Quat::from_rotation_y(rng.random_range(-3.1..3.1));
+        let sequence = Query::Sequence(
+            source.frames[frame..frame + 60]
+                .iter()
+                .map(|p| {
+                    let mut jitter = || {
+                        Vec3::new(
+                            rng.random_range(-0.01..0.01),
+                            rng.random_range(-0.01..0.01),
+                            rng.random_range(-0.01..0.01),
+                        )
+                    };
+                    PostureFeatures {
+                        vectors: p.vectors.map(|v| turn * (v + jitter())),
+                        normals: p.normals.map(|n| turn * n),
+                    }
+                })
+                .collect(),
+        );
+        for query in [posture, sequence] {
+            let (fast, stats) = search_with_stats(&db.table, &query, &options).unwrap();
+            let reference = reference_search(&db.clips, &query, &options);
+            let is_sequence = matches!(query, Query::Sequence(_));
+            assert_same_hits(
+                &fast,
+                &reference,
+                &format!("round {round}, sequence {is_sequence}"),
+            );
+            assert_eq!(fast.len(), options.top_k);
+            if stats.windows_exact * 4 < stats.windows {
+                if is_sequence {
+                    skipped_sequence += 1;
+                } else {
+                    skipped_posture += 1;
+                }
+            }
+        }
+    }
+    // The bounds rule out most windows for most queries; not for unaligned queries of a turned
+    // dancer (every window scores high) nor where the category keeps fewer twins than results.
+    assert!(
+        skipped_posture >= 4 && skipped_sequence >= 3,
+        "{skipped_posture}, {skipped_sequence}"
     );
 }

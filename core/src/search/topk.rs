@@ -1,14 +1,8 @@
-//! Top-k selection: a bounded heap ordered by (score, clip id, frame), and the greedy
-//! non-overlap selection inside one clip.
-//!
-//! The result is what sorting every window by (score, clip id, start frame) and taking windows in
-//! that order, skipping any that overlaps an already taken window of the same clip by more than
-//! the allowed fraction, would give. Overlap only matters within a clip, so each clip's greedy
-//! sequence is independent of the others; the top k of all clips is the k best of the clips'
-//! sequences, and a clip's sequence can stop as soon as its next window would not enter the heap.
+//! Top-k selection: sorting windows by (score, clip id, start frame) and taking them in that
+//! order, skipping any that overlaps an already taken window of the same clip by more than the
+//! allowed fraction.
 
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
 use super::ClipId;
 use super::score::Alignment;
@@ -24,7 +18,8 @@ pub(crate) struct Candidate {
 }
 
 impl Candidate {
-    fn key_cmp(&self, other: &Self) -> Ordering {
+    /// Order by (score, clip id, start frame).
+    pub fn key_cmp(&self, other: &Self) -> Ordering {
         self.score
             .total_cmp(&other.score)
             .then(self.clip_id.cmp(&other.clip_id))
@@ -32,119 +27,30 @@ impl Candidate {
     }
 }
 
-/// Heap entry: the worst candidate on top.
-#[derive(Clone, Copy, Debug)]
-struct Entry(Candidate);
-
-impl PartialEq for Entry {
-    fn eq(&self, other: &Self) -> bool {
-        self.0.key_cmp(&other.0) == Ordering::Equal
-    }
-}
-
-impl Eq for Entry {}
-
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.0.key_cmp(&other.0)
-    }
-}
-
-/// The k best candidates seen so far.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct TopK {
+/// The full scan's greedy selection over `scored` (sorted in place): windows in (score, clip,
+/// start frame) order, each taken unless it starts fewer than `min_gap_frames` frames from a
+/// taken window of its clip, until `k` are taken.
+pub(crate) fn greedy_top_k(
+    scored: &mut [Candidate],
     k: usize,
-    heap: BinaryHeap<Entry>,
-}
-
-impl TopK {
-    pub fn new(k: usize) -> Self {
-        Self {
-            k,
-            heap: BinaryHeap::with_capacity(k + 1),
-        }
-    }
-
-    /// Whether a candidate with this key would enter.
-    pub fn accepts(&self, score: f64, clip_id: ClipId, start_frame: u32) -> bool {
-        if self.k == 0 {
-            return false;
-        }
-        if self.heap.len() < self.k {
-            return true;
-        }
-        self.heap.peek().is_none_or(|worst| {
-            let probe = Candidate {
-                score,
-                clip_id,
-                start_frame,
-                mirrored: false,
-                alignment: Alignment::default(),
-            };
-            probe.key_cmp(&worst.0) == Ordering::Less
-        })
-    }
-
-    pub fn push(&mut self, candidate: Candidate) {
-        if self.accepts(candidate.score, candidate.clip_id, candidate.start_frame) {
-            self.heap.push(Entry(candidate));
-            if self.heap.len() > self.k {
-                self.heap.pop();
-            }
-        }
-    }
-
-    pub fn merge(mut self, other: Self) -> Self {
-        for entry in other.heap {
-            self.push(entry.0);
-        }
-        self
-    }
-
-    /// Best first.
-    pub fn into_sorted(self) -> Vec<Candidate> {
-        let mut out: Vec<Candidate> = self.heap.into_iter().map(|e| e.0).collect();
-        out.sort_by(Candidate::key_cmp);
-        out
-    }
-}
-
-/// Greedy non-overlapping selection inside one clip: repeatedly takes the best remaining window
-/// (lowest start frame on ties) while the heap accepts it, and removes the windows that start
-/// fewer than `min_gap_frames` frames from it. `scores` is consumed (taken windows become +∞).
-/// `make(start, score)` builds the candidate for the heap.
-pub(crate) fn select_in_clip(
-    scores: &mut [f64],
-    clip_id: ClipId,
     min_gap_frames: usize,
-    heap: &mut TopK,
-    mut make: impl FnMut(usize, f64) -> Candidate,
-) {
-    loop {
-        let Some((start, score)) = scores
-            .iter()
-            .copied()
-            .enumerate()
-            .filter(|(_, s)| s.is_finite())
-            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
-        else {
-            return;
-        };
-        if !heap.accepts(score, clip_id, start as u32) {
-            return;
+) -> Vec<Candidate> {
+    scored.sort_unstable_by(Candidate::key_cmp);
+    let gap = min_gap_frames.max(1) as i64;
+    let mut taken: Vec<Candidate> = Vec::with_capacity(k);
+    for c in scored.iter() {
+        if taken.len() == k {
+            break;
         }
-        heap.push(make(start, score));
-        let gap = min_gap_frames.max(1);
-        let lo = start.saturating_sub(gap - 1);
-        let hi = (start + gap).min(scores.len());
-        scores[lo..hi].fill(f64::INFINITY);
+        let clash = taken.iter().any(|t| {
+            t.clip_id == c.clip_id
+                && (i64::from(t.start_frame) - i64::from(c.start_frame)).abs() < gap
+        });
+        if !clash {
+            taken.push(*c);
+        }
     }
+    taken
 }
 
 #[cfg(test)]
@@ -162,34 +68,25 @@ mod tests {
     }
 
     #[test]
-    fn keeps_the_k_best_with_ties_by_clip_then_frame() {
-        let mut heap = TopK::new(3);
-        for c in [
+    fn greedy_takes_the_best_and_skips_overlaps_with_ties_by_clip_then_frame() {
+        let mut scored = vec![
             candidate(0.5, 1, 0),
-            candidate(0.1, 2, 5),
-            candidate(0.1, 1, 9),
-            candidate(0.1, 1, 3),
-            candidate(0.9, 0, 0),
-        ] {
-            heap.push(c);
-        }
-        let got: Vec<_> = heap
-            .into_sorted()
+            candidate(0.1, 1, 1),
+            candidate(0.2, 1, 2),
+            candidate(0.3, 1, 3),
+            candidate(0.05, 1, 4),
+            candidate(0.6, 1, 5),
+            candidate(0.7, 1, 6),
+            candidate(0.1, 0, 9),
+            candidate(0.1, 0, 3),
+        ];
+        let got: Vec<_> = greedy_top_k(&mut scored, 4, 2)
             .iter()
             .map(|c| (c.clip_id.0, c.start_frame))
             .collect();
-        assert_eq!(got, [(1, 3), (1, 9), (2, 5)]);
-    }
-
-    #[test]
-    fn clip_selection_skips_overlapping_windows() {
-        let mut scores = vec![0.5, 0.1, 0.2, 0.3, 0.05, 0.6, 0.7];
-        let mut heap = TopK::new(10);
-        select_in_clip(&mut scores, ClipId(1), 2, &mut heap, |start, score| {
-            candidate(score, 1, start as u32)
-        });
-        let got: Vec<_> = heap.into_sorted().iter().map(|c| c.start_frame).collect();
-        // 4 (0.05) removes 3 and 5; 1 (0.1) removes 0 and 2; then 6.
-        assert_eq!(got, [4, 1, 6]);
+        // Clip 1 frame 4 (0.05) removes 3 and 5; then the 0.1 ties by clip and frame; frame 1
+        // of clip 1 removes 0 and 2.
+        assert_eq!(got, [(1, 4), (0, 3), (0, 9), (1, 1)]);
+        assert_eq!(greedy_top_k(&mut scored, 10, 2).len(), 5);
     }
 }

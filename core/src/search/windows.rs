@@ -12,6 +12,8 @@
 //! ([`WindowTable::score_error_bound`]); the query re-ranks the clips that could hold a top-k
 //! window with exact `f64` features, so the result is exactly that of the unquantised scores.
 
+use super::best_first::BlockSpan;
+use super::bounds::{BLOCK_WINDOWS, BlockSummaries, summarise_clip};
 use super::score::{Align, PostureTerms, QueryTotals, SearchWeights, Taper};
 use super::table::{ClipColumns, FeatureTable};
 use super::{SearchError, kernel};
@@ -23,8 +25,8 @@ pub const WINDOW_DIMS: usize = FEATURE_DIMS + 1;
 /// Index of the energy dimension.
 pub(crate) const ENERGY_DIM: usize = FEATURE_DIMS;
 
-/// Zero windows after each quantised column, so kernels can read whole lane blocks.
-pub(crate) const WINDOW_PAD: usize = 16;
+/// Codes per block.
+const BLOCK_CODES: usize = WINDOW_DIMS * BLOCK_WINDOWS;
 
 /// The number of windows of `window_frames` in a clip of `frame_count` frames (0 if shorter).
 pub fn window_count(frame_count: u32, window_frames: u32) -> u32 {
@@ -115,16 +117,17 @@ pub(crate) struct FoldedTerms {
 pub struct WindowTable {
     taper: Taper,
     vector_weights: [f32; VECTOR_COUNT],
-    /// First window of each clip on the window axis.
-    clip_first_window: Vec<usize>,
     window_count: usize,
-    /// `codes[d * stride + w]`, `stride = window_count + WINDOW_PAD`.
+    /// Block-major, as the search reads them: block `b`'s codes of dimension `d` for its
+    /// windows `w < BLOCK_WINDOWS` at `codes[b * BLOCK_CODES + d * BLOCK_WINDOWS + w]` (zero past
+    /// a short last block).
     codes: Vec<u16>,
-    stride: usize,
     offset: [f64; WINDOW_DIMS],
     step: [f64; WINDOW_DIMS],
     /// Largest |value| of each dimension.
     max_abs: [f64; WINDOW_DIMS],
+    /// Yaw-invariant bounds per block of windows ([`super::bounds`]).
+    summaries: BlockSummaries,
 }
 
 impl std::fmt::Debug for WindowTable {
@@ -154,11 +157,17 @@ impl WindowTable {
             ));
         }
         let clips = table.clips();
-        let mut clip_first_window = Vec::with_capacity(clips.len());
-        let mut window_total = 0usize;
-        for clip in clips {
-            clip_first_window.push(window_total);
-            window_total += window_count(clip.frame_count, window_frames) as usize;
+        let clip_windows: Vec<usize> = clips
+            .iter()
+            .map(|c| window_count(c.frame_count, window_frames) as usize)
+            .collect();
+        let window_total = clip_windows.iter().sum();
+        // Block numbers of each clip's first block.
+        let mut clip_first_block = Vec::with_capacity(clips.len());
+        let mut block_total = 0usize;
+        for &windows in &clip_windows {
+            clip_first_block.push(block_total);
+            block_total += windows.div_ceil(BLOCK_WINDOWS);
         }
         // Window means are convex combinations of frames, so each frame range holds them; the
         // energy lies between 0 and Σ w_i max |v_i|².
@@ -179,12 +188,12 @@ impl WindowTable {
         step[ENERGY_DIM] = energy_max / f64::from(u16::MAX);
         max_abs[ENERGY_DIM] = energy_max;
 
-        let stride = window_total + WINDOW_PAD;
-        let mut codes = vec![0u16; WINDOW_DIMS * stride];
+        let mut codes = vec![0u16; block_total * BLOCK_CODES];
+        let mut summaries = Vec::with_capacity(clips.len());
         let mut batch_start = 0;
         while batch_start < clips.len() {
             let batch_end = (batch_start + BUILD_BATCH_CLIPS).min(clips.len());
-            let blocks: Vec<Vec<u16>> = (batch_start..batch_end)
+            let blocks: Vec<(Vec<u16>, _)> = (batch_start..batch_end)
                 .into_par_iter()
                 .map_init(
                     || (Vec::new(), Vec::new(), Vec::new()),
@@ -192,27 +201,36 @@ impl WindowTable {
                         let columns = table.clip_columns(index, frames)?;
                         let n = clips[index].frame_count as usize;
                         window_features(&columns, n, taper, weights, prefix, features);
-                        Ok(quantise(features, &offset, &step))
+                        let windows = features.len() / WINDOW_DIMS;
+                        Ok((
+                            quantise(features, &offset, &step),
+                            summarise_clip(features, windows, weights),
+                        ))
                     },
                 )
                 .collect::<Result<_, SearchError>>()?;
-            for (index, block) in (batch_start..batch_end).zip(blocks) {
-                let windows = block.len() / WINDOW_DIMS;
-                let first = clip_first_window[index];
-                for d in 0..WINDOW_DIMS {
-                    codes[d * stride + first..d * stride + first + windows]
-                        .copy_from_slice(&block[d * windows..(d + 1) * windows]);
+            for (index, (clip_codes, summary)) in (batch_start..batch_end).zip(blocks) {
+                summaries.push(summary);
+                let windows = clip_windows[index];
+                for (j, first) in (0..windows).step_by(BLOCK_WINDOWS).enumerate() {
+                    let n = (windows - first).min(BLOCK_WINDOWS);
+                    let block = &mut codes[(clip_first_block[index] + j) * BLOCK_CODES..];
+                    for d in 0..WINDOW_DIMS {
+                        block[d * BLOCK_WINDOWS..d * BLOCK_WINDOWS + n].copy_from_slice(
+                            &clip_codes[d * windows + first..d * windows + first + n],
+                        );
+                    }
                 }
             }
             batch_start = batch_end;
         }
+        let summaries = BlockSummaries::from_clips(&summaries, &clip_windows);
         Ok(Self {
+            summaries,
             taper,
             vector_weights: weights.vectors,
-            clip_first_window,
             window_count: window_total,
             codes,
-            stride,
             offset,
             step,
             max_abs,
@@ -241,7 +259,7 @@ impl WindowTable {
 
     /// Bytes of quantised features a full scan reads.
     pub fn scan_bytes(&self) -> usize {
-        self.window_count * WINDOW_DIMS * std::mem::size_of::<u16>()
+        self.codes.len() * std::mem::size_of::<u16>()
     }
 
     /// The quantised codes, dimension-major (for bandwidth baselines).
@@ -249,13 +267,29 @@ impl WindowTable {
         &self.codes
     }
 
-    /// The codes of clip `index`'s windows, one slice per dimension, each padded by
-    /// [`WINDOW_PAD`] windows.
-    pub(crate) fn clip_codes(&self, index: usize, windows: usize) -> [&[u16]; WINDOW_DIMS] {
-        let first = self.clip_first_window[index];
-        std::array::from_fn(|d| {
-            &self.codes[d * self.stride + first..d * self.stride + first + windows + WINDOW_PAD]
-        })
+    /// Bytes of the block summaries a query reads first.
+    pub fn summary_bytes(&self) -> usize {
+        self.summaries.bytes()
+    }
+
+    /// The block summaries.
+    pub(crate) fn summaries(&self) -> &BlockSummaries {
+        &self.summaries
+    }
+
+    /// Largest |value| of any of the 21 mean feature dimensions.
+    pub(crate) fn feature_max_abs(&self) -> f64 {
+        self.max_abs[..FEATURE_DIMS]
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
+    }
+
+    /// The codes of a block's windows, one slice of [`BLOCK_WINDOWS`] per dimension.
+    pub(crate) fn block_codes(&self, block: &BlockSpan) -> [&[u16]; WINDOW_DIMS] {
+        let b = self.summaries.block_number(block);
+        let codes = &self.codes[b * BLOCK_CODES..(b + 1) * BLOCK_CODES];
+        std::array::from_fn(|d| &codes[d * BLOCK_WINDOWS..(d + 1) * BLOCK_WINDOWS])
     }
 
     /// Folds a posture query's terms with the offsets and steps.
@@ -340,18 +374,17 @@ impl WindowTable {
         error * 1.001 + 1e-5 * (1.0 + magnitude)
     }
 
-    /// Scores the windows of clip `index` with the quantised features (see
-    /// [`kernel::score_quantised`]); returns the smallest score.
-    pub(crate) fn score_clip(
+    /// Scores the windows of a block with the quantised features (see
+    /// [`kernel::score_quantised`]), keeping each window's best term set.
+    pub(crate) fn score_block(
         &self,
-        index: usize,
-        windows: usize,
+        block: &BlockSpan,
         terms: &[FoldedTerms],
         align: Align,
         out: &mut Vec<f32>,
-    ) -> f32 {
-        let codes = self.clip_codes(index, windows);
-        kernel::score_quantised(&codes, windows, terms, align, out)
+    ) {
+        let codes = self.block_codes(block);
+        kernel::score_quantised(&codes, block.windows as usize, terms, align, out);
     }
 }
 

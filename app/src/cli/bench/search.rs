@@ -10,7 +10,8 @@ use anyhow::{Context as _, bail};
 use choreo_core::db::ClipId;
 use choreo_core::motion::features::{FEATURE_DIMS, PostureFeatures};
 use choreo_core::search::{
-    ClipRange, FeatureTable, FeatureTableBuilder, Mirror, Query, SearchOptions, search,
+    ClipRange, FeatureTable, FeatureTableBuilder, Mirror, PruningStats, Query, SearchOptions,
+    search_with_stats,
 };
 use clap::Args;
 use rayon::prelude::*;
@@ -109,11 +110,13 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
     let windows = table.window_table(options.posture_taper(), &options.weights)?;
     writeln!(
         out,
-        "\npaper scale: {} frames in {} clips, built in {:.1} s; window table {:.1} MB of 16-bit codes",
+        "\npaper scale: {} frames in {} clips, built in {:.1} s; window table {:.1} MB of 16-bit \
+         codes and {:.1} MB of block bounds",
         table.frame_count(),
         table.clips().len(),
         started.elapsed().as_secs_f64(),
-        windows.scan_bytes() as f64 / 1e6
+        windows.scan_bytes() as f64 / 1e6,
+        windows.summary_bytes() as f64 / 1e6
     )?;
 
     let queries = query_postures(&table, 16)?;
@@ -124,23 +127,27 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         windows.scan_bytes() as f64 / 1e6,
         windows.scan_bytes() as f64 / bound_ms / 1e6
     )?;
-    let posture_ms = time_queries(&table, &queries, &options, args.repeats)?;
+    let posture = time_queries(&table, &queries, &options, args.repeats)?;
+    let posture_ms = posture.median_ms;
     writeln!(
         out,
-        "  single posture, top 10: median {posture_ms:.2} ms = {:.2} × the read bound",
-        posture_ms / bound_ms
+        "  single posture, top 10: median {posture_ms:.2} ms = {:.2} × the read bound; {}",
+        posture_ms / bound_ms,
+        posture.describe()
     )?;
     let mirrored = SearchOptions {
         mirror: Mirror::Both,
         ..SearchOptions::default()
     };
-    let mirrored_ms = time_queries(&table, &queries, &mirrored, args.repeats)?;
+    let mirrored = time_queries(&table, &queries, &mirrored, args.repeats)?;
     writeln!(
         out,
-        "  single posture and its mirror: median {mirrored_ms:.2} ms = {:.2} × the read bound",
-        mirrored_ms / bound_ms
+        "  single posture and its mirror: median {:.2} ms = {:.2} × the read bound; {}",
+        mirrored.median_ms,
+        mirrored.median_ms / bound_ms,
+        mirrored.describe()
     )?;
-    let sequence_ms = time_sequences(&table, args.repeats.min(5))?;
+    let sequence = time_sequences(&table, args.repeats.clamp(5, 9))?;
     let frame_bytes = table.frame_count() * FEATURE_DIMS * 4;
     let frame_bound_ms = table
         .column(0)
@@ -148,10 +155,12 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         .unwrap_or(f64::NAN);
     writeln!(
         out,
-        "  60-frame sequence, top 10: median {sequence_ms:.1} ms = {:.1} × the read bound of its \
-         {:.1} MB of f32 columns ({frame_bound_ms:.2} ms; the correlation is compute-bound)",
-        sequence_ms / frame_bound_ms,
-        frame_bytes as f64 / 1e6
+        "  60-frame sequence, top 10: median {:.1} ms = {:.2} × the read bound of its {:.1} MB of \
+         f32 columns ({frame_bound_ms:.2} ms); {}",
+        sequence.median_ms,
+        sequence.median_ms / frame_bound_ms,
+        frame_bytes as f64 / 1e6,
+        sequence.describe()
     )?;
     if args.skip_faiss {
         writeln!(out, "  faiss: skipped")?;
@@ -231,48 +240,108 @@ fn query_postures(table: &FeatureTable, count: usize) -> anyhow::Result<Vec<Post
         .collect()
 }
 
+/// Times of a set of queries and how much of the data they looked at.
+struct Timing {
+    median_ms: f64,
+    /// Median fractions of the blocks opened and of the windows scored exactly.
+    blocks_opened_ratio: f64,
+    windows_exact_ratio: f64,
+}
+
+impl Timing {
+    fn from_runs(mut times_ms: Vec<f64>, stats: &[PruningStats]) -> Self {
+        let ratio = |part: fn(&PruningStats) -> (usize, usize)| {
+            let mut ratios: Vec<f64> = stats
+                .iter()
+                .map(|s| {
+                    let (a, b) = part(s);
+                    a as f64 / b.max(1) as f64
+                })
+                .collect();
+            median(&mut ratios)
+        };
+        Self {
+            median_ms: median(&mut times_ms),
+            blocks_opened_ratio: ratio(|s| (s.blocks_opened, s.blocks)),
+            windows_exact_ratio: ratio(|s| (s.windows_exact, s.windows)),
+        }
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "bounds opened {:.3} % of the blocks and scored {:.4} % of the windows exactly",
+            100.0 * self.blocks_opened_ratio,
+            100.0 * self.windows_exact_ratio
+        )
+    }
+}
+
 /// Median time of the queries, each repeated, after one untimed warm-up query.
 fn time_queries(
     table: &FeatureTable,
     queries: &[PostureFeatures],
     options: &SearchOptions,
     repeats: usize,
-) -> anyhow::Result<f64> {
-    search(table, &Query::Posture(queries[0]), options)?;
+) -> anyhow::Result<Timing> {
+    search_with_stats(table, &Query::Posture(queries[0]), options)?;
     let mut times = Vec::new();
+    let mut stats = Vec::new();
     for _ in 0..repeats.max(1) {
         for q in queries {
             let started = Instant::now();
-            let hits = search(table, &Query::Posture(*q), options)?;
+            let (hits, s) = search_with_stats(table, &Query::Posture(*q), options)?;
             times.push(started.elapsed().as_secs_f64() * 1e3);
             std::hint::black_box(hits);
+            stats.push(s);
         }
     }
-    Ok(median(&mut times))
+    Ok(Timing::from_runs(times, &stats))
 }
 
-/// Median time of 60-frame sequence queries cut from the table's own clips.
-fn time_sequences(table: &FeatureTable, repeats: usize) -> anyhow::Result<f64> {
+/// Median time of 60-frame sequence queries: stretches of the table's own clips as a depth
+/// sensor would see them again (1 cm of noise per vector component, in standing heights, and the
+/// dancer turned to another facing).
+fn time_sequences(table: &FeatureTable, count: usize) -> anyhow::Result<Timing> {
     let options = SearchOptions::default();
     let n = options.window_frames;
+    let mut jitter = Jitter(1234);
     let mut times = Vec::new();
+    let mut stats = Vec::new();
     for (i, clip) in table
         .clips()
         .iter()
+        .step_by(7)
         .filter(|c| c.frame_count >= 2 * n)
-        .take(repeats.max(1))
+        .take(count.max(1) + 1)
         .enumerate()
     {
         let start = (i as u32 * 37) % (clip.frame_count - n);
+        let turn = glam::Quat::from_rotation_y(std::f32::consts::PI * jitter.symmetric());
         let frames = (start..start + n)
-            .map(|f| table.frame_features(clip.clip_id, f))
-            .collect::<Result<Vec<_>, _>>()?;
+            .map(|f| {
+                let mut p = table.frame_features(clip.clip_id, f)?;
+                for v in &mut p.vectors {
+                    let noise =
+                        glam::Vec3::new(jitter.symmetric(), jitter.symmetric(), jitter.symmetric());
+                    *v = turn * (*v + 0.01 * noise);
+                }
+                for normal in &mut p.normals {
+                    *normal = turn * *normal;
+                }
+                Ok(p)
+            })
+            .collect::<Result<Vec<_>, choreo_core::search::SearchError>>()?;
         let started = Instant::now();
-        let hits = search(table, &Query::Sequence(frames), &options)?;
-        times.push(started.elapsed().as_secs_f64() * 1e3);
+        let (hits, s) = search_with_stats(table, &Query::Sequence(frames), &options)?;
+        let elapsed_ms = started.elapsed().as_secs_f64() * 1e3;
         std::hint::black_box(hits);
+        // The first query warms the caches up.
+        if i > 0 {
+            times.push(elapsed_ms);
+            stats.push(s);
+        }
     }
-    Ok(median(&mut times))
+    Ok(Timing::from_runs(times, &stats))
 }
 
 /// The time to read `codes` once on all threads (a sum the compiler cannot skip, vectorised for
@@ -488,11 +557,13 @@ fn large_table(
         "  memory read bound: {bound_ms:.0} ms ({:.1} GB/s)",
         windows.scan_bytes() as f64 / bound_ms / 1e6
     )?;
-    let posture_ms = time_queries(&table, &queries[..4.min(queries.len())], &options, repeats)?;
+    let posture = time_queries(&table, queries, &options, repeats)?;
     writeln!(
         out,
-        "  single posture, top 10: median {posture_ms:.0} ms = {:.2} × the read bound",
-        posture_ms / bound_ms
+        "  single posture, top 10: median {:.1} ms = {:.3} × the read bound; {}",
+        posture.median_ms,
+        posture.median_ms / bound_ms,
+        posture.describe()
     )?;
     Ok(())
 }
