@@ -109,7 +109,8 @@ impl TwoBoneChain {
         if !target_m.is_finite() {
             return TwoBoneIkCorrection::NONE;
         }
-        let wanted = (target_m - start_m).length();
+        let to_target = target_m - start_m;
+        let wanted = to_target.length();
         let min_reach = (a - b).abs() * 1.001;
         let max_reach = (a + b) * max_reach_ratio.clamp(0.5, 1.0);
         // Within a millimetre counts as reached: a straight leg asked to stay straight is fine.
@@ -131,7 +132,7 @@ impl TwoBoneChain {
         let new_end = mid_m + mid_rotation * lower_m;
         let start_rotation = match (
             (new_end - start_m).try_normalize(),
-            (target_m - start_m).try_normalize(),
+            (wanted > 1e-9).then(|| to_target / wanted),
         ) {
             (Some(from), Some(to)) => Quat::from_rotation_arc(from, to),
             _ => Quat::IDENTITY,

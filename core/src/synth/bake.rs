@@ -21,7 +21,9 @@
 //! ## Incremental recomposition
 //! [`Baker`] caches by [`ClipRef`] what does not depend on the path or the timing: each clip's
 //! analysis (travel fit and foot contacts) and its [`BodyFrame`]s (root tilt and both legs, with
-//! their IK set-up, in each source frame's heading frame, on the output skeleton). It keeps the
+//! their IK set-up, in each source frame's heading frame, on the output skeleton); per seam, the
+//! blended poses and bodies of its window, keyed by the two clips, the source frames they are at
+//! and the window's length (a path edit, or an edit elsewhere, reuses them). It keeps the
 //! last bake, and after an edit recomputes only output frames from the first frame the edit can
 //! reach: an edit of clip `k` (move, trim, replace) changes nothing before clip `k`'s first blend
 //! window, and a control-point edit nothing before the first frame whose arc position reaches the
@@ -31,7 +33,6 @@
 //! root along the path (one arc-length lookup that walks on from the previous frame's) and
 //! solving IK against its cached legs.
 
-use std::borrow::Cow;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -39,12 +40,12 @@ use glam::{Quat, Vec2, Vec3};
 use rayon::prelude::*;
 
 use super::blend::{FrameMix, FrameSource, Timeline, ease_in_out};
-use super::composition::{ClipRef, ComposeError, Composition, PlacedClip};
+use super::composition::{ClipRef, ComposeError, Composition, PlacedClip, Seam};
 use super::foot_contact::{
     self, BodyFrame, ContactParams, FootPin, FootPlanting, PinFrames, PinReport, PinState, Stance,
 };
 use super::path::{FloorPath, PathCursor, PathSample};
-use super::travel::{ClipTravel, rotate_to, rotate_yaw, wrap_angle};
+use super::travel::{ClipTravel, rotate_to, wrap_angle};
 use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
 use crate::skeleton::{JOINT_COUNT, Skeleton};
 
@@ -113,8 +114,10 @@ pub struct Baker {
     analyses: HashMap<ClipRef, Arc<ClipAnalysis>>,
     /// Each clip's body frames on `bodies_skeleton`.
     bodies: HashMap<ClipRef, Arc<[BodyFrame]>>,
-    /// The output skeleton the body frames were measured on.
+    /// The output skeleton the body frames (and seam blends) were measured on.
     bodies_skeleton: Option<Skeleton>,
+    /// The blended frames of the last bake's seams.
+    seams: HashMap<SeamKey, Arc<[BlendedFrame]>>,
     planting: FootPlanting,
     last: Option<Baked>,
 }
@@ -174,6 +177,7 @@ impl Baker {
     ) -> Vec<Arc<[BodyFrame]>> {
         if self.bodies_skeleton.as_ref() != Some(skeleton) {
             self.bodies.clear();
+            self.seams.clear();
             self.bodies_skeleton = Some(skeleton.clone());
         }
         let clips = composition.clips();
@@ -208,6 +212,37 @@ impl Baker {
             .collect()
     }
 
+    /// The blended frames of each seam in timeline order (see [`BlendedFrame`]), reusing those
+    /// of seams that blend the same source frames of the same clips over the same window.
+    fn seam_blends(
+        &mut self,
+        composition: &Composition,
+        timeline: &Timeline,
+        bodies: &[Arc<[BodyFrame]>],
+        skeleton: &Skeleton,
+    ) -> Vec<Arc<[BlendedFrame]>> {
+        let clips = composition.clips();
+        let mut previous = std::mem::take(&mut self.seams);
+        let blends: Vec<(SeamKey, Arc<[BlendedFrame]>)> = composition
+            .seams()
+            .iter()
+            .map(|seam| {
+                let key = SeamKey::new(clips, seam);
+                let blended = previous.remove(&key).unwrap_or_else(|| {
+                    let window = (seam.window_start_frame - timeline.first_frame) as usize
+                        ..(seam.window_end_frame - timeline.first_frame) as usize;
+                    timeline.mixes[window]
+                        .iter()
+                        .map(|mix| BlendedFrame::new(clips, bodies, skeleton, mix))
+                        .collect()
+                });
+                (key, blended)
+            })
+            .collect();
+        self.seams = blends.iter().cloned().collect();
+        blends.into_iter().map(|(_, blended)| blended).collect()
+    }
+
     /// The last successful bake.
     pub fn last(&self) -> Option<&Bake> {
         self.last.as_ref().map(|b| &b.bake)
@@ -226,6 +261,12 @@ impl Baker {
         let skeleton = clips[0].clip.skeleton.clone();
         let bodies = self.bodies(composition, &analyses, &skeleton);
         let placements = place_clips(composition, &timeline, &analyses, &bodies, &skeleton);
+        let seam_blends = self.seam_blends(composition, &timeline, &bodies, &skeleton);
+        let seam_starts: Vec<i64> = composition
+            .seams()
+            .iter()
+            .map(|seam| seam.window_start_frame)
+            .collect();
         let frames = timeline.frame_count();
 
         let reuse_from = self
@@ -263,10 +304,11 @@ impl Baker {
         bake.first_frame = timeline.first_frame;
         let context = FrameContext {
             path: composition.path(),
-            skeleton: &skeleton,
             clips,
             analyses: &analyses,
             bodies: &bodies,
+            seam_blends: &seam_blends,
+            seam_starts: &seam_starts,
             placements: &placements,
             first_frame: timeline.first_frame,
         };
@@ -325,10 +367,24 @@ struct Placement {
 struct InPlace {
     /// Yaw turn applied to the whole clip, radians.
     yaw_rad: f32,
+    /// The same as a unit floor direction (`sin`, `cos`), so frames need no trigonometry.
+    yaw_direction: Vec2,
     /// Where on the path the clip stands.
     at: PathSample,
     /// The clip's own floor position at its in point (clip units).
     anchor_m: Vec2,
+}
+
+impl InPlace {
+    fn new(yaw_rad: f32, at: PathSample, anchor_m: Vec2) -> Self {
+        let (sin, cos) = yaw_rad.sin_cos();
+        Self {
+            yaw_rad,
+            yaw_direction: Vec2::new(sin, cos),
+            at,
+            anchor_m,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -381,13 +437,71 @@ struct SourceClip<'a> {
     bodies: &'a [BodyFrame],
 }
 
+/// Identifies what a seam blends: the two clips, the source frame each is at when the window
+/// starts (before clamping to the clip), and the window's length in frames.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+struct SeamKey {
+    from: (ClipRef, i64),
+    to: (ClipRef, i64),
+    window_frames: i64,
+}
+
+impl SeamKey {
+    fn new(clips: &[PlacedClip], seam: &Seam) -> Self {
+        let at_window_start = |placed: &PlacedClip| {
+            let frame = placed.source_frames().start as i64 + seam.window_start_frame
+                - placed.start_frame();
+            (placed.clip_ref.clone(), frame)
+        };
+        Self {
+            from: at_window_start(&clips[seam.after - 1]),
+            to: at_window_start(&clips[seam.after]),
+            window_frames: seam.window_end_frame - seam.window_start_frame,
+        }
+    }
+}
+
+/// One frame of a seam's blend window: the blended pose and its body, which do not depend on the
+/// path, so a path edit (or a move elsewhere) reuses them.
+#[derive(Clone, Debug)]
+struct BlendedFrame {
+    /// Joint rotations slerped between the two clips; the root's is the blended tilt.
+    pose: [Quat; JOINT_COUNT],
+    body: BodyFrame,
+}
+
+impl BlendedFrame {
+    fn new(
+        clips: &[PlacedClip],
+        bodies: &[Arc<[BodyFrame]>],
+        skeleton: &Skeleton,
+        mix: &FrameMix,
+    ) -> Self {
+        let source = |s: FrameSource| {
+            let (clip, frame) = (s.clip_index as usize, s.source_frame as usize);
+            (clips[clip].clip.pose(frame), bodies[clip][frame].tilt)
+        };
+        let ((pose_a, tilt_a), (pose_b, tilt_b)) = (source(mix.from), source(mix.to));
+        let mut pose = [Quat::IDENTITY; JOINT_COUNT];
+        super::blend::blend_poses(pose_a, pose_b, mix.weight, &mut pose);
+        let tilt = tilt_a.slerp(tilt_b, mix.weight);
+        pose[0] = tilt;
+        Self {
+            pose,
+            body: BodyFrame::new(skeleton, tilt, &pose),
+        }
+    }
+}
+
 /// Everything the per-frame composition reads.
 struct FrameContext<'a> {
     path: &'a FloorPath,
-    skeleton: &'a Skeleton,
     clips: &'a [PlacedClip],
     analyses: &'a [Arc<ClipAnalysis>],
     bodies: &'a [Arc<[BodyFrame]>],
+    /// Per seam in timeline order: its blended frames, and its window's first timeline frame.
+    seam_blends: &'a [Arc<[BlendedFrame]>],
+    seam_starts: &'a [i64],
     placements: &'a [Placement],
     first_frame: i64,
 }
@@ -413,26 +527,18 @@ impl FrameContext<'_> {
         )
     }
 
-    /// The root tilt of a frame (see [`RootPose`]): its source frame's, or the blend of two.
-    fn tilt(&self, mix: &FrameMix) -> Quat {
-        let tilt =
-            |s: FrameSource| self.bodies[s.clip_index as usize][s.source_frame as usize].tilt;
-        if mix.is_blend() {
-            tilt(mix.from).slerp(tilt(mix.to), mix.weight)
-        } else {
-            tilt(mix.from)
-        }
+    /// The blended frame at timeline frame `t` of a blend.
+    fn blended(&self, mix: &FrameMix, t: i64) -> &BlendedFrame {
+        let seam = mix.to.clip_index as usize - 1;
+        &self.seam_blends[seam][(t - self.seam_starts[seam]) as usize]
     }
 
-    /// The body of output frame `mix` whose pose (before pinning) is `pose`: measured once per
-    /// source frame, or measured here for the blended poses of a seam.
-    fn body(&self, mix: &FrameMix, pose: &[Quat]) -> Cow<'_, BodyFrame> {
+    /// The body of output frame `frame`, mixed as `mix`: its source frame's, or the blend's.
+    fn body(&self, mix: &FrameMix, frame: usize) -> &BodyFrame {
         if mix.is_blend() {
-            Cow::Owned(BodyFrame::new(self.skeleton, self.tilt(mix), pose))
+            &self.blended(mix, self.first_frame + frame as i64).body
         } else {
-            Cow::Borrowed(
-                &self.bodies[mix.from.clip_index as usize][mix.from.source_frame as usize],
-            )
+            &self.bodies[mix.from.clip_index as usize][mix.from.source_frame as usize]
         }
     }
 }
@@ -460,7 +566,7 @@ fn root_pose(
         Some(in_place) => {
             let local = Vec2::new(source_root.x, source_root.z) - in_place.anchor_m;
             (
-                in_place.at.position_m + rotate_yaw(local * r, in_place.yaw_rad),
+                in_place.at.position_m + rotate_to(local * r, in_place.yaw_direction),
                 in_place.yaw_rad,
                 placement.origin_arc_m,
             )
@@ -543,11 +649,11 @@ fn place_clips(
         let Some(previous_index) = index.checked_sub(1) else {
             if travel.in_place {
                 let at = path.sample(0.0);
-                placement.in_place = Some(InPlace {
-                    yaw_rad: wrap_angle(at.heading_rad - travel.facing_rad[in_frame]),
+                placement.in_place = Some(InPlace::new(
+                    wrap_angle(at.heading_rad - travel.facing_rad[in_frame]),
                     at,
-                    anchor_m: anchor(in_frame),
-                });
+                    anchor(in_frame),
+                ));
             }
             placements.push(placement);
             continue;
@@ -573,11 +679,11 @@ fn place_clips(
         if travel.in_place {
             placement.origin_arc_m = previous.arc_m;
             let at = path.sample(previous.arc_m);
-            placement.in_place = Some(InPlace {
-                yaw_rad: previous.facing_rad - travel.facing_rad[frame],
+            placement.in_place = Some(InPlace::new(
+                previous.facing_rad - travel.facing_rad[frame],
                 at,
-                anchor_m: anchor(frame),
-            });
+                anchor(frame),
+            ));
         } else {
             placement.origin_arc_m =
                 previous.arc_m - scale * (travel.progress_m[frame] - travel.progress_m[in_frame]);
@@ -716,8 +822,8 @@ fn compose_frames(
                     contacts[k] = context.analyses[dominant.clip_index as usize].contacts
                         [dominant.source_frame as usize];
                     if planting == FootPlanting::On {
-                        let body = context.body(mix, pose);
-                        stances[k] = Stance::new(&body, composed.root_m, composed.yaw);
+                        let body = context.body(mix, i);
+                        stances[k] = Stance::new(body, composed.root_m, composed.yaw);
                     }
                 }
             },
@@ -735,7 +841,7 @@ fn compose_frames(
     };
     foot_contact::pin_feet(
         &input,
-        |frame, pose| context.body(&mixes[frame], pose),
+        |frame| context.body(&mixes[frame], frame),
         &mut bake.clip.local_rotations,
         &mut bake.pins,
         &mut bake.pin_states,
@@ -762,12 +868,13 @@ fn compose_frame(
 ) -> ComposedFrame {
     let t = context.first_frame + frame as i64;
     let a = context.root_pose(mix.from, t, cursor);
-    let pose_a = context.clips[mix.from.clip_index as usize]
-        .clip
-        .pose(mix.from.source_frame as usize);
     if !mix.is_blend() {
         let yaw = Quat::from_rotation_y(a.facing_rad);
-        out.copy_from_slice(pose_a);
+        out.copy_from_slice(
+            context.clips[mix.from.clip_index as usize]
+                .clip
+                .pose(mix.from.source_frame as usize),
+        );
         out[0] = yaw * a.tilt;
         return ComposedFrame {
             root_m: Vec3::new(a.ground_m.x, a.height_m, a.ground_m.y),
@@ -776,13 +883,11 @@ fn compose_frame(
         };
     }
     let b = context.root_pose(mix.to, t, cursor);
-    let pose_b = context.clips[mix.to.clip_index as usize]
-        .clip
-        .pose(mix.to.source_frame as usize);
     let w = mix.weight;
-    super::blend::blend_poses(pose_a, pose_b, w, out);
+    let blended = context.blended(mix, t);
     let yaw = Quat::from_rotation_y(a.facing_rad + (b.facing_rad - a.facing_rad) * w);
-    out[0] = yaw * context.tilt(mix);
+    out.copy_from_slice(&blended.pose);
+    out[0] = yaw * blended.body.tilt;
     let ground = a.ground_m.lerp(b.ground_m, w);
     ComposedFrame {
         root_m: Vec3::new(

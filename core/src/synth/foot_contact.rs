@@ -1,8 +1,6 @@
 //! Foot contacts and foot planting: detect when a foot is planted from the ankle's height and
 //! speed, and pin planted feet with two-bone IK so blends and path bending do not make them skate.
 
-use std::borrow::Borrow;
-
 use glam::{Quat, Vec2, Vec3};
 use rayon::prelude::*;
 
@@ -178,14 +176,14 @@ pub struct PinFrames<'a> {
 
 /// Pins planted feet over `input.frames`: during each contact the ankle keeps the floor position
 /// it had on the contact's first frame (its height follows the motion), and for
-/// [`RELEASE_FRAMES`] after it eases back. `body_at(frame, pose)` gives a frame's
-/// [`BodyFrame`] from its pose before pinning. `local_rotations` (frame-major, 21 per frame) are
+/// [`RELEASE_FRAMES`] after it eases back. `body_at(frame)` gives a frame's [`BodyFrame`] (of
+/// its pose before pinning). `local_rotations` (frame-major, 21 per frame) are
 /// changed in place; `out_pins` says per frame what happened to each foot, and `states` keeps
 /// each foot's pin after every frame, so a later call can resume at any frame (from
 /// `states[frames.start - 1]`) as long as the frames before it are unchanged.
-pub fn pin_feet<B: Borrow<BodyFrame>>(
+pub fn pin_feet<'b>(
     input: &PinFrames<'_>,
-    body_at: impl Fn(usize, &[Quat]) -> B + Sync,
+    body_at: impl Fn(usize) -> &'b BodyFrame + Sync,
     local_rotations: &mut [Quat],
     out_pins: &mut [[FootPin; 2]],
     states: &mut [[PinState; 2]],
@@ -246,8 +244,7 @@ pub fn pin_feet<B: Borrow<BodyFrame>>(
                 return;
             }
             let frame = first + k;
-            let body = body_at(frame, pose);
-            let body = body.borrow();
+            let body = body_at(frame);
             for (side, target) in target.iter().enumerate() {
                 pins[side] = match target {
                     None => FootPin::Free,
