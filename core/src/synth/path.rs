@@ -268,18 +268,31 @@ impl FloorPath {
         }
     }
 
-    /// Distance from a floor point to the fitted curve (to its table points and end extensions are
-    /// not considered), for measuring path adherence.
+    /// Distance from a floor point to the fitted curve (to its [`Self::polyline_m`]; the end
+    /// extensions are not considered), for measuring path adherence. Measuring many points:
+    /// take the polyline once and use [`distance_to_polyline_m`].
     pub fn distance_to_m(&self, point_m: Vec2) -> f32 {
+        distance_to_polyline_m(point_m, &self.polyline_m())
+    }
+
+    /// The fitted curve as a polyline of 64 segments per span, metres.
+    pub fn polyline_m(&self) -> Vec<Vec2> {
         let steps = (self.spline.span_count() * 64).max(1);
-        let mut best = f32::INFINITY;
-        let mut previous = self.spline.point(0.0);
-        for k in 1..=steps {
-            let next = self.spline.point(k as f32 / steps as f32);
-            best = best.min(distance_to_segment(point_m, previous, next));
-            previous = next;
-        }
-        best
+        (0..=steps)
+            .map(|k| self.spline.point(k as f32 / steps as f32))
+            .collect()
+    }
+}
+
+/// Distance from a floor point to a polyline (one point: the distance to it), metres.
+pub fn distance_to_polyline_m(point_m: Vec2, polyline_m: &[Vec2]) -> f32 {
+    match polyline_m {
+        [] => f32::INFINITY,
+        [only] => point_m.distance(*only),
+        _ => polyline_m
+            .windows(2)
+            .map(|w| distance_to_segment(point_m, w[0], w[1]))
+            .fold(f32::INFINITY, f32::min),
     }
 }
 

@@ -12,7 +12,7 @@ use glam::{Vec2, Vec3};
 
 use super::bake::Bake;
 use super::composition::{ComposeError, Composition};
-use super::path::FloorPath;
+use super::path::{FloorPath, distance_to_polyline_m};
 use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
 use crate::skeleton::{JOINT_COUNT, JointPositions};
 
@@ -85,11 +85,12 @@ impl Measured {
     /// percentile of joint velocity jumps (see [`velocity_jump_p95`]).
     pub fn quality(&self, path: &FloorPath, reference_p95: f32) -> Quality {
         let positions = self.clip.all_joint_positions();
+        let polyline_m = path.polyline_m();
         let distances: Vec<f32> = self
             .clip
             .root_positions_m
             .iter()
-            .map(|p| path.distance_to_m(Vec2::new(p.x, p.z)))
+            .map(|p| distance_to_polyline_m(Vec2::new(p.x, p.z), &polyline_m))
             .collect();
         let jumps = velocity_jumps(&positions);
         let seam_jump_ratios = self
