@@ -223,18 +223,31 @@ impl Baker {
     ) -> Vec<Arc<[BlendedFrame]>> {
         let clips = composition.clips();
         let mut previous = std::mem::take(&mut self.seams);
-        let blends: Vec<(SeamKey, Arc<[BlendedFrame]>)> = composition
-            .seams()
+        let seams = composition.seams();
+        let reused: Vec<(SeamKey, Option<Arc<[BlendedFrame]>>)> = seams
             .iter()
             .map(|seam| {
                 let key = SeamKey::new(clips, seam);
-                let blended = previous.remove(&key).unwrap_or_else(|| {
+                let blended = previous.remove(&key);
+                (key, blended)
+            })
+            .collect();
+        // New seams are blended in parallel, frames within a seam too (and when all are reused,
+        // no worker is woken).
+        let all_reused = reused.iter().all(|(_, blended)| blended.is_some());
+        let blends: Vec<(SeamKey, Arc<[BlendedFrame]>)> = reused
+            .into_par_iter()
+            .with_min_len(if all_reused { usize::MAX } else { 1 })
+            .zip(&seams)
+            .map(|((key, blended), seam)| {
+                let blended = blended.unwrap_or_else(|| {
                     let window = (seam.window_start_frame - timeline.first_frame) as usize
                         ..(seam.window_end_frame - timeline.first_frame) as usize;
                     timeline.mixes[window]
-                        .iter()
+                        .par_iter()
                         .map(|mix| BlendedFrame::new(clips, bodies, skeleton, mix))
-                        .collect()
+                        .collect::<Vec<_>>()
+                        .into()
                 });
                 (key, blended)
             })
