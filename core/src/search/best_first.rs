@@ -74,8 +74,12 @@ pub struct PruningStats {
     pub windows_exact: usize,
 }
 
-/// Pending items selected in the first round when no k-th score is known yet, per result.
+/// Blocks taken in the first round, per result; each round doubles it, up to [`MAX_BATCH`].
 const FIRST_BATCH_PER_RESULT: usize = 8;
+
+/// Most blocks per round: enough to keep the cores busy, few enough that a round does little
+/// beyond what the final k-th score needs.
+const MAX_BATCH: usize = 4096;
 
 /// The greedy non-overlapping top `k` of the blocks' windows (see the module docs), best first.
 /// `block_bounds[b]` bounds every window of `blocks[b]` below; NaN and +∞ bounds count as −∞.
@@ -102,15 +106,10 @@ pub(crate) fn best_first<S: WindowSource>(
     }
     // Each block's priority: its bound until opened, then the smallest bound of its windows not
     // yet evaluated (+∞ when none is left). Every window not evaluated scores at least its
-    // block's priority. The heap holds each block with a finite priority once, by priority; a
-    // block's priority only changes while it is out of the heap.
+    // block's priority. The frontier holds each block with a finite priority once; a block's
+    // priority only changes while it is out of the frontier.
     let mut priority = block_bounds;
-    let mut heap: BinaryHeap<Reverse<(u32, u32)>> = priority
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| **p < f32::INFINITY)
-        .map(|(b, p)| Reverse((sortable(*p), b as u32)))
-        .collect();
+    let mut frontier = Frontier::new(&priority);
     let mut window_bounds: HashMap<u32, Vec<f32>> = HashMap::new();
     let mut scored: Vec<Candidate> = Vec::new();
     let mut batch = FIRST_BATCH_PER_RESULT * k;
@@ -123,10 +122,10 @@ pub(crate) fn best_first<S: WindowSource>(
         };
         let mut round: Vec<u32> = Vec::new();
         while round.len() < batch {
-            match heap.peek() {
-                Some(Reverse((_, b))) if f64::from(priority[*b as usize]) <= threshold => {
-                    round.push(*b);
-                    heap.pop();
+            match frontier.peek(&priority) {
+                Some(b) if f64::from(priority[b as usize]) <= threshold => {
+                    round.push(b);
+                    frontier.pop();
                 }
                 _ => break,
             }
@@ -135,12 +134,15 @@ pub(crate) fn best_first<S: WindowSource>(
             // Nothing left is bounded at or below the k-th score (or nothing is left at all).
             return Ok((picks, stats));
         }
-        batch = batch.saturating_mul(2);
+        batch = (2 * batch).min(MAX_BATCH.max(batch));
 
         // The `batch` best blocks at or below the k-th score: each is opened if it is not yet,
-        // and its windows bounded at or below the k-th score are evaluated. Without a k-th score
-        // yet, only each block's best window, so that the next round has picks spread over many
-        // places.
+        // and its windows bounded at or below both the k-th score and the smallest priority left
+        // in the heap are evaluated, so that windows are evaluated in rising order of their
+        // bounds (in batches) and few beyond the final k-th score are.
+        let cut = frontier.peek(&priority).map_or(threshold, |b| {
+            threshold.min(f64::from(priority[b as usize]))
+        });
         let jobs: Vec<(u32, Option<Vec<f32>>)> = round
             .iter()
             .map(|&b| (b, window_bounds.remove(&b)))
@@ -162,19 +164,16 @@ pub(crate) fn best_first<S: WindowSource>(
                         bounds
                     }
                 };
-                let offsets: Vec<u32> = if threshold.is_finite() {
-                    (0..bounds.len() as u32)
-                        .filter(|&o| f64::from(bounds[o as usize]) <= threshold)
-                        .collect()
-                } else {
-                    (0..bounds.len() as u32)
-                        .filter(|&o| bounds[o as usize] < f32::INFINITY)
-                        .min_by(|&x, &y| bounds[x as usize].total_cmp(&bounds[y as usize]))
-                        .into_iter()
-                        .collect()
-                };
+                let offsets: Vec<u32> = (0..bounds.len() as u32)
+                    .filter(|&o| {
+                        let bound = bounds[o as usize];
+                        bound < f32::INFINITY && f64::from(bound) <= cut
+                    })
+                    .collect();
                 let mut out = Vec::with_capacity(offsets.len());
-                source.exact(block, &offsets, scratch, &mut out)?;
+                if !offsets.is_empty() {
+                    source.exact(block, &offsets, scratch, &mut out)?;
+                }
                 for &o in &offsets {
                     bounds[o as usize] = f32::INFINITY;
                 }
@@ -187,10 +186,86 @@ pub(crate) fn best_first<S: WindowSource>(
             priority[b as usize] = lowest;
             if lowest < f32::INFINITY {
                 window_bounds.insert(b, bounds);
-                heap.push(Reverse((sortable(lowest), b)));
+                frontier.push(b, lowest);
             }
             scored.extend(candidates);
         }
+    }
+}
+
+/// The blocks not yet done, smallest priority first: a heap of the best ones and an unsorted
+/// rest, all of whose priorities exceed `tier`, moved into the heap a slice at a time (a heap of
+/// millions of blocks costs more to build than most queries take).
+struct Frontier {
+    heap: BinaryHeap<Reverse<(u32, u32)>>,
+    rest: Vec<u32>,
+    tier: f32,
+}
+
+/// Blocks moved from the rest into the heap at a time, at least.
+const TIER_BLOCKS: usize = 4096;
+
+impl Frontier {
+    fn new(priority: &[f32]) -> Self {
+        let mut frontier = Self {
+            heap: BinaryHeap::new(),
+            rest: (0..priority.len() as u32)
+                .filter(|&b| priority[b as usize] < f32::INFINITY)
+                .collect(),
+            tier: f32::NEG_INFINITY,
+        };
+        frontier.refill(priority);
+        frontier
+    }
+
+    /// Moves the next slice of the rest into the heap.
+    fn refill(&mut self, priority: &[f32]) {
+        let wanted = (self.rest.len() / 32).max(TIER_BLOCKS);
+        if self.rest.len() <= wanted {
+            self.tier = f32::INFINITY;
+        } else {
+            // The tier from a sample: about `wanted` blocks lie at or below it.
+            let step = (self.rest.len() / 8192).max(1);
+            let mut sample: Vec<f32> = self
+                .rest
+                .iter()
+                .step_by(step)
+                .map(|&b| priority[b as usize])
+                .collect();
+            let nth = (sample.len() * wanted / self.rest.len()).min(sample.len() - 1);
+            self.tier = *sample.select_nth_unstable_by(nth, f32::total_cmp).1;
+        }
+        let tier = self.tier;
+        let heap = &mut self.heap;
+        self.rest.retain(|&b| {
+            let p = priority[b as usize];
+            let moved = p <= tier;
+            if moved {
+                heap.push(Reverse((sortable(p), b)));
+            }
+            !moved
+        });
+    }
+
+    /// The block with the smallest priority, left in the frontier.
+    fn peek(&mut self, priority: &[f32]) -> Option<u32> {
+        loop {
+            match self.heap.peek() {
+                Some(Reverse((_, b))) if priority[*b as usize] <= self.tier => return Some(*b),
+                _ if self.rest.is_empty() => return self.heap.peek().map(|Reverse((_, b))| *b),
+                _ => self.refill(priority),
+            }
+        }
+    }
+
+    /// Removes the block [`Frontier::peek`] gave.
+    fn pop(&mut self) {
+        self.heap.pop();
+    }
+
+    /// Puts a block back with a new priority (not below the smallest in the frontier).
+    fn push(&mut self, block: u32, priority: f32) {
+        self.heap.push(Reverse((sortable(priority), block)));
     }
 }
 

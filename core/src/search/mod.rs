@@ -9,10 +9,14 @@
 //! - [`score`]: the eq. 11 score `S = D_v + D_n` summed over the window with a triangular taper,
 //!   after the closed-form alignment `T(θ, x̄, z̄)`; [`SearchWeights`], [`Align`], the 0–100 %
 //!   similarity.
-//! - [`WindowTable`]: the query-independent window sums, quantised to 16 bits, that make a
-//!   single-posture query one pass of dot products; exact `f64` re-ranking keeps the top k exact.
+//! - [`WindowTable`]: the query-independent window sums, quantised to 16 bits and stored in
+//!   blocks of consecutive windows, with yaw-invariant summaries per block (`bounds`) that bound
+//!   a single-posture score below.
 //! - [`search`]: top-k windows that do not overlap each other by more than a set fraction, ties
-//!   broken by (clip id, start frame), optionally by category and also mirrored.
+//!   broken by (clip id, start frame), optionally by category and also mirrored. It evaluates
+//!   windows best-first under lower bounds (`best_first`: block summaries, then quantised scores,
+//!   for a posture; a few of the window's frames for a sequence) and scores exactly only what
+//!   the bounds cannot rule out, with the same result as scoring every window.
 //! - [`pose_json`]: the pose file format (21 joint positions in metres).
 //!
 //! [`PostureFeatures`]: crate::motion::features::PostureFeatures

@@ -133,7 +133,7 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         out,
         "  single posture, top 10: median {posture_ms:.2} ms = {:.2} × the read bound; {}",
         posture_ms / bound_ms,
-        posture.describe()
+        posture.describe(bound_ms)
     )?;
     let mirrored = SearchOptions {
         mirror: Mirror::Both,
@@ -145,7 +145,7 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         "  single posture and its mirror: median {:.2} ms = {:.2} × the read bound; {}",
         mirrored.median_ms,
         mirrored.median_ms / bound_ms,
-        mirrored.describe()
+        mirrored.describe(bound_ms)
     )?;
     let sequence = time_sequences(&table, args.repeats.clamp(5, 9))?;
     let frame_bytes = table.frame_count() * FEATURE_DIMS * 4;
@@ -160,7 +160,7 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         sequence.median_ms,
         sequence.median_ms / frame_bound_ms,
         frame_bytes as f64 / 1e6,
-        sequence.describe()
+        sequence.describe(frame_bound_ms)
     )?;
     if args.skip_faiss {
         writeln!(out, "  faiss: skipped")?;
@@ -267,9 +267,15 @@ impl Timing {
         }
     }
 
-    fn describe(&self) -> String {
+    /// The pruning, and why a query can beat the time to read everything once.
+    fn describe(&self, bound_ms: f64) -> String {
+        let below = if self.median_ms < bound_ms {
+            " (faster than one full read: the bounds skip most of the data)"
+        } else {
+            ""
+        };
         format!(
-            "bounds opened {:.3} % of the blocks and scored {:.4} % of the windows exactly",
+            "bounds opened {:.3} % of the blocks and scored {:.4} % of the windows exactly{below}",
             100.0 * self.blocks_opened_ratio,
             100.0 * self.windows_exact_ratio
         )
@@ -563,7 +569,7 @@ fn large_table(
         "  single posture, top 10: median {:.1} ms = {:.3} × the read bound; {}",
         posture.median_ms,
         posture.median_ms / bound_ms,
-        posture.describe()
+        posture.describe(bound_ms)
     )?;
     Ok(())
 }
