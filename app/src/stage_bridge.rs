@@ -167,12 +167,25 @@ impl CallbackTrait for StageCallback {
 
     fn paint(
         &self,
-        _info: egui::PaintCallbackInfo,
+        info: egui::PaintCallbackInfo,
         render_pass: &mut wgpu::RenderPass<'static>,
         callback_resources: &CallbackResources,
     ) {
         if let Some(stage) = callback_resources.get::<StageRenderer>() {
-            stage.paint(self.view, render_pass);
+            let viewport = info.viewport_in_pixels();
+            // egui's scissor for this callback, kept inside the target as egui keeps it.
+            let clip = info.clip_rect_in_pixels();
+            let [width, height] = info.screen_size_px.map(|v| v as i32);
+            let x0 = clip.left_px.clamp(0, width);
+            let y0 = clip.top_px.clamp(0, height);
+            let x1 = (clip.left_px + clip.width_px).clamp(x0, width);
+            let y1 = (clip.top_px + clip.height_px).clamp(y0, height);
+            stage.paint(
+                self.view,
+                render_pass,
+                [viewport.left_px, viewport.top_px],
+                [x0, y0, x1 - x0, y1 - y0].map(|v| v as u32),
+            );
         }
     }
 }

@@ -33,6 +33,9 @@ pub struct LaunchOptions {
     pub kiosk_config: Option<PathBuf>,
     /// The example project offered on the start screen.
     pub example_project: Option<PathBuf>,
+    /// Depth-buffer bits of egui's render pass (eframe's `NativeOptions::depth_buffer`; 0 for
+    /// none, as in kittest). With depth the stage draws straight into egui's pass.
+    pub egui_depth_bits: u8,
 }
 
 /// Desktop app or public installation.
@@ -187,7 +190,13 @@ impl ChoreoApp {
             Mode::Desktop => DbAccess::ReadWrite,
             Mode::Kiosk => DbAccess::ReadOnly,
         };
-        let services = Services::open(ctx, &options.db_path, access, cc.wgpu_render_state.as_ref());
+        let services = Services::open(
+            ctx,
+            &options.db_path,
+            access,
+            cc.wgpu_render_state.as_ref(),
+            options.egui_depth_bits,
+        );
         let kiosk = (options.mode == Mode::Kiosk).then(|| {
             let path = options
                 .kiosk_config

@@ -62,11 +62,13 @@ pub fn run_from_cli(cli: &crate::cli::Cli) -> anyhow::Result<()> {
         data_dir,
         kiosk_config: cli.kiosk_config.clone(),
         example_project,
+        egui_depth_bits: 0,
     })
 }
 
-/// Opens the main window and runs until it is closed.
-pub fn run(options: LaunchOptions) -> anyhow::Result<()> {
+/// Opens the main window and runs until it is closed. The window gets a depth buffer, so the
+/// stage draws straight into egui's pass (no offscreen image and copy).
+pub fn run(mut options: LaunchOptions) -> anyhow::Result<()> {
     let kiosk = options.mode == Mode::Kiosk;
     let mut viewport = egui::ViewportBuilder::default()
         .with_title("Choreo")
@@ -76,11 +78,13 @@ pub fn run(options: LaunchOptions) -> anyhow::Result<()> {
     if kiosk {
         viewport = viewport.with_fullscreen(true).with_decorations(false);
     }
-    let native = eframe::NativeOptions {
+    let mut native = eframe::NativeOptions {
         viewport,
         persistence_path: Some(options.data_dir.join("ui-state.ron")),
         ..eframe::NativeOptions::default()
     };
+    crate::stage_bridge::configure_native_options(&mut native);
+    options.egui_depth_bits = native.depth_buffer;
     eframe::run_native(
         "Choreo",
         native,

@@ -79,26 +79,29 @@ pub struct Services {
 }
 
 impl Services {
-    /// Opens the database at `db_path` (listing runs in the background).
+    /// Opens the database at `db_path` (listing runs in the background) and registers the stage
+    /// for egui's pass (single-sampled, with `egui_depth_bits` of depth).
     pub fn open(
         ctx: &egui::Context,
         db_path: &Path,
         access: DbAccess,
         render_state: Option<&egui_wgpu::RenderState>,
+        egui_depth_bits: u8,
     ) -> Self {
-        let (stage_backend, stage_error) =
-            // eframe's and kittest's egui passes are single-sampled without depth (the defaults).
-            match render_state.map(|rs| {
-                let pass = crate::stage::EguiPass::color_only(rs.target_format);
-                crate::stage_bridge::register_stage(rs, pass)
-            }) {
-                Some(Ok(())) => (StageBackend::Wgpu, None),
-                Some(Err(err)) => (
-                    StageBackend::Flat,
-                    Some(format!("the 3D stage is off: {err:#}")),
-                ),
-                None => (StageBackend::Flat, None),
+        let (stage_backend, stage_error) = match render_state.map(|rs| {
+            let pass = crate::stage::EguiPass {
+                depth_format: egui_wgpu::depth_format_from_bits(egui_depth_bits, 0),
+                ..crate::stage::EguiPass::color_only(rs.target_format)
             };
+            crate::stage_bridge::register_stage(rs, pass)
+        }) {
+            Some(Ok(())) => (StageBackend::Wgpu, None),
+            Some(Err(err)) => (
+                StageBackend::Flat,
+                Some(format!("the 3D stage is off: {err:#}")),
+            ),
+            None => (StageBackend::Flat, None),
+        };
         let (load_requests, requests) = channel::<ClipId>();
         let (done, loaded) = channel();
         let loader_path = db_path.to_path_buf();

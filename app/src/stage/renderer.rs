@@ -54,6 +54,8 @@ struct GpuScenery {
     look: Look,
     opaque: GpuMesh,
     glass: Option<GpuMesh>,
+    /// The glass's vertices in world (m): the reflection is drawn only inside their screen box.
+    glass_corners_m: Vec<Vec3>,
 }
 
 /// An offscreen colour + depth target, for an egui pass without depth.
@@ -78,8 +80,9 @@ struct ViewResources {
     dancers: DancerBuffers,
     offscreen: Option<OffscreenTarget>,
     preset: StagePreset,
-    /// Whether the mirror pass runs (a mirror exists and the eye is in front of it).
-    mirrored: bool,
+    /// The mirror pass's scissor box in view pixels (x, y, width, height), when it runs (a mirror
+    /// exists, the eye is in front of it and the glass is on screen).
+    mirror_box_px: Option<[u32; 4]>,
     batches: Vec<DrawBatch>,
     last_frame: u64,
 }
@@ -359,8 +362,16 @@ impl StageRenderer {
         let mirror_z_m = look
             .mirror_z_m
             .filter(|&z| scene.camera.eye_m().z > z && scenery.glass.is_some());
-        resources.mirrored = mirror_z_m.is_some();
-        if let Some(z) = mirror_z_m {
+        // The reflection only shows through the glass: drawing it inside the glass's screen box
+        // alone saves filling most of the view twice (the studio's cost on software rasterisers).
+        resources.mirror_box_px = mirror_z_m.and_then(|_| {
+            screen_box_px(
+                &scenery.glass_corners_m,
+                scene.camera.clip_from_world(aspect),
+                size_px,
+            )
+        });
+        if let Some(z) = mirror_z_m.filter(|_| resources.mirror_box_px.is_some()) {
             queue.write_buffer(
                 &resources.mirror_frame,
                 0,
@@ -417,7 +428,8 @@ impl StageRenderer {
                 }),
                 ..wgpu::RenderPassDescriptor::default()
             });
-            self.record_scene(&mut pass, resources, DepthReset::No);
+            let full = [0, 0, size_px[0], size_px[1]];
+            self.record_scene(&mut pass, resources, DepthReset::No, [0, 0], full);
         }
 
         self.stats = PrepareStats {
@@ -428,8 +440,16 @@ impl StageRenderer {
     }
 
     /// Draws view `view` into egui's pass (inside the viewport egui set for the callback): the
-    /// whole scene when egui's pass has depth, else the offscreen image.
-    pub fn paint(&self, view: ViewId, pass: &mut wgpu::RenderPass<'static>) {
+    /// whole scene when egui's pass has depth, else the offscreen image. `viewport_origin_px` is
+    /// the viewport's top-left corner and `clip_px` (x, y, width, height) egui's scissor, both in
+    /// the target's pixels.
+    pub fn paint(
+        &self,
+        view: ViewId,
+        pass: &mut wgpu::RenderPass<'static>,
+        viewport_origin_px: [i32; 2],
+        clip_px: [u32; 4],
+    ) {
         let Some(resources) = self.views.get(&view) else {
             return;
         };
@@ -439,18 +459,28 @@ impl StageRenderer {
                 pass.set_bind_group(0, &target.composite_group, &[]);
                 pass.draw(0..3, 0..1);
             }
-            (Output::Direct, _) => self.record_scene(pass, resources, DepthReset::Yes),
+            (Output::Direct, _) => self.record_scene(
+                pass,
+                resources,
+                DepthReset::Yes,
+                viewport_origin_px,
+                clip_px,
+            ),
             (Output::Offscreen { .. }, None) => {}
         }
     }
 
     /// The 3D scene of one view, front to back so hidden pixels fail the depth test before
-    /// shading: (the reflection and the mirror glass,) dancers, floor, set, sky.
+    /// shading: (the reflection and the mirror glass,) dancers, floor, set, sky. The view's
+    /// pixel (0, 0) is the target's `origin_px`; `clip_px` is the pass's scissor, restored after
+    /// the reflection.
     fn record_scene(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         view: &ViewResources,
         reset: DepthReset,
+        origin_px: [i32; 2],
+        clip_px: [u32; 4],
     ) {
         let Some(scenery) = self.sceneries.get(&view.preset) else {
             return;
@@ -462,9 +492,11 @@ impl StageRenderer {
             pass.set_pipeline(&pipelines.depth_reset);
             pass.draw(0..3, 0..1);
         }
-        if view.mirrored
+        if let Some(mirror_box) = view.mirror_box_px
             && let Some(glass) = &scenery.glass
         {
+            let scissor = intersect_px(mirror_box, origin_px, clip_px);
+            pass.set_scissor_rect(scissor[0], scissor[1], scissor[2], scissor[3]);
             pass.set_bind_group(0, &view.mirror_frame_group, &[]);
             pass.set_pipeline(pipelines.skinned.get(Winding::Mirrored));
             draw_dancers(pass, &self.characters, &view.batches);
@@ -472,6 +504,7 @@ impl StageRenderer {
             pass.set_bind_group(0, &view.frame_group, &[]);
             pass.set_pipeline(&pipelines.glass);
             draw_mesh(pass, glass, 0..1);
+            pass.set_scissor_rect(clip_px[0], clip_px[1], clip_px[2], clip_px[3]);
         }
         pass.set_pipeline(pipelines.skinned.get(Winding::Direct));
         draw_dancers(pass, &self.characters, &view.batches);
@@ -653,7 +686,7 @@ impl StageRenderer {
             dancers: DancerBuffers::new(device, &self.layouts.dancers, 256, 8),
             offscreen,
             preset: StagePreset::default(),
-            mirrored: false,
+            mirror_box_px: None,
             batches: Vec::new(),
             last_frame: 0,
         }
@@ -773,6 +806,12 @@ fn upload_scenery(device: &wgpu::Device, scenery: Scenery) -> GpuScenery {
         look: scenery.look,
         opaque,
         glass,
+        glass_corners_m: scenery
+            .glass
+            .vertices
+            .iter()
+            .map(|v| Vec3::from_array(v.position))
+            .collect(),
     }
 }
 
@@ -788,6 +827,50 @@ fn draw_set(
     pass.draw(0..6 * cells_x * cells_z, 0..1);
     pass.set_pipeline(pipelines.scenery.get(winding));
     draw_mesh(pass, &scenery.opaque, 0..1);
+}
+
+/// The pixel box (x, y, width, height) of a viewport `size_px` covering `points_m` as seen
+/// through `clip_from_world`; the whole viewport if a point is behind the eye, `None` if the box
+/// is empty or off screen.
+fn screen_box_px(points_m: &[Vec3], clip_from_world: Mat4, size_px: [u32; 2]) -> Option<[u32; 4]> {
+    let (mut min, mut max) = (
+        glam::Vec2::splat(f32::INFINITY),
+        glam::Vec2::splat(f32::NEG_INFINITY),
+    );
+    for &point in points_m {
+        let clip = clip_from_world * point.extend(1.0);
+        if clip.w <= 1e-4 {
+            return Some([0, 0, size_px[0], size_px[1]]);
+        }
+        let ndc = glam::Vec2::new(clip.x, clip.y) / clip.w;
+        min = min.min(ndc);
+        max = max.max(ndc);
+    }
+    // NDC y points up, pixel rows down; one pixel of margin for rasterisation rounding.
+    let size = glam::Vec2::new(size_px[0] as f32, size_px[1] as f32);
+    let to_px =
+        |x: f32, y: f32| glam::Vec2::new((x * 0.5 + 0.5) * size.x, (0.5 - y * 0.5) * size.y);
+    let top_left = (to_px(min.x, max.y) - 1.0).max(glam::Vec2::ZERO).floor();
+    let bottom_right = (to_px(max.x, min.y) + 1.0).min(size).ceil();
+    let extent = bottom_right - top_left;
+    (extent.x >= 1.0 && extent.y >= 1.0).then_some([
+        top_left.x as u32,
+        top_left.y as u32,
+        extent.x as u32,
+        extent.y as u32,
+    ])
+}
+
+/// The part of `view_box` (x, y, width, height in view pixels; the view starts at `origin_px` in
+/// the target) inside `clip` (target pixels); zero-sized if they don't meet.
+fn intersect_px(view_box: [u32; 4], origin_px: [i32; 2], clip: [u32; 4]) -> [u32; 4] {
+    let [x, y, w, h] = view_box.map(i64::from);
+    let (x, y) = (x + i64::from(origin_px[0]), y + i64::from(origin_px[1]));
+    let [cx, cy, cw, ch] = clip.map(i64::from);
+    // Even an empty overlap stays inside the clip (wgpu refuses scissors outside the target).
+    let (x0, y0) = (x.clamp(cx, cx + cw), y.clamp(cy, cy + ch));
+    let (x1, y1) = ((x + w).min(cx + cw).max(x0), (y + h).min(cy + ch).max(y0));
+    [x0, y0, x1 - x0, y1 - y0].map(|v| v as u32)
 }
 
 /// Lighting cells of the floor along x and z.
@@ -929,5 +1012,43 @@ impl FrameInputs<'_> {
             ],
             spots,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mirror_box_covers_the_glass_on_screen_and_stays_inside_the_clip() {
+        let camera = OrbitCamera::default();
+        let size_px = [800, 500];
+        let clip_from_world = camera.clip_from_world(1.6);
+        // A glass pane on the back wall: on screen, narrower and lower than the whole view.
+        let glass = [
+            Vec3::new(-2.0, 0.2, -5.0),
+            Vec3::new(2.0, 0.2, -5.0),
+            Vec3::new(2.0, 2.5, -5.0),
+            Vec3::new(-2.0, 2.5, -5.0),
+        ];
+        let [x, y, w, h] = screen_box_px(&glass, clip_from_world, size_px).unwrap();
+        assert!(x > 0 && y > 0 && x + w < 800 && y + h < 500, "{x} {y} {w} {h}");
+        // Behind the camera: off screen.
+        let behind = glass.map(|p| Vec3::new(p.x, p.y, 30.0));
+        assert_eq!(
+            screen_box_px(&behind, clip_from_world, size_px),
+            Some([0, 0, 800, 500])
+        );
+        let beside = glass.map(|p| p + Vec3::new(40.0, 0.0, 0.0));
+        assert_eq!(screen_box_px(&beside, clip_from_world, size_px), None);
+        // A view partly left of the target, clipped by egui's scissor.
+        assert_eq!(
+            intersect_px([0, 0, 100, 50], [-40, 10], [0, 0, 1280, 800]),
+            [0, 10, 60, 50]
+        );
+        assert_eq!(
+            intersect_px([0, 0, 100, 50], [500, 500], [0, 0, 100, 100]),
+            [100, 100, 0, 0]
+        );
     }
 }

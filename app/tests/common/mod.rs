@@ -63,6 +63,8 @@ pub fn harness_in(kind: Kind, size: egui::Vec2, dir: tempfile::TempDir) -> TestA
         data_dir: dir.path().join("data"),
         kiosk_config: None,
         example_project,
+        // kittest's pass has no depth: the stage renders offscreen and is copied in.
+        egui_depth_bits: 0,
     };
     let harness = Harness::builder()
         .with_size(size)
