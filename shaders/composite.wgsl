@@ -1,4 +1,5 @@
 // Copies the stage's offscreen image into egui's render pass (inside the paint callback's viewport).
+#include "common/srgb.wgsl"
 
 @group(0) @binding(0) var stage_image: texture_2d<f32>;
 @group(0) @binding(1) var stage_sampler: sampler;
@@ -27,6 +28,5 @@ fn fs_linear(in: VertexOut) -> @location(0) vec4<f32> {
 @fragment
 fn fs_gamma(in: VertexOut) -> @location(0) vec4<f32> {
     let c = textureSample(stage_image, stage_sampler, in.uv).rgb;
-    let encoded = select(1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055, c * 12.92, c <= vec3<f32>(0.0031308));
-    return vec4<f32>(encoded, 1.0);
+    return vec4<f32>(srgb_encode(c), 1.0);
 }

@@ -2,6 +2,7 @@
 // to four spot lights, distance fog and a filmic tone curve. The floor and the set evaluate
 // `irradiance` per vertex (software rasterisers pay per pixel); dancers per pixel.
 #include "common/frame.wgsl"
+#include "common/srgb.wgsl"
 
 // Light arriving at a surface, split so the sun's share can be shadowed per pixel.
 struct Irradiance {
@@ -82,5 +83,5 @@ fn encode_for_target(c: vec3<f32>) -> vec3<f32> {
     if (frame.params.y < 0.5) {
         return c;
     }
-    return select(1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055, c * 12.92, c <= vec3<f32>(0.0031308));
+    return srgb_encode(c);
 }

@@ -1032,7 +1032,10 @@ mod tests {
             Vec3::new(-2.0, 2.5, -5.0),
         ];
         let [x, y, w, h] = screen_box_px(&glass, clip_from_world, size_px).unwrap();
-        assert!(x > 0 && y > 0 && x + w < 800 && y + h < 500, "{x} {y} {w} {h}");
+        assert!(
+            x > 0 && y > 0 && x + w < 800 && y + h < 500,
+            "{x} {y} {w} {h}"
+        );
         // Behind the camera: off screen.
         let behind = glass.map(|p| Vec3::new(p.x, p.y, 30.0));
         assert_eq!(

@@ -18,6 +18,10 @@ pub const SOURCES: &[(&str, &str)] = &[
         include_str!("../../../shaders/common/lighting.wgsl"),
     ),
     (
+        "common/srgb.wgsl",
+        include_str!("../../../shaders/common/srgb.wgsl"),
+    ),
+    (
         "common/skinning.wgsl",
         include_str!("../../../shaders/common/skinning.wgsl"),
     ),

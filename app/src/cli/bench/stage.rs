@@ -4,8 +4,9 @@
 //! On a software rasteriser most of a frame is pixel fill and read-back that any window pays, so
 //! the stage is reported as a ratio to the empty window (target ≤ 1.3×); the app's own CPU time
 //! per frame (egui, posing, uploads, command recording; target ≤ 4 ms) and, on a GPU, the absolute
-//! frame time (target ≤ 2 ms) are printed too. Rounds alternate the two scenes so load changes on
-//! a shared machine hit both; medians are reported.
+//! frame time (target ≤ 2 ms) are printed too. Each scene has its own window, and within a round
+//! the scenes take turns every few frames, so load changes on a shared machine hit all of them
+//! alike; medians are reported.
 
 use std::io::Write;
 use std::path::Path;
@@ -32,11 +33,11 @@ const CLIPS: [&str; 4] = [
 /// Options of `choreo bench stage`.
 #[derive(Debug, clap::Args)]
 pub struct StageArgs {
-    /// Frames measured per scene and round (after 10 warm-up frames).
-    #[arg(long, default_value_t = 60)]
+    /// Frames measured per scene and round (after 10 warm-up frames), taken in turns of 4.
+    #[arg(long, default_value_t = 40)]
     pub frames: usize,
-    /// Rounds, each measuring the empty window then the stage.
-    #[arg(long, default_value_t = 3)]
+    /// Rounds, each measuring the empty window and the stage in turns.
+    #[arg(long, default_value_t = 5)]
     pub rounds: usize,
     /// Window width in pixels.
     #[arg(long, default_value_t = 1280)]
@@ -71,6 +72,9 @@ impl From<PresetArg> for StagePreset {
 #[derive(Clone, Copy, Debug, Default)]
 struct SceneMedians {
     frame_s: f64,
+    /// The 10th percentile: other work on a shared machine only ever adds time, so the fastest
+    /// frames show the scene's own cost best.
+    fast_frame_s: f64,
     cpu_s: f64,
     prepare_s: f64,
 }
@@ -89,6 +93,8 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     // eframe's default window (no depth buffer): the baseline, and the stage drawn offscreen and
     // copied in. With a depth buffer (`stage_bridge::configure_native_options`): the stage drawn
     // straight into egui's pass.
+    // Each scene gets its own window, so taking turns never drops a stage view's textures.
+    let mut empty_window = OffscreenEgui::new(size_px, None)?;
     let mut plain = OffscreenEgui::new(size_px, None)?;
     let mut deep = OffscreenEgui::new(size_px, Some(wgpu::TextureFormat::Depth32Float))?;
     let robot_path = data.join("characters/RobotExpressive.glb");
@@ -122,8 +128,8 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     )?;
     writeln!(
         out,
-        "{} rounds × {} frames per scene (after 10 warm-up frames), medians; frame = until the \
-         pixels are read back",
+        "{} rounds × {} frames per scene in turns of {TURN_FRAMES} (after 10 warm-up frames), \
+         medians; frame = until the pixels are read back",
         args.rounds, args.frames
     )?;
     writeln!(out)?;
@@ -134,9 +140,14 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 
     let mut rounds: Vec<[SceneMedians; 3]> = Vec::new();
     for round in 1..=args.rounds.max(1) {
-        let empty = measure(&mut plain, &mut empty_frame, args.frames)?;
-        let direct = measure(&mut deep, &mut |ui| direct_stage.ui(ui), args.frames)?;
-        let offscreen = measure(&mut plain, &mut |ui| offscreen_stage.ui(ui), args.frames)?;
+        let [empty, direct, offscreen] = measure_in_turns(
+            &mut [
+                (&mut empty_window, &mut empty_frame),
+                (&mut deep, &mut |ui| direct_stage.ui(ui)),
+                (&mut plain, &mut |ui| offscreen_stage.ui(ui)),
+            ],
+            args.frames,
+        )?;
         writeln!(
             out,
             "{round:>5}  {:>8.2}  {:>9.2}  {:>5.2}  {:>12.2}  {:>5.2}  {:>13.2}  {:>10.2}",
@@ -158,6 +169,8 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let offscreen_ms = pick(&|r| r[2].frame_s) * 1e3;
     let direct_ratio = pick(&|r| r[1].frame_s / r[0].frame_s);
     let offscreen_ratio = pick(&|r| r[2].frame_s / r[0].frame_s);
+    let fast_direct_ratio = pick(&|r| r[1].fast_frame_s / r[0].fast_frame_s);
+    let fast_offscreen_ratio = pick(&|r| r[2].fast_frame_s / r[0].fast_frame_s);
     let cpu_ms = pick(&|r| r[1].cpu_s) * 1e3;
     let prepare_ms = pick(&|r| r[1].prepare_s) * 1e3;
     writeln!(
@@ -170,6 +183,11 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         out,
         "stage / empty window frame time: {direct_ratio:.2}× drawn into egui's pass, \
          {offscreen_ratio:.2}× offscreen + copy (target ≤ 1.3×)"
+    )?;
+    writeln!(
+        out,
+        "  the same from each scene's fastest 10 % of frames: {fast_direct_ratio:.2}× drawn \
+         into egui's pass, {fast_offscreen_ratio:.2}× offscreen + copy"
     )?;
     writeln!(
         out,
@@ -263,35 +281,50 @@ fn load_clip(path: &Path) -> anyhow::Result<Clip> {
     Ok(clip)
 }
 
-/// Medians over `frames` frames after a warm-up.
-fn measure(
-    offscreen: &mut OffscreenEgui,
-    ui: &mut dyn FnMut(&mut egui::Ui),
+/// Frames each scene renders before the next takes its turn.
+const TURN_FRAMES: usize = 4;
+
+/// One scene: its window and its UI.
+type Scene<'a> = (&'a mut OffscreenEgui, &'a mut dyn FnMut(&mut egui::Ui));
+
+/// Medians over `frames` frames of each scene after a warm-up, the scenes taking turns every
+/// [`TURN_FRAMES`] frames.
+fn measure_in_turns<const N: usize>(
+    scenes: &mut [Scene<'_>; N],
     frames: usize,
-) -> anyhow::Result<SceneMedians> {
-    for _ in 0..10 {
-        offscreen.frame(ui)?;
+) -> anyhow::Result<[SceneMedians; N]> {
+    for (offscreen, ui) in scenes.iter_mut() {
+        for _ in 0..10 {
+            offscreen.frame(*ui)?;
+        }
     }
-    let mut frame_s = Vec::with_capacity(frames);
-    let mut cpu_s = Vec::with_capacity(frames);
-    let mut prepare_s = Vec::with_capacity(frames);
-    for _ in 0..frames.max(1) {
-        let timing = offscreen.frame(ui)?;
-        frame_s.push(timing.total_s);
-        cpu_s.push(timing.cpu_s);
-        let stats = offscreen
-            .render_state()
-            .renderer
-            .read()
-            .callback_resources
-            .get::<StageRenderer>()
-            .map(StageRenderer::last_prepare)
-            .unwrap_or_default();
-        prepare_s.push(stats.cpu_s);
+    let mut samples: [[Vec<f64>; 3]; N] = std::array::from_fn(|_| Default::default());
+    let frames = frames.max(1);
+    while samples[0][0].len() < frames {
+        for ((offscreen, ui), [frame_s, cpu_s, prepare_s]) in scenes.iter_mut().zip(&mut samples) {
+            for _ in 0..TURN_FRAMES.min(frames - frame_s.len()) {
+                let timing = offscreen.frame(*ui)?;
+                frame_s.push(timing.total_s);
+                cpu_s.push(timing.cpu_s);
+                let stats = offscreen
+                    .render_state()
+                    .renderer
+                    .read()
+                    .callback_resources
+                    .get::<StageRenderer>()
+                    .map(StageRenderer::last_prepare)
+                    .unwrap_or_default();
+                prepare_s.push(stats.cpu_s);
+            }
+        }
     }
-    Ok(SceneMedians {
-        frame_s: median(&mut frame_s),
-        cpu_s: median(&mut cpu_s),
-        prepare_s: median(&mut prepare_s),
-    })
+    Ok(
+        samples.map(|[mut frame_s, mut cpu_s, mut prepare_s]| SceneMedians {
+            frame_s: median(&mut frame_s),
+            // `median` sorted the samples.
+            fast_frame_s: frame_s[frame_s.len() / 10],
+            cpu_s: median(&mut cpu_s),
+            prepare_s: median(&mut prepare_s),
+        }),
+    )
 }
