@@ -97,7 +97,8 @@ fn compose_search_pick_draw_path_drag_and_undo() {
     let hit = app.harness.state().compose.results[0].clone();
     assert!(hit.similarity_pct > 0.0 && hit.similarity_pct <= 100.0);
 
-    // Posing the mannequin changes the query and gives new results.
+    // Posing the mannequin changes the query and gives new results. Every wait below runs until
+    // the worker's answer for the current state arrived, never a fixed number of frames.
     let hand = app
         .harness
         .get_by_label("Front left hand handle")

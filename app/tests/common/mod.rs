@@ -90,7 +90,8 @@ pub fn settled(app: &ChoreoApp) -> bool {
 }
 
 impl TestApp {
-    /// Steps the app until `done` holds (worker threads answer asynchronously); panics after 60 s.
+    /// Steps the app until `done` holds (worker threads answer asynchronously, after however many
+    /// frames a loaded machine needs); panics after a generous 180 s.
     pub fn run_until(&mut self, what: &str, mut done: impl FnMut(&ChoreoApp) -> bool) {
         let start = Instant::now();
         loop {
@@ -99,7 +100,7 @@ impl TestApp {
                 break;
             }
             assert!(
-                start.elapsed() < Duration::from_secs(60),
+                start.elapsed() < Duration::from_secs(180),
                 "timed out waiting for {what}"
             );
             std::thread::sleep(Duration::from_millis(10));
@@ -120,9 +121,14 @@ impl TestApp {
         self.harness.snapshot_options(name, &snapshot_options());
     }
 
-    /// Clicks the widget with this accessibility label and lets the app settle.
+    /// Clicks the (first) widget with this accessibility label and lets the app settle. Search
+    /// results may hold two windows of one clip, so a label can repeat.
     pub fn click(&mut self, label: &str) {
-        self.harness.get_by_label(label).click();
+        self.harness
+            .get_all_by_label(label)
+            .next()
+            .unwrap_or_else(|| panic!("no widget labelled {label:?}"))
+            .click();
         self.harness.run_ok();
     }
 

@@ -18,7 +18,7 @@ use crate::gui::AppAction;
 use crate::gui::commands::{Edit, EditCommand};
 use crate::gui::jobs::Job;
 use crate::gui::preview::{self, StageDancer};
-use crate::gui::project::{ClipRef, ProjectSession};
+use crate::gui::project::{ClipRef, Mirror, ProjectSession};
 use crate::gui::searchio::{self, SearchHit, SearchRequest, SearchWorker};
 use crate::gui::services::{DbAccess, Services};
 use crate::gui::synthio::{self, BakeWorker, Baked};
@@ -561,11 +561,34 @@ impl ComposeTab {
             let dancer = baked
                 .as_ref()
                 .and_then(|b| b.root_on_floor(self.playback.time_s));
+            let formation_m: Vec<(glam::Vec2, egui::Color32)> = baked
+                .as_ref()
+                .map(|b| {
+                    let time_s = self.playback.time_s;
+                    project
+                        .doc
+                        .dancers
+                        .iter()
+                        .enumerate()
+                        .skip(1)
+                        .filter_map(|(i, d)| {
+                            let (mut at_m, _) = b.root_on_floor(time_s - d.delay_s)?;
+                            if d.mirror == Mirror::Yes {
+                                at_m.x = -at_m.x;
+                            }
+                            let [r, g, bl] = preview::TINTS[i % preview::TINTS.len()];
+                            let colour = egui::Rgba::from_rgb(r, g, bl).into();
+                            Some((at_m + d.offset_m, colour))
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
             let view = PathView {
                 raw_points_m: &project.doc.raw_path_m,
                 curve_m: &curve,
                 control_points_m: &project.doc.control_points_m,
                 dancer,
+                formation_m: &formation_m,
             };
             path_canvas_ui(ui, &view, egui::vec2(canvas_w, top_h), &mut edits);
             let dance = baked.as_ref().and_then(|b| b.clip.clone());

@@ -18,6 +18,8 @@ pub struct PathView<'a> {
     pub control_points_m: &'a [FloorVec],
     /// The dancer's root on the floor under the playhead, with its facing.
     pub dancer: Option<(FloorVec, FloorVec)>,
+    /// The other dancers of the formation under the playhead, with their colours.
+    pub formation_m: &'a [(FloorVec, Color32)],
 }
 
 /// Maps floor metres to the canvas: x to the right, +z (towards the audience) down.
@@ -174,6 +176,10 @@ pub fn path_canvas_ui(
                 Stroke::new(1.0, Color32::BLACK),
                 egui::StrokeKind::Middle,
             );
+        }
+        for (at_m, colour) in view.formation_m {
+            let centre = mapping.to_screen(*at_m);
+            painter.circle(centre, 5.0, *colour, Stroke::new(1.0, Color32::BLACK));
         }
         if let Some((at_m, facing)) = view.dancer {
             let centre = mapping.to_screen(at_m);
