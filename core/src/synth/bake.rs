@@ -21,7 +21,7 @@
 //! ## Incremental recomposition
 //! [`Baker`] caches by [`ClipRef`] what does not depend on the path or the timing: each clip's
 //! analysis (travel fit and foot contacts) and its [`BodyFrame`]s (root tilt and both legs, with
-//! their IK set-up, in each source frame's heading frame, on the output skeleton); per seam, the
+//! their IK set-up, in each played source frame's heading frame, on the output skeleton); per seam, the
 //! blended poses and bodies of its window, keyed by the two clips, the source frames they are at
 //! and the window's length (a path edit, or an edit elsewhere, reuses them). It keeps the
 //! last bake, and after an edit recomputes only output frames from the first frame the edit can
@@ -113,7 +113,7 @@ impl Bake {
 pub struct Baker {
     analyses: HashMap<ClipRef, Arc<ClipAnalysis>>,
     /// Each clip's body frames on `bodies_skeleton`.
-    bodies: HashMap<ClipRef, Arc<[BodyFrame]>>,
+    bodies: HashMap<ClipRef, Arc<ClipBodies>>,
     /// The output skeleton the body frames (and seam blends) were measured on.
     bodies_skeleton: Option<Skeleton>,
     /// The blended frames of the last bake's seams.
@@ -167,42 +167,55 @@ impl Baker {
             .collect()
     }
 
-    /// Each clip's [`BodyFrame`]s on the output `skeleton` in timeline order, one per source
-    /// frame, measuring (in parallel) and caching those not seen before.
+    /// Each clip's [`BodyFrame`]s on the output `skeleton` in timeline order, over (at least)
+    /// the source frames the timeline plays, measuring (in parallel) and caching those not
+    /// measured before.
     fn bodies(
         &mut self,
         composition: &Composition,
+        timeline: &Timeline,
         analyses: &[Arc<ClipAnalysis>],
         skeleton: &Skeleton,
-    ) -> Vec<Arc<[BodyFrame]>> {
+    ) -> Vec<Arc<ClipBodies>> {
         if self.bodies_skeleton.as_ref() != Some(skeleton) {
             self.bodies.clear();
             self.seams.clear();
             self.bodies_skeleton = Some(skeleton.clone());
         }
         let clips = composition.clips();
-        let mut missing: Vec<(&PlacedClip, &ClipAnalysis)> = clips
-            .iter()
-            .zip(analyses)
-            .filter(|(p, _)| !self.bodies.contains_key(&p.clip_ref))
-            .map(|(p, a)| (p, a.as_ref()))
+        // The played source frames of each clip, merged over the clips it is placed as.
+        let mut needed: Vec<(usize, std::ops::Range<usize>)> = Vec::with_capacity(clips.len());
+        for (index, frames) in played_frames(clips.len(), &timeline.mixes)
+            .into_iter()
+            .enumerate()
+        {
+            let same = needed
+                .iter_mut()
+                .find(|(other, _)| clips[*other].clip_ref == clips[index].clip_ref);
+            match same {
+                Some((_, range)) => {
+                    *range = range.start.min(frames.start)..range.end.max(frames.end)
+                }
+                None => needed.push((index, frames)),
+            }
+        }
+        let missing: Vec<(usize, std::ops::Range<usize>)> = needed
+            .into_iter()
+            .filter_map(
+                |(index, frames)| match self.bodies.get(&clips[index].clip_ref) {
+                    Some(cached) if cached.covers(&frames) => None,
+                    // Keep what was measured, so edits back and forth stay cached.
+                    Some(cached) => Some((index, cached.union(&frames))),
+                    None => Some((index, frames)),
+                },
+            )
             .collect();
-        missing.dedup_by(|a, b| a.0.clip_ref == b.0.clip_ref);
-        let fresh: Vec<(ClipRef, Arc<[BodyFrame]>)> = missing
-            .par_iter()
-            .map(|(placed, analysis)| {
-                let clip = &placed.clip;
-                let bodies: Vec<BodyFrame> = (0..clip.frame_count())
-                    .into_par_iter()
-                    .with_min_len(256)
-                    .map(|frame| {
-                        let pose = clip.pose(frame);
-                        let facing_rad = analysis.travel.facing_rad[frame];
-                        let tilt = Quat::from_rotation_y(-facing_rad) * pose[0];
-                        BodyFrame::new(skeleton, tilt, pose)
-                    })
-                    .collect();
-                (placed.clip_ref.clone(), Arc::from(bodies))
+        let fresh: Vec<(ClipRef, Arc<ClipBodies>)> = missing
+            .into_par_iter()
+            .map(|(index, frames)| {
+                let bodies =
+                    ClipBodies::measure(&clips[index].clip, &analyses[index], skeleton, frames);
+                (clips[index].clip_ref.clone(), Arc::new(bodies))
             })
             .collect();
         self.bodies.extend(fresh);
@@ -218,7 +231,7 @@ impl Baker {
         &mut self,
         composition: &Composition,
         timeline: &Timeline,
-        bodies: &[Arc<[BodyFrame]>],
+        bodies: &[Arc<ClipBodies>],
         skeleton: &Skeleton,
     ) -> Vec<Arc<[BlendedFrame]>> {
         let clips = composition.clips();
@@ -272,8 +285,8 @@ impl Baker {
         let clips = composition.clips();
         let analyses = self.analyses(composition);
         let skeleton = clips[0].clip.skeleton.clone();
-        let bodies = self.bodies(composition, &analyses, &skeleton);
-        let placements = place_clips(composition, &timeline, &analyses, &bodies, &skeleton);
+        let bodies = self.bodies(composition, &timeline, &analyses, &skeleton);
+        let placements = place_clips(composition, &timeline, &analyses, &skeleton);
         let seam_blends = self.seam_blends(composition, &timeline, &bodies, &skeleton);
         let seam_starts: Vec<i64> = composition
             .seams()
@@ -437,7 +450,6 @@ struct RootPose {
     ground_m: Vec2,
     height_m: f32,
     facing_rad: f32,
-    tilt: Quat,
     arc_m: f32,
 }
 
@@ -446,8 +458,74 @@ struct RootPose {
 struct SourceClip<'a> {
     placed: &'a PlacedClip,
     analysis: &'a ClipAnalysis,
-    /// One per source frame.
-    bodies: &'a [BodyFrame],
+}
+
+/// A clip's [`BodyFrame`]s over a range of its source frames.
+#[derive(Debug)]
+struct ClipBodies {
+    first_frame: usize,
+    frames: Vec<BodyFrame>,
+}
+
+impl ClipBodies {
+    /// Measures the body frames of `frames` of a clip.
+    fn measure(
+        clip: &Clip,
+        analysis: &ClipAnalysis,
+        skeleton: &Skeleton,
+        frames: std::ops::Range<usize>,
+    ) -> Self {
+        let first_frame = frames.start;
+        let frames = frames
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|frame| {
+                let pose = clip.pose(frame);
+                let facing_rad = analysis.travel.facing_rad[frame];
+                let tilt = Quat::from_rotation_y(-facing_rad) * pose[0];
+                BodyFrame::new(skeleton, tilt, pose)
+            })
+            .collect();
+        Self {
+            first_frame,
+            frames,
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<usize> {
+        self.first_frame..self.first_frame + self.frames.len()
+    }
+
+    fn covers(&self, frames: &std::ops::Range<usize>) -> bool {
+        let range = self.range();
+        range.start <= frames.start && frames.end <= range.end
+    }
+
+    fn union(&self, frames: &std::ops::Range<usize>) -> std::ops::Range<usize> {
+        let range = self.range();
+        range.start.min(frames.start)..range.end.max(frames.end)
+    }
+
+    /// The body of source frame `frame` (inside the measured range).
+    fn at(&self, frame: usize) -> &BodyFrame {
+        &self.frames[frame - self.first_frame]
+    }
+}
+
+/// Per clip in timeline order, the range of its source frames that output frames mix.
+fn played_frames(clip_count: usize, mixes: &[FrameMix]) -> Vec<std::ops::Range<usize>> {
+    let mut ranges: Vec<Option<std::ops::Range<usize>>> = vec![None; clip_count];
+    for mix in mixes {
+        for source in [mix.from, mix.to] {
+            let frame = source.source_frame as usize;
+            let range = &mut ranges[source.clip_index as usize];
+            *range = Some(match range.take() {
+                Some(r) => r.start.min(frame)..r.end.max(frame + 1),
+                None => frame..frame + 1,
+            });
+        }
+    }
+    ranges.into_iter().map(Option::unwrap_or_default).collect()
 }
 
 /// Identifies what a seam blends: the two clips, the source frame each is at when the window
@@ -486,13 +564,13 @@ struct BlendedFrame {
 impl BlendedFrame {
     fn new(
         clips: &[PlacedClip],
-        bodies: &[Arc<[BodyFrame]>],
+        bodies: &[Arc<ClipBodies>],
         skeleton: &Skeleton,
         mix: &FrameMix,
     ) -> Self {
         let source = |s: FrameSource| {
             let (clip, frame) = (s.clip_index as usize, s.source_frame as usize);
-            (clips[clip].clip.pose(frame), bodies[clip][frame].tilt)
+            (clips[clip].clip.pose(frame), bodies[clip].at(frame).tilt)
         };
         let ((pose_a, tilt_a), (pose_b, tilt_b)) = (source(mix.from), source(mix.to));
         let mut pose = [Quat::IDENTITY; JOINT_COUNT];
@@ -511,7 +589,7 @@ struct FrameContext<'a> {
     path: &'a FloorPath,
     clips: &'a [PlacedClip],
     analyses: &'a [Arc<ClipAnalysis>],
-    bodies: &'a [Arc<[BodyFrame]>],
+    bodies: &'a [Arc<ClipBodies>],
     /// Per seam in timeline order: its blended frames, and its window's first timeline frame.
     seam_blends: &'a [Arc<[BlendedFrame]>],
     seam_starts: &'a [i64],
@@ -525,7 +603,6 @@ impl FrameContext<'_> {
         SourceClip {
             placed: &self.clips[index],
             analysis: &self.analyses[index],
-            bodies: &self.bodies[index],
         }
     }
 
@@ -551,7 +628,7 @@ impl FrameContext<'_> {
         if mix.is_blend() {
             &self.blended(mix, self.first_frame + frame as i64).body
         } else {
-            &self.bodies[mix.from.clip_index as usize][mix.from.source_frame as usize]
+            self.bodies[mix.from.clip_index as usize].at(mix.from.source_frame as usize)
         }
     }
 }
@@ -565,15 +642,10 @@ fn root_pose(
     t: i64,
     cursor: &mut PathCursor,
 ) -> RootPose {
-    let SourceClip {
-        placed,
-        analysis,
-        bodies,
-    } = *source;
+    let SourceClip { placed, analysis } = *source;
     let travel = &analysis.travel;
     let source_root = placed.clip.root_positions_m[frame];
     let source_facing = travel.facing_rad[frame];
-    let tilt = bodies[frame].tilt;
     let r = placement.scale;
     let (mut ground_m, mut yaw_rad, arc_m) = match &placement.in_place {
         Some(in_place) => {
@@ -609,7 +681,6 @@ fn root_pose(
         ground_m,
         height_m: source_root.y * r,
         facing_rad: source_facing + yaw_rad + placement.align.turns_rad,
-        tilt,
         arc_m,
     }
 }
@@ -619,7 +690,6 @@ fn place_clips(
     composition: &Composition,
     timeline: &Timeline,
     analyses: &[Arc<ClipAnalysis>],
-    bodies: &[Arc<[BodyFrame]>],
     skeleton: &Skeleton,
 ) -> Vec<Placement> {
     let path = composition.path();
@@ -631,7 +701,6 @@ fn place_clips(
     let source = |index: usize| SourceClip {
         placed: &clips[index],
         analysis: &analyses[index],
-        bodies: &bodies[index],
     };
     // Clips are placed in order along the path, so one cursor serves them all.
     let mut cursor = PathCursor::default();
@@ -888,7 +957,7 @@ fn compose_frame(
                 .clip
                 .pose(mix.from.source_frame as usize),
         );
-        out[0] = yaw * a.tilt;
+        out[0] = yaw * context.body(mix, frame).tilt;
         return ComposedFrame {
             root_m: Vec3::new(a.ground_m.x, a.height_m, a.ground_m.y),
             yaw,
