@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-use egui_plot::{Line, Plot, PlotPoints, VLine};
+use egui_plot::{Corner, Legend, Line, Plot, PlotPoints, VLine};
 use serde::{Deserialize, Serialize};
 
 use choreo_core::db::ClipId;
@@ -726,7 +726,8 @@ impl ComposeTab {
                 .allow_drag(false)
                 .include_y(0.0)
                 .include_y(1.0)
-                .y_axis_label("blend")
+                .y_axis_label("m/s · weight")
+                .legend(Legend::default().position(Corner::RightTop))
                 .show(ui, |plot_ui| {
                     plot_ui.line(Line::new(
                         "root speed m/s",
