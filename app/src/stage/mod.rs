@@ -1,12 +1,13 @@
 //! The 3D stage on wgpu: floor, set, lights, shadows and skinned dancers. No egui types here;
 //! `crate::stage_bridge` shows it in egui through a paint callback.
 //!
-//! Rendering happens in two places, because egui's render pass has one sample and no depth
-//! buffer while a stage needs depth (and benefits from MSAA): [`StageRenderer::prepare`] records
-//! the sun's shadow pass and the full 3D pass into an offscreen colour + depth target of the
-//! view's size, and [`StageRenderer::paint`] copies that image into egui's pass inside the
-//! callback's viewport with one full-screen triangle. Each view (identified by a caller-chosen
-//! [`ViewId`]) has its own target and buffers, so several stages can be on screen in one frame.
+//! [`StageRenderer::prepare`] records the sun's shadow pass. Where egui's pass has a depth
+//! buffer (the app's window asks eframe for one), [`StageRenderer::paint`] draws the 3D scene
+//! straight into egui's pass inside the callback's viewport. Where it has none (egui's default,
+//! as in egui_kittest), `prepare` also draws the scene into an offscreen colour + depth target of
+//! the view's size and `paint` copies that image in with one full-screen triangle. Each view
+//! (identified by a caller-chosen [`ViewId`]) has its own buffers, so several stages can be on
+//! screen in one frame.
 //!
 //! Dancers are posed on the CPU (`choreo_core::character`), all skinning matrices and dancer
 //! records of a view go up in one storage buffer each per frame, and dancers sharing a character

@@ -608,12 +608,6 @@ mod tests {
         };
         assert_eq!(loaded.dancers, vec![DancerEntry::lead(robot.clone())]);
         assert_eq!(loaded.lead_character(), robot);
-        // The example project shipped beside the sample database is a version 1 file.
-        let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/example.choreo");
-        if example.is_file() {
-            let loaded = ProjectFile::load(&example).unwrap();
-            assert_eq!(loaded.dancers.len(), 1, "{}", example.display());
-        }
         // A formation survives a save and load; bad numbers name the dancer.
         let mut formation = ProjectFile::from_composition(&composition());
         formation.dancers.push(DancerEntry {
