@@ -12,7 +12,7 @@ use super::score::{
     Align, Alignment, PostureTerms, QueryTotals, SearchWeights, Taper, WindowSums, facing_yaw_rad,
     mirrored_about_yaw, similarity_pct,
 };
-use super::table::{ClipColumns, FeatureTable};
+use super::table::{COLUMN_PAD_FRAMES, ClipColumns, FeatureTable};
 use super::topk::Candidate;
 use super::windows::{ENERGY_DIM, FoldedTerms, WINDOW_DIMS, WindowTable, window_count};
 use super::{ClipId, SearchError};
@@ -439,7 +439,10 @@ fn posture_window_sums(
 }
 
 /// Query frames whose partial score bounds a sequence window's score: the largest taper weights.
-/// More frames bound tighter and cost more per window (all windows get this bound).
+/// More frames bound tighter and cost more per window (all windows get this bound). Windows of an
+/// opened block then get the bound of all the frames, in `f32`: on real dance, without
+/// near-copies of the query in the table, the first bound alone leaves most windows in reach of
+/// the k-th score.
 const SEQUENCE_BOUND_FRAMES: usize = 10;
 
 /// The subset query of a sequence variant that bounds its window scores below.
@@ -454,12 +457,12 @@ fn subset_bound(
     variant: &Variant,
     taper: &[f64],
     weights: &SearchWeights,
-    max_normal_norm: f64,
-    vector_max_norm: f64,
+    [max_normal_norm, vector_max_norm]: [f64; 2],
+    frame_count: usize,
 ) -> (Vec<SubsetFrame>, SubsetTotals) {
     let mut order: Vec<usize> = (0..taper.len()).filter(|&j| taper[j] > 0.0).collect();
     order.sort_by(|&a, &b| taper[b].total_cmp(&taper[a]).then(a.cmp(&b)));
-    let chosen = &order[..SEQUENCE_BOUND_FRAMES.min(order.len())];
+    let chosen = &order[..frame_count.min(order.len())];
     let mut frames = Vec::with_capacity(chosen.len());
     let (mut constant, mut hx, mut hz, mut taper_sum, mut magnitude) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for &j in chosen {
@@ -519,7 +522,8 @@ fn search_sequence(
 ) -> Result<(Vec<Candidate>, PruningStats), SearchError> {
     let taper = options.sequence_taper().weights();
     let clips = eligible_clips(table, options);
-    let clip_bounds = sequence_bounds(table, &clips, variants, options)?;
+    let first_subsets = subset_queries(table, variants, options, SEQUENCE_BOUND_FRAMES);
+    let clip_bounds = sequence_bounds(table, &clips, &first_subsets, options)?;
     let mut window_bounds = vec![Vec::new(); table.clips().len()];
     let mut blocks = Vec::new();
     let mut block_bounds = Vec::new();
@@ -536,6 +540,7 @@ fn search_sequence(
     let source = SequenceSource {
         table,
         window_bounds,
+        whole_subsets: subset_queries(table, variants, options, taper.len()),
         variants,
         taper: &taper,
         options,
@@ -553,33 +558,34 @@ fn search_sequence(
 fn sequence_bounds(
     table: &FeatureTable,
     clips: &[(usize, usize)],
-    variants: &[Variant],
+    subsets: &[SubsetQuery],
     options: &SearchOptions,
 ) -> Result<Vec<Vec<f32>>, SearchError> {
+    clips
+        .par_iter()
+        .map_init(SequenceScratch::default, |scratch, &(index, windows)| {
+            sequence_window_bounds(table, index, 0, windows, subsets, options, scratch)
+        })
+        .collect()
+}
+
+/// The subset query of each variant with the `frame_count` heaviest frames.
+fn subset_queries(
+    table: &FeatureTable,
+    variants: &[Variant],
+    options: &SearchOptions,
+    frame_count: usize,
+) -> Vec<SubsetQuery> {
     let taper = options.sequence_taper().weights();
-    let weights = &options.weights;
     let vector_max_norm = table.ranges()[..3 * VECTOR_COUNT]
         .iter()
         .map(|[lo, hi]| f64::from(lo.abs().max(hi.abs())).powi(2))
         .sum::<f64>()
         .sqrt();
-    let subsets: Vec<_> = variants
+    let norms = [f64::from(table.max_normal_norm()), vector_max_norm];
+    variants
         .iter()
-        .map(|v| {
-            subset_bound(
-                v,
-                &taper,
-                weights,
-                f64::from(table.max_normal_norm()),
-                vector_max_norm,
-            )
-        })
-        .collect();
-    clips
-        .par_iter()
-        .map_init(SequenceScratch::default, |scratch, &(index, windows)| {
-            sequence_window_bounds(table, index, windows, &subsets, options, scratch)
-        })
+        .map(|v| subset_bound(v, &taper, &options.weights, norms, frame_count))
         .collect()
 }
 
@@ -595,7 +601,15 @@ pub(super) fn window_lower_bounds(
     let clips = eligible_clips(table, options);
     match query {
         Query::Sequence(_) => {
-            let bounds = sequence_bounds(table, &clips, &variants, options)?;
+            // An opened block's windows get the larger of the two subset bounds.
+            let frame_counts = [SEQUENCE_BOUND_FRAMES, options.window_frames as usize];
+            let [coarse, whole] = frame_counts.map(|frames| {
+                let subsets = subset_queries(table, &variants, options, frames);
+                sequence_bounds(table, &clips, &subsets, options)
+            });
+            let bounds = coarse?.into_iter().zip(whole?).map(|(coarse, whole)| {
+                coarse.iter().zip(&whole).map(|(&c, &w)| c.max(w)).collect()
+            });
             Ok(clips.iter().map(|c| c.0).zip(bounds).collect())
         }
         Query::Posture(_) => {
@@ -636,12 +650,17 @@ struct SequenceScratch {
     scores: Vec<f32>,
 }
 
-/// The subset bounds of every window of clip `index` (the smallest over the variants).
+/// A sequence variant's subset query: its frames and totals.
+type SubsetQuery = (Vec<SubsetFrame>, SubsetTotals);
+
+/// The subset bounds of `windows` windows of clip `index` from window `first` (the smallest over
+/// the variants).
 fn sequence_window_bounds(
     table: &FeatureTable,
     index: usize,
+    first: usize,
     windows: usize,
-    subsets: &[(Vec<SubsetFrame>, SubsetTotals)],
+    subsets: &[SubsetQuery],
     options: &SearchOptions,
     scratch: &mut SequenceScratch,
 ) -> Result<Vec<f32>, SearchError> {
@@ -650,9 +669,18 @@ fn sequence_window_bounds(
         extras,
         scores,
     } = scratch;
-    let columns = table.clip_columns(index, frames)?;
-    let frame_count = table.clips()[index].frame_count as usize;
-    kernel::frame_extras(&columns, frame_count, &options.weights.vectors, extras);
+    let clip_frames = table.clips()[index].frame_count as usize;
+    // The kernel reads whole blocks of windows, each the window's length.
+    let end = (first + windows.div_ceil(kernel::SEQUENCE_BLOCK) * kernel::SEQUENCE_BLOCK)
+        + options.window_frames as usize;
+    let end = end.min(clip_frames + COLUMN_PAD_FRAMES);
+    let columns = table.frame_columns(index, first..end, frames)?;
+    kernel::frame_extras(
+        &columns,
+        clip_frames.saturating_sub(first).min(end - first),
+        &options.weights.vectors,
+        extras,
+    );
     let [energy, centroid_x, centroid_z] = &*extras;
     let extras: FrameExtras<'_> = [energy, centroid_x, centroid_z];
     let mut bounds = vec![f32::INFINITY; windows];
@@ -678,25 +706,36 @@ struct SequenceSource<'a> {
     table: &'a FeatureTable,
     /// Per clip index: the subset bound of each window (empty for clips not searched).
     window_bounds: Vec<Vec<f32>>,
+    /// The subset queries of all frames: the bound of an opened block's windows.
+    whole_subsets: Vec<SubsetQuery>,
     variants: &'a [Variant],
     taper: &'a [f64],
     options: &'a SearchOptions,
 }
 
 impl WindowSource for SequenceSource<'_> {
-    type Scratch = Vec<f32>;
+    type Scratch = SequenceScratch;
 
     fn open(
         &self,
         block: &BlockSpan,
-        _: &mut Self::Scratch,
+        scratch: &mut Self::Scratch,
         out: &mut Vec<f32>,
     ) -> Result<(), SearchError> {
         let first = block.first_window as usize;
+        let windows = block.windows as usize;
+        let whole = sequence_window_bounds(
+            self.table,
+            block.clip_index as usize,
+            first,
+            windows,
+            &self.whole_subsets,
+            self.options,
+            scratch,
+        )?;
+        let coarse = &self.window_bounds[block.clip_index as usize][first..first + windows];
         out.clear();
-        out.extend_from_slice(
-            &self.window_bounds[block.clip_index as usize][first..first + block.windows as usize],
-        );
+        out.extend(coarse.iter().zip(&whole).map(|(&c, &w)| c.max(w)));
         Ok(())
     }
 
@@ -704,15 +743,15 @@ impl WindowSource for SequenceSource<'_> {
         &self,
         block: &BlockSpan,
         offsets: &[u32],
-        frames: &mut Self::Scratch,
+        scratch: &mut Self::Scratch,
         out: &mut Vec<Candidate>,
     ) -> Result<(), SearchError> {
         let clip = &self.table.clips()[block.clip_index as usize];
         let first = block.first_window as usize;
         let span = first..first + block.windows as usize - 1 + self.options.window_frames as usize;
-        let columns = self
-            .table
-            .frame_columns(block.clip_index as usize, span, frames)?;
+        let columns =
+            self.table
+                .frame_columns(block.clip_index as usize, span, &mut scratch.frames)?;
         for &offset in offsets {
             let sums: Vec<WindowSums> = self
                 .variants
