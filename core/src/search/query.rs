@@ -752,26 +752,33 @@ impl WindowSource for SequenceSource<'_> {
         let columns =
             self.table
                 .frame_columns(block.clip_index as usize, span, &mut scratch.frames)?;
+        // The sums of every window from the first to the last one asked for, in one pass.
+        let (Some(&lo), Some(&hi)) = (offsets.iter().min(), offsets.iter().max()) else {
+            return Ok(());
+        };
+        let (lo, count) = (lo as usize, (hi - lo) as usize + 1);
+        let sums: Vec<Vec<WindowSums>> = self
+            .variants
+            .iter()
+            .map(|v| {
+                exact_sequence_sums(
+                    &columns,
+                    lo,
+                    count,
+                    &v.terms,
+                    self.taper,
+                    &self.options.weights,
+                )
+            })
+            .collect();
         for &offset in offsets {
-            let sums: Vec<WindowSums> = self
-                .variants
-                .iter()
-                .map(|v| {
-                    exact_sequence_sums(
-                        &columns,
-                        offset as usize,
-                        &v.terms,
-                        self.taper,
-                        &self.options.weights,
-                    )
-                })
-                .collect();
+            let i = offset as usize - lo;
             let (variant, score, alignment) = best_variant(
                 self.variants,
                 self.variants
                     .iter()
                     .zip(&sums)
-                    .map(|(v, s)| s.score(&v.totals, self.options.align)),
+                    .map(|(v, s)| s[i].score(&v.totals, self.options.align)),
             );
             out.push(Candidate {
                 score,
@@ -785,39 +792,90 @@ impl WindowSource for SequenceSource<'_> {
     }
 }
 
-/// The exact (`f64`) sums of a sequence query against window `t` of `columns`.
+/// The exact (`f64`) sums of a sequence query against the `count` windows from window `first` of
+/// `columns`. Lanes run over windows, so the inner loops vectorise.
 fn exact_sequence_sums(
     columns: &ClipColumns<'_>,
-    t: usize,
+    first: usize,
+    count: usize,
     terms: &[PostureTerms],
     taper: &[f64],
     weights: &SearchWeights,
-) -> WindowSums {
-    let mut sums = WindowSums::default();
-    let w = weights.vectors.map(f64::from);
-    for (j, (terms, &tau)) in terms.iter().zip(taper).enumerate() {
-        if tau == 0.0 {
-            continue;
-        }
-        let f = t + j;
-        let (mut energy, mut gx, mut gz) = (0.0, 0.0, 0.0);
-        for d in 0..FEATURE_DIMS {
-            let x = f64::from(columns[d][f]);
-            sums.a += f64::from(terms.cos[d]) * x;
-            sums.b += f64::from(terms.sin[d]) * x;
-            sums.kappa -= f64::from(terms.vertical[d]) * x;
-            if d < 3 * VECTOR_COUNT {
-                energy += w[d / 3] * x * x;
-                match d % 3 {
-                    0 => gx += w[d / 3] * x,
-                    2 => gz += w[d / 3] * x,
-                    _ => {}
+) -> Vec<WindowSums> {
+    let mut scan = ExactSequenceScan {
+        columns,
+        first,
+        terms,
+        taper,
+        vector_weights: weights.vectors.map(f64::from),
+        lanes: std::array::from_fn(|_| vec![0.0; count]),
+    };
+    pulp::Arch::new().dispatch(&mut scan);
+    let [a, b, kappa, energy, gx, gz] = &scan.lanes;
+    (0..count)
+        .map(|i| WindowSums {
+            kappa: kappa[i] + energy[i],
+            a: a[i],
+            b: b[i],
+            centroid_xz: [gx[i], gz[i]],
+        })
+        .collect()
+}
+
+/// [`exact_sequence_sums`] as a `pulp` operation (see `kernel::QuantisedScan` for why not a
+/// closure).
+struct ExactSequenceScan<'a> {
+    columns: &'a ClipColumns<'a>,
+    first: usize,
+    terms: &'a [PostureTerms],
+    taper: &'a [f64],
+    vector_weights: [f64; VECTOR_COUNT],
+    /// Per window: a, b, the θ-free part without the energy, the energy, centroid x and z.
+    lanes: [Vec<f64>; 6],
+}
+
+impl pulp::WithSimd for &mut ExactSequenceScan<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let [a, b, kappa, energy, gx, gz] = &mut self.lanes;
+        let count = a.len();
+        for (j, (terms, &tau)) in self.terms.iter().zip(self.taper).enumerate() {
+            if tau == 0.0 {
+                continue;
+            }
+            for d in 0..FEATURE_DIMS {
+                let x = &self.columns[d][self.first + j..self.first + j + count];
+                let (c, s, v) = (
+                    f64::from(terms.cos[d]),
+                    f64::from(terms.sin[d]),
+                    f64::from(terms.vertical[d]),
+                );
+                for i in 0..count {
+                    let x = f64::from(x[i]);
+                    a[i] += c * x;
+                    b[i] += s * x;
+                    kappa[i] -= v * x;
+                }
+                if d < 3 * VECTOR_COUNT {
+                    let w = tau * self.vector_weights[d / 3];
+                    for i in 0..count {
+                        let x = f64::from(x[i]);
+                        energy[i] += w * x * x;
+                    }
+                    let centroid = match d % 3 {
+                        0 => Some(&mut *gx),
+                        2 => Some(&mut *gz),
+                        _ => None,
+                    };
+                    if let Some(centroid) = centroid {
+                        for i in 0..count {
+                            centroid[i] += w * f64::from(x[i]);
+                        }
+                    }
                 }
             }
         }
-        sums.kappa += tau * energy;
-        sums.centroid_xz[0] += tau * gx;
-        sums.centroid_xz[1] += tau * gz;
     }
-    sums
 }
