@@ -245,17 +245,26 @@ fn eligible_clips(table: &FeatureTable, options: &SearchOptions) -> Vec<(usize, 
         .collect()
 }
 
-/// The candidate of a window from its best variant: `(variant, score, alignment)` per variant.
-fn best_variant(
+/// The candidate of a window, from the `(score, alignment)` of each variant: the lowest score wins.
+fn best_candidate(
     variants: &[Variant],
+    clip_id: ClipId,
+    start_frame: u32,
     scores: impl Iterator<Item = (f64, Alignment)>,
-) -> (usize, f64, Alignment) {
-    scores
+) -> Candidate {
+    let (variant, score, alignment) = scores
         .enumerate()
         .map(|(i, (score, alignment))| (i, score, alignment))
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
         .filter(|(i, _, _)| *i < variants.len())
-        .unwrap_or((0, f64::INFINITY, Alignment::default()))
+        .unwrap_or((0, f64::INFINITY, Alignment::default()));
+    Candidate {
+        score,
+        clip_id,
+        start_frame,
+        mirrored: variants.get(variant).is_some_and(|v| v.mirrored),
+        alignment,
+    }
 }
 
 /// A single posture: block bounds from the yaw-invariant summaries, then the quantised scores of
@@ -372,20 +381,15 @@ impl WindowSource for PostureSource<'_> {
         let weights = &self.options.weights;
         for &offset in offsets {
             let values = exact_window_values(&columns, offset as usize, &self.taper, weights);
-            let (variant, score, alignment) = best_variant(
+            out.push(best_candidate(
                 self.variants,
+                clip.clip_id,
+                block.first_window + offset,
                 self.variants.iter().map(|v| {
                     posture_window_sums(&values, &v.terms[0], weights)
                         .score(&v.totals, self.options.align)
                 }),
-            );
-            out.push(Candidate {
-                score,
-                clip_id: clip.clip_id,
-                start_frame: block.first_window + offset,
-                mirrored: self.variants[variant].mirrored,
-                alignment,
-            });
+            ));
         }
         Ok(())
     }
@@ -773,20 +777,15 @@ impl WindowSource for SequenceSource<'_> {
             .collect();
         for &offset in offsets {
             let i = offset as usize - lo;
-            let (variant, score, alignment) = best_variant(
+            out.push(best_candidate(
                 self.variants,
+                clip.clip_id,
+                block.first_window + offset,
                 self.variants
                     .iter()
                     .zip(&sums)
                     .map(|(v, s)| s[i].score(&v.totals, self.options.align)),
-            );
-            out.push(Candidate {
-                score,
-                clip_id: clip.clip_id,
-                start_frame: block.first_window + offset,
-                mirrored: self.variants[variant].mirrored,
-                alignment,
-            });
+            ));
         }
         Ok(())
     }
