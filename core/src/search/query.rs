@@ -267,6 +267,29 @@ fn best_candidate(
     }
 }
 
+/// Every block's lower bound of a single-posture query (the smallest over the variants), from
+/// the yaw-invariant block summaries.
+fn posture_block_bounds(
+    windows_table: &WindowTable,
+    variants: &[Variant],
+    options: &SearchOptions,
+) -> Vec<f32> {
+    let probes: Vec<PostureProbe> = variants
+        .iter()
+        .map(|v| {
+            PostureProbe::new(
+                &v.postures[0],
+                &options.weights,
+                options.align,
+                windows_table.feature_max_abs(),
+            )
+        })
+        .collect();
+    windows_table
+        .summaries()
+        .lower_bounds(&probes, options.align)
+}
+
 /// A single posture: block bounds from the yaw-invariant summaries, then the quantised scores of
 /// the blocks reached, then exact scores of the windows reached (see [`super::best_first`]).
 fn search_posture(
@@ -283,19 +306,8 @@ fn search_posture(
         .iter()
         .map(|v| windows_table.score_error_bound(&v.terms[0], &v.totals, options.align))
         .fold(0.0, f64::max);
-    let probes: Vec<PostureProbe> = variants
-        .iter()
-        .map(|v| {
-            PostureProbe::new(
-                &v.postures[0],
-                &options.weights,
-                options.align,
-                windows_table.feature_max_abs(),
-            )
-        })
-        .collect();
     let summaries = windows_table.summaries();
-    let bounds = summaries.lower_bounds(&probes, options.align);
+    let bounds = posture_block_bounds(&windows_table, variants, options);
     let (blocks, bounds) = if options.categories.is_empty() {
         (Cow::Borrowed(summaries.blocks()), bounds)
     } else {
@@ -618,19 +630,8 @@ pub(super) fn window_lower_bounds(
         }
         Query::Posture(_) => {
             let windows_table = table.window_table(options.posture_taper(), &options.weights)?;
-            let probes: Vec<PostureProbe> = variants
-                .iter()
-                .map(|v| {
-                    PostureProbe::new(
-                        &v.postures[0],
-                        &options.weights,
-                        options.align,
-                        windows_table.feature_max_abs(),
-                    )
-                })
-                .collect();
             let summaries = windows_table.summaries();
-            let bounds = summaries.lower_bounds(&probes, options.align);
+            let bounds = posture_block_bounds(&windows_table, &variants, options);
             Ok(clips
                 .iter()
                 .map(|&(index, windows)| {
