@@ -63,7 +63,7 @@ pub fn register_stage(render_state: &egui_wgpu::RenderState, pass: EguiPass) -> 
 /// Uploads a character to the registered stage; `None` if [`register_stage`] wasn't called.
 pub fn add_character(
     render_state: &egui_wgpu::RenderState,
-    character: choreo_core::character::Character,
+    character: choreo_core::character::SkinnedCharacter,
 ) -> Option<CharacterId> {
     let mut renderer = render_state.renderer.write();
     let stage = renderer.callback_resources.get_mut::<StageRenderer>()?;

@@ -9,15 +9,22 @@ use common::{Kind, harness};
 use egui::{Key, Modifiers, Pos2, vec2};
 use egui_kittest::kittest::Queryable as _;
 
-use choreo_app::gui::AppAction;
-use choreo_app::gui::app::Screen;
-use choreo_app::gui::characters::CharacterState;
-use choreo_app::gui::commands::{Edit, EditCommand};
-use choreo_app::gui::project::{ClipRef, Mirror};
-use choreo_app::gui::tabs::TabId;
-use choreo_core::synth::Character;
+use choreo_app::gui::model::{Edit, EditCommand};
+use choreo_app::gui::tabs::compose::ComposeTab;
+use choreo_app::gui::tabs::library::LibraryTab;
+use choreo_app::gui::workers::characters::CharacterState;
+use choreo_app::gui::{AppAction, ChoreoApp, Screen};
+use choreo_core::synth::{CharacterChoice, SourceClip};
 
 const SIZE: egui::Vec2 = egui::Vec2::new(1280.0, 800.0);
+
+fn compose(app: &ChoreoApp) -> &ComposeTab {
+    app.tab::<ComposeTab>().expect("the Compose tab")
+}
+
+fn library(app: &ChoreoApp) -> &LibraryTab {
+    app.tab::<LibraryTab>().expect("the Library tab")
+}
 
 #[test]
 fn start_screen_then_library_lists_and_previews_a_clip() {
@@ -37,16 +44,16 @@ fn start_screen_then_library_lists_and_previews_a_clip() {
 
     app.click(&format!("Browse the library ({clip_count} dances)"));
     assert_eq!(app.harness.state().screen, Screen::Tabs);
-    assert_eq!(app.harness.state().state.tab, TabId::Library);
+    assert_eq!(app.harness.state().state.tab, LibraryTab::NAME);
     let first = app.harness.state().services.clips()[0].clone();
     app.harness
         .get_by_label_contains(&format!("{}   ·", first.name))
         .click();
     app.run_until("the clip to load", |a| {
-        a.library.selected() == Some(first.clip_id)
-            && a.services
-                .clip_slot(first.clip_id)
-                .is_some_and(|s| matches!(s, choreo_app::gui::services::ClipSlot::Ready(_)))
+        library(a).selected() == Some(first.clip_id)
+            && a.services.clip_slot(first.clip_id).is_some_and(|s| {
+                matches!(s, choreo_app::gui::workers::services::ClipSlot::Ready(_))
+            })
     });
     assert!(app.harness.query_by_label("Stage").is_some());
     app.snapshot("library");
@@ -58,7 +65,7 @@ fn library_search_filters_by_name() {
     app.run_until("the clip list", |a| !a.services.is_listing());
     app.harness.state_mut().perform(
         &egui::Context::default(),
-        choreo_app::gui::AppAction::ShowTab(TabId::Library),
+        choreo_app::gui::AppAction::ShowTab(LibraryTab::NAME),
     );
     app.harness.run_ok();
     let node = app.harness.get_by_role(egui::Role::TextInput);
@@ -88,13 +95,13 @@ fn compose_search_pick_draw_path_drag_and_undo() {
     let mut app = harness(Kind::Desktop, SIZE);
     app.run_until("the clip list", |a| !a.services.is_listing());
     app.click("New composition");
-    assert_eq!(app.harness.state().state.tab, TabId::Compose);
+    assert_eq!(app.harness.state().state.tab, ComposeTab::NAME);
 
     // The default mannequin pose is searched as soon as it holds still.
     app.run_until("search results", |a| {
-        !a.compose.results.is_empty() && !a.compose.search_pending()
+        !compose(a).results.is_empty() && !compose(a).search_pending()
     });
-    let hit = app.harness.state().compose.results[0].clone();
+    let hit = compose(app.harness.state()).results[0].clone();
     assert!(hit.similarity_pct > 0.0 && hit.similarity_pct <= 100.0);
 
     // Posing the mannequin changes the query and gives new results. Every wait below runs until
@@ -105,14 +112,14 @@ fn compose_search_pick_draw_path_drag_and_undo() {
         .rect()
         .center();
     app.drag(hand, hand + vec2(30.0, -90.0), 8);
-    app.run_until("the new search", |a| !a.compose.search_pending());
+    app.run_until("the new search", |a| !compose(a).search_pending());
 
     // Picking a result adds it to the composition.
-    let hit = app.harness.state().compose.results[0].clone();
+    let hit = compose(app.harness.state()).results[0].clone();
     app.click(&format!("Add {}", hit.name));
     let doc = &app.harness.state().project.doc;
     assert_eq!(doc.clips.len(), 1);
-    assert_eq!(doc.clips[0].clip.clip_id, hit.clip_id);
+    assert_eq!(doc.clips[0].source.clip_ref.clip_id, hit.clip_id);
 
     // Drawing on the canvas yields a fitted spline with control points.
     let canvas = app.harness.get_by_label("Path canvas").rect();
@@ -121,26 +128,23 @@ fn compose_search_pick_draw_path_drag_and_undo() {
     let to = canvas.right_center() - vec2(canvas.width() * 0.15, -canvas.height() * 0.2);
     stroke(&mut app, &[from, via, to]);
     app.run_until("the bake", |a| {
-        a.compose
+        compose(a)
             .baked
             .as_ref()
             .is_some_and(|b| b.revision == a.project.revision)
     });
     let doc = &app.harness.state().project.doc;
     assert!(
-        doc.raw_path_m.len() >= 10,
+        doc.drawn_points_m.len() >= 10,
         "raw stroke points: {}",
-        doc.raw_path_m.len()
+        doc.drawn_points_m.len()
     );
     assert!(
         doc.control_points_m.len() >= 4,
         "control points: {}",
         doc.control_points_m.len()
     );
-    let curve = &app
-        .harness
-        .state()
-        .compose
+    let curve = &compose(app.harness.state())
         .baked
         .as_ref()
         .unwrap()
@@ -172,7 +176,7 @@ fn compose_search_pick_draw_path_drag_and_undo() {
     assert_eq!(app.harness.state().project.doc.clips[0].start_s, after_s);
 
     app.run_until("the bake", |a| {
-        a.compose
+        compose(a)
             .baked
             .as_ref()
             .is_some_and(|b| b.revision == a.project.revision)
@@ -186,7 +190,7 @@ fn kiosk_is_read_only_and_guards_quitting() {
     app.run_until("the clip list", |a| !a.services.is_listing());
     assert_eq!(
         app.harness.state().services.access(),
-        choreo_app::gui::services::DbAccess::ReadOnly
+        choreo_app::gui::workers::dbio::DbAccess::ReadOnly
     );
     assert!(
         app.harness.query_by_label("Open project…").is_none(),
@@ -240,7 +244,7 @@ fn add_clips(app: &mut common::TestApp, count: usize) {
         app.harness.state_mut().perform(
             &ctx,
             AppAction::AddToComposition {
-                clip: ClipRef::from_info(info),
+                source: SourceClip::from_summary(info),
             },
         );
     }
@@ -265,7 +269,7 @@ fn dancers_in_formation_with_characters_persist_and_undo() {
     for _ in 0..3 {
         app.click("Add dancer");
     }
-    let dancers = &app.harness.state().project.doc.dancers;
+    let dancers = app.harness.state().project.doc.formation.dancers();
     assert_eq!(dancers.len(), 4);
     assert!(
         dancers[1..].iter().all(|d| d.offset_m.length() > 0.5),
@@ -275,33 +279,39 @@ fn dancers_in_formation_with_characters_persist_and_undo() {
     app.click("RobotExpressive");
     app.click("Mirror dancer 3");
     let ctx = app.harness.ctx.clone();
-    let dancers = app.harness.state().project.doc.dancers.clone();
+    let dancers = app.harness.state().project.doc.formation.dancers().to_vec();
     assert_eq!(dancers[1].character, robot);
-    assert_eq!(dancers[2].mirror, Mirror::Yes);
+    assert!(dancers[2].mirror);
 
     // Dragging an offset changes it continuously and undoes in one step.
-    let before = app.harness.state().project.doc.dancers[3].offset_m;
+    let before = app.harness.state().project.doc.formation.dancers()[3].offset_m;
     let field = app
         .harness
         .get_by_label("Dancer 4 x offset")
         .rect()
         .center();
     app.drag(field, field + vec2(60.0, 0.0), 6);
-    let after = app.harness.state().project.doc.dancers[3].offset_m;
+    let after = app.harness.state().project.doc.formation.dancers()[3].offset_m;
     assert!(after.x > before.x + 0.3, "x offset {before} → {after}");
     assert!(!app.harness.state().project.undo.gesture_open());
     app.harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     app.harness.run_ok();
-    assert_eq!(app.harness.state().project.doc.dancers[3].offset_m, before);
+    assert_eq!(
+        app.harness.state().project.doc.formation.dancers()[3].offset_m,
+        before
+    );
     app.harness
         .key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
     app.harness.run_ok();
-    assert_eq!(app.harness.state().project.doc.dancers[3].offset_m, after);
+    assert_eq!(
+        app.harness.state().project.doc.formation.dancers()[3].offset_m,
+        after
+    );
 
     // A loaded glTF file goes through the dialog's path; the canon delay holds a dancer back.
     let robot_path = match &robot {
-        Character::Gltf { path } => path.clone(),
-        Character::Mannequin => unreachable!("the robot is a glTF file"),
+        CharacterChoice::Gltf { path } => path.clone(),
+        CharacterChoice::Mannequin => unreachable!("the robot is a glTF file"),
     };
     let copy = app.dir.path().join("Dancer.glb");
     std::fs::copy(&robot_path, &copy).expect("copy the robot");
@@ -312,7 +322,7 @@ fn dancers_in_formation_with_characters_persist_and_undo() {
             path: copy.clone(),
         },
     );
-    let mut delayed = app.harness.state().project.doc.dancers[2].clone();
+    let mut delayed = app.harness.state().project.doc.formation.dancers()[2].clone();
     delayed.delay_s = 0.5;
     app.harness.state_mut().perform(
         &ctx,
@@ -327,7 +337,7 @@ fn dancers_in_formation_with_characters_persist_and_undo() {
             .state()
             .services
             .characters
-            .state(&Character::Gltf { path: copy.clone() }),
+            .state(&CharacterChoice::Gltf { path: copy.clone() }),
         CharacterState::Ready
     );
     app.snapshot("compose_dancers");
@@ -336,26 +346,32 @@ fn dancers_in_formation_with_characters_persist_and_undo() {
     let file = app.dir.path().join("formation.choreo");
     app.harness.state_mut().project.file = Some(file.clone());
     app.harness.state_mut().perform(&ctx, AppAction::Save);
-    let saved = app.harness.state().project.doc.dancers.clone();
+    let saved = app.harness.state().project.doc.formation.dancers().to_vec();
     app.harness
         .state_mut()
         .perform(&ctx, AppAction::Open(file.clone()));
     app.run_until("the project to open", |a| {
         a.project.file.as_deref() == Some(file.as_path())
             && !a.project.undo.can_undo()
-            && a.project.doc.dancers.len() == 4
+            && a.project.doc.formation.dancers().len() == 4
     });
-    assert_eq!(app.harness.state().project.doc.dancers, saved);
+    assert_eq!(
+        app.harness.state().project.doc.formation.dancers(),
+        saved.as_slice()
+    );
     let text = std::fs::read_to_string(&file).expect("the project file");
     assert!(
         text.contains("\"path\": \"Dancer.glb\""),
         "a character beside the project is stored relative to it"
     );
     app.click("Remove dancer 2");
-    assert_eq!(app.harness.state().project.doc.dancers.len(), 3);
+    assert_eq!(app.harness.state().project.doc.formation.dancers().len(), 3);
     app.harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     app.harness.run_ok();
-    assert_eq!(app.harness.state().project.doc.dancers, saved);
+    assert_eq!(
+        app.harness.state().project.doc.formation.dancers(),
+        saved.as_slice()
+    );
 }
 
 #[test]
@@ -383,7 +399,7 @@ fn autosave_is_recovered_after_a_crash() {
     app.run_until("the recovered project", |a| !a.project.doc.clips.is_empty());
     let recovered = &app.harness.state().project;
     assert_eq!(recovered.doc.clips, doc.clips);
-    assert_eq!(recovered.doc.dancers, doc.dancers);
+    assert_eq!(recovered.doc.formation, doc.formation);
     assert!(recovered.is_dirty(), "recovered work is unsaved");
     assert_eq!(recovered.file, None, "saving asks where");
 }
@@ -444,7 +460,7 @@ fn bvh_import_reports_per_file_and_can_be_cancelled() {
     let ctx = app.harness.ctx.clone();
     app.harness
         .state_mut()
-        .perform(&ctx, AppAction::ShowTab(TabId::Library));
+        .perform(&ctx, AppAction::ShowTab(LibraryTab::NAME));
     let (folder, files) = import_folder(app.dir.path(), 3);
 
     // What the import dialog picked goes through the same action.
@@ -515,9 +531,9 @@ fn composition_exports_as_glb() {
     app.harness
         .state_mut()
         .perform(&ctx, AppAction::ExportDanceTo(out.clone()));
-    app.run_until("the export", |a| a.compose.last_export.is_some());
-    let result = app.harness.state().compose.last_export.clone();
-    assert_eq!(result, Some(Ok(out.clone())));
+    app.run_until("the export", |a| a.services.last_export.is_some());
+    let result = app.harness.state().services.last_export.clone();
+    assert_eq!(result, Some(Ok(vec![out.clone()])));
     let bytes = std::fs::read(&out).expect("the glb file");
     let gltf = gltf::Gltf::from_slice(&bytes).expect("a valid glb");
     let animation = gltf.animations().next().expect("an animation");

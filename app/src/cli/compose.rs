@@ -1,18 +1,18 @@
-//! `choreo compose …`: bake a project to BVH or glTF, or build a project from a path and clips.
+//! `choreo compose …`: bake a project and export it with its formation (`.glb` with every
+//! dancer, or BVH per dancer), or build a project from a path and clips.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context as _, bail};
-use choreo_core::character::{Character as SkinnedCharacter, gltf_character, mannequin};
 use choreo_core::db::MotionDb;
-use choreo_core::io::{bvh, gltf};
+use choreo_core::synth::export::{self, DanceFormat};
+use choreo_core::synth::project::{self, DEFAULT_STAGE};
 use choreo_core::synth::quality::{Measured, Quality, naive_concatenation, velocity_jump_p95};
 use choreo_core::synth::{
-    Baker, Character, ClipRef, Composition, FloorPath, PathParams, PlacedClip, SeamKind, Trim,
-    project,
+    Bake, Baker, CharacterChoice, Composition, EditCommand, FloorPath, PathParams, Project,
+    SeamKind, SourceClip, Trim,
 };
 use clap::{Args, Subcommand};
 use glam::Vec2;
@@ -29,10 +29,12 @@ pub struct ComposeArgs {
     /// The project file (.choreo) to bake.
     #[arg(required = true)]
     pub project: Option<PathBuf>,
-    /// Where to write the dance: .bvh (canonical skeleton) or .glb (animated skinned character).
+    /// Where to write the dance: .glb (every dancer of the formation, an animated skinned
+    /// character each) or .bvh (canonical skeleton; the other dancers beside it as
+    /// NAME-dancer2.bvh, …).
     #[arg(long, required = true)]
     pub out: Option<PathBuf>,
-    /// For .glb: a skinned glTF character to retarget onto instead of the project's character.
+    /// For .glb: a skinned glTF character for the lead dancer instead of the project's.
     #[arg(long, value_name = "GLB")]
     pub character: Option<PathBuf>,
     /// Also measure the dance against naive concatenation of the same clips.
@@ -65,7 +67,7 @@ pub struct NewArgs {
     #[arg(long)]
     pub name: Option<String>,
     /// The stage preset.
-    #[arg(long, default_value = "studio")]
+    #[arg(long, default_value = DEFAULT_STAGE)]
     pub stage: String,
 }
 
@@ -92,8 +94,8 @@ enum PathFile {
     Points(Vec<[f32; 2]>),
 }
 
-/// Reads a drawn path file and fits it.
-pub fn read_path(path: &Path) -> anyhow::Result<FloorPath> {
+/// Reads a drawn path file: the points and the fitting parameters.
+pub fn read_path(path: &Path) -> anyhow::Result<(Vec<Vec2>, PathParams)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let file: PathFile = serde_json::from_str(&text).with_context(|| {
@@ -114,7 +116,10 @@ pub fn read_path(path: &Path) -> anyhow::Result<FloorPath> {
         params.scale_factor_per_m = scale;
     }
     let points: Vec<Vec2> = points.into_iter().map(Vec2::from_array).collect();
-    FloorPath::fit(&points, &params).with_context(|| format!("fitting the path {}", path.display()))
+    // Fitted here too, so a path that cannot be fitted is named before anything is written.
+    FloorPath::fit(&points, &params)
+        .with_context(|| format!("fitting the path {}", path.display()))?;
+    Ok((points, params))
 }
 
 /// One `--clip` value.
@@ -168,41 +173,63 @@ pub fn parse_clip_spec(text: &str) -> anyhow::Result<ClipSpec> {
 }
 
 fn create(db: &MotionDb, args: &NewArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let path = read_path(&args.path)?;
+    let (drawn_points_m, path_params) = read_path(&args.path)?;
     let name = args.name.clone().unwrap_or_else(|| {
         args.out.file_stem().map_or_else(
             || String::from("dance"),
             |s| s.to_string_lossy().into_owned(),
         )
     });
-    let mut composition = Composition::new(name, path);
-    composition.stage = args.stage.clone();
+    let mut project = Project {
+        name,
+        stage: args.stage.clone(),
+        path_params,
+        ..Project::default()
+    };
+    project.apply(EditCommand::SetPath { drawn_points_m });
     for text in &args.clips {
         let spec = parse_clip_spec(text)?;
         let summary = db
             .find_clip(&spec.clip)
             .with_context(|| format!("finding clip {:?} in {}", spec.clip, db.path().display()))?;
-        let clip = db
-            .load_clip(summary.clip_id)
-            .with_context(|| format!("loading clip {}", summary.clip_id))?;
-        let mut placed = PlacedClip::new(
-            ClipRef {
-                clip_id: summary.clip_id,
-                content_hash: summary.content_hash_hex(),
-            },
-            Arc::new(clip),
-            spec.start_s,
-        );
-        placed.trim = spec.trim;
-        composition.add_clip(placed);
+        let source = SourceClip::from_summary(&summary);
+        project.clips.push(project::ClipPlacement {
+            source,
+            start_s: spec.start_s,
+            trim: spec.trim,
+        });
     }
+    let (_, composition) = composition_of(db, &project)
+        .with_context(|| format!("composing {}", args.out.display()))?;
     composition
         .validate()
         .with_context(|| format!("composing {}", args.out.display()))?;
-    project::save(&args.out, &composition)
-        .with_context(|| format!("saving {}", args.out.display()))?;
+    project::save(&args.out, &project).with_context(|| format!("saving {}", args.out.display()))?;
     writeln!(out, "wrote {}", args.out.display())?;
-    summary(&composition, out)
+    summary(&project, &composition, out)
+}
+
+/// The project's composition, with its clips loaded from `db`.
+fn composition_of(db: &MotionDb, project: &Project) -> anyhow::Result<(Baker, Composition)> {
+    let clips = project
+        .load_clips(db)
+        .with_context(|| format!("loading the project's clips from {}", db.path().display()))?;
+    Ok((Baker::new(), project.composition(&clips)?))
+}
+
+/// Opens a project file and bakes it from scratch, as the app's bake worker does.
+pub fn bake_project(
+    db: &MotionDb,
+    project_path: &Path,
+) -> anyhow::Result<(Project, Composition, Baker, Bake)> {
+    let project = project::load(project_path, db)
+        .with_context(|| format!("opening the project {}", project_path.display()))?;
+    let (mut baker, composition) = composition_of(db, &project)?;
+    let bake = baker
+        .bake(&composition)
+        .with_context(|| format!("composing {}", project_path.display()))?
+        .clone();
+    Ok((project, composition, baker, bake))
 }
 
 fn bake(
@@ -212,16 +239,13 @@ fn bake(
     args: &ComposeArgs,
     out: &mut dyn Write,
 ) -> anyhow::Result<()> {
-    let composition = project::load(project_path, db)
-        .with_context(|| format!("opening the project {}", project_path.display()))?;
+    if DanceFormat::from_path(target).is_none() {
+        bail!("{}: the output must end in .bvh or .glb", target.display());
+    }
     let started = Instant::now();
-    let mut baker = Baker::new();
-    let bake = baker
-        .bake(&composition)
-        .with_context(|| format!("composing {}", project_path.display()))?
-        .clone();
+    let (project, composition, mut baker, bake) = bake_project(db, project_path)?;
     let bake_s = started.elapsed().as_secs_f64();
-    summary(&composition, out)?;
+    summary(&project, &composition, out)?;
     let pins = bake.pin_report();
     writeln!(
         out,
@@ -231,22 +255,37 @@ fn bake(
         pins.pinned,
         pins.unreached
     )?;
-    let extension = target
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    match extension.as_deref() {
-        Some("bvh") => bvh::write_file(target, &bake.clip)
-            .with_context(|| format!("writing {}", target.display()))?,
-        Some("glb") => {
-            let character = character_for(&composition, project_path, args, &bake.clip.skeleton)?;
-            gltf::write_glb(target, &bake.clip, &character)
-                .with_context(|| format!("writing {}", target.display()))?;
-            writeln!(out, "character: {}", character.name)?;
-        }
-        _ => bail!("{}: the output must end in .bvh or .glb", target.display()),
+    let formation = match &args.character {
+        Some(path) => project
+            .formation
+            .clone()
+            .with_lead_character(CharacterChoice::Gltf { path: path.clone() }),
+        None => project.formation.clone(),
+    };
+    let written = export::export_dance(&bake.clip, &formation, target)?;
+    for (k, (dancer, character)) in formation
+        .dancers()
+        .iter()
+        .zip(&written.characters)
+        .enumerate()
+    {
+        writeln!(
+            out,
+            "dancer {}: {character}, offset ({:.2}, {:.2}) m{}{}",
+            k + 1,
+            dancer.offset_m.x,
+            dancer.offset_m.y,
+            if dancer.mirror { ", mirrored" } else { "" },
+            if dancer.delay_s > 0.0 {
+                format!(", {:.2} s later", dancer.delay_s)
+            } else {
+                String::new()
+            }
+        )?;
     }
-    writeln!(out, "wrote {}", target.display())?;
+    for file in &written.files {
+        writeln!(out, "wrote {}", file.display())?;
+    }
     if args.quality {
         let analyses = baker.analyses(&composition);
         let p95 = velocity_jump_p95(composition.clips().iter().map(|p| p.clip.as_ref()));
@@ -258,41 +297,22 @@ fn bake(
     Ok(())
 }
 
-/// The character a .glb export uses: `--character`, else the project's (a glTF path relative to
-/// the project file), else the mannequin.
-fn character_for(
+/// Clips, seams, path and formation of a project.
+fn summary(
+    project: &Project,
     composition: &Composition,
-    project_path: &Path,
-    args: &ComposeArgs,
-    skeleton: &choreo_core::skeleton::Skeleton,
-) -> anyhow::Result<SkinnedCharacter> {
-    let file = match (&args.character, &composition.character) {
-        (Some(path), _) => Some(path.clone()),
-        (None, Character::Gltf { path }) => Some(
-            project_path
-                .parent()
-                .map_or_else(|| path.clone(), |dir| dir.join(path)),
-        ),
-        (None, Character::Mannequin) => None,
-    };
-    match file {
-        Some(path) => gltf_character::load(&path)
-            .with_context(|| format!("loading the character {}", path.display())),
-        None => mannequin::mannequin(skeleton).context("building the mannequin"),
-    }
-}
-
-/// Clips, seams and path of a composition.
-fn summary(composition: &Composition, out: &mut dyn Write) -> anyhow::Result<()> {
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
     writeln!(
         out,
-        "{}: {} clips, {:.1} s, path {:.1} m with {} control points, stage {}",
+        "{}: {} clips, {:.1} s, path {:.1} m with {} control points, stage {}, {} dancer(s)",
         composition.name,
         composition.clips().len(),
         composition.duration_s(),
         composition.path().length_m(),
         composition.path().control_points_m().len(),
-        composition.stage
+        project.stage,
+        project.formation.dancers().len()
     )?;
     let seams = composition.seams();
     for (index, placed) in composition.clips().iter().enumerate() {
@@ -382,6 +402,7 @@ mod tests {
 #[cfg(test)]
 mod example_tests {
     use super::*;
+    use choreo_core::io::bvh;
     use clap::Parser as _;
 
     /// The shipped example project bakes from the shipped sample database, to both formats.

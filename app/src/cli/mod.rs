@@ -7,11 +7,11 @@ pub mod db;
 pub mod search;
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::Context as _;
-use choreo_core::db::{MotionDb, OpenMode};
 use clap::{CommandFactory as _, Parser, Subcommand};
+
+pub use crate::user_data::open_read_only;
 
 /// Choreo: marker-free dance motion capture and dance composition.
 #[derive(Debug, Parser)]
@@ -54,10 +54,7 @@ pub enum Command {
 impl Cli {
     /// The database this invocation works on: `--db`/`CHOREO_DB`, else the user's library.
     pub fn db_path(&self) -> anyhow::Result<PathBuf> {
-        match &self.db {
-            Some(path) => Ok(path.clone()),
-            None => crate::user_data::library(&crate::user_data::data_dir()),
-        }
+        crate::user_data::db_path(self.db.as_deref())
     }
 }
 
@@ -70,12 +67,6 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Some(Command::Bench(command)) => bench::run(cli, command, out),
         None => session_summary(cli, out),
     }
-}
-
-/// Opens the database for reading.
-pub fn open_read_only(path: &Path) -> anyhow::Result<MotionDb> {
-    MotionDb::open(path, OpenMode::ReadOnly)
-        .with_context(|| format!("opening the motion database {}", path.display()))
 }
 
 /// Without a subcommand: what the database holds and what can be done with it.

@@ -1,29 +1,20 @@
 //! The desktop app: start screen, Library and Compose tabs, kiosk mode.
 //!
-//! `_ui` functions draw and report what the user did ([`commands::Edit`]s, [`AppAction`]s); they
-//! never touch files or the database. [`app::ChoreoApp::perform`] carries the actions out, and all
-//! slow work (queries, bakes, imports, project files) runs on worker threads ([`jobs`]).
+//! Layers, each using only those before it:
+//! [`model`] (the project session, edits, actions) → [`workers`] (database, search, bake,
+//! project files and characters on threads) → [`widgets`] → [`tabs`] → [`app`] (the window).
+//! `_ui` functions draw and report what the user did ([`model::Edit`]s, [`AppAction`]s); they
+//! never touch files or the database. [`ChoreoApp::perform`] carries the actions out, and all
+//! slow work runs on worker threads.
 
 pub mod app;
-pub mod autosave;
-pub mod characters;
-pub mod commands;
-mod dbio;
-pub mod jobs;
-pub mod kiosk;
-mod kiosk_ui;
-pub mod preview;
-pub mod project;
-mod project_io;
-pub mod searchio;
-pub mod services;
-mod start;
-pub mod synthio;
+pub mod model;
 pub mod tabs;
-pub mod undo;
 pub mod widgets;
+pub mod workers;
 
-pub use app::{AppAction, ChoreoApp, LaunchOptions, Mode};
+pub use app::{ChoreoApp, LaunchOptions, Mode, Screen};
+pub use model::AppAction;
 
 /// Whether a window can be opened (an X11 or Wayland display on Linux; always elsewhere).
 pub fn display_available() -> bool {
@@ -34,36 +25,6 @@ pub fn display_available() -> bool {
     } else {
         true
     }
-}
-
-/// Opens the app as the command line asked (`choreo [--db PATH] [--kiosk]`).
-pub fn run_from_cli(cli: &crate::cli::Cli) -> anyhow::Result<()> {
-    let db_path = cli.db_path()?;
-    // A database that cannot be opened is reported on the terminal, before any window.
-    crate::cli::open_read_only(&db_path)?;
-    // The example project ships beside the sample database.
-    let example_project = db_path
-        .parent()
-        .map(|dir| dir.join("example.choreo"))
-        .filter(|p| p.is_file())
-        .or_else(|| {
-            crate::user_data::bundled_sample_db_path()
-                .and_then(|p| p.parent().map(|dir| dir.join("example.choreo")))
-                .filter(|p| p.is_file())
-        });
-    let data_dir = crate::user_data::data_dir();
-    run(LaunchOptions {
-        db_path,
-        mode: if cli.kiosk {
-            Mode::Kiosk
-        } else {
-            Mode::Desktop
-        },
-        data_dir,
-        kiosk_config: cli.kiosk_config.clone(),
-        example_project,
-        egui_depth_bits: 0,
-    })
 }
 
 /// Opens the main window and runs until it is closed. The window gets a depth buffer, so the

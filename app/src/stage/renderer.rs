@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use choreo_core::character::{Character, JointTransform, mannequin};
+use choreo_core::character::{JointTransform, SkinnedCharacter, mannequin};
 use choreo_core::skeleton::Skeleton;
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt as _;
@@ -36,7 +36,7 @@ pub struct PrepareStats {
 
 /// A character's mesh on the GPU with the data to pose it.
 struct GpuCharacter {
-    character: Character,
+    character: SkinnedCharacter,
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
@@ -264,7 +264,11 @@ impl StageRenderer {
     }
 
     /// Uploads a character; dancers refer to it by the returned id.
-    pub fn add_character(&mut self, device: &wgpu::Device, character: Character) -> CharacterId {
+    pub fn add_character(
+        &mut self,
+        device: &wgpu::Device,
+        character: SkinnedCharacter,
+    ) -> CharacterId {
         let mesh = &character.mesh;
         let vertices: Vec<SkinnedVertex> = (0..mesh.vertex_count())
             .map(|v| SkinnedVertex {
@@ -295,7 +299,7 @@ impl StageRenderer {
     }
 
     /// The registered character with this id.
-    pub fn character(&self, id: CharacterId) -> Option<&Character> {
+    pub fn character(&self, id: CharacterId) -> Option<&SkinnedCharacter> {
         self.characters.get(id.0 as usize).map(|c| &c.character)
     }
 

@@ -54,15 +54,20 @@ pub fn harness_in(kind: Kind, size: egui::Vec2, dir: tempfile::TempDir) -> TestA
         std::fs::copy(&example, &copy).expect("copy the example project");
         copy
     });
+    let data_dir = dir.path().join("data");
+    // The robot is installed into the data folder from the binary, as the app does.
+    let robot_character =
+        Some(choreo_app::user_data::robot_character(&data_dir).expect("install the robot"));
     let options = LaunchOptions {
         db_path,
         mode: match kind {
             Kind::Desktop => Mode::Desktop,
             Kind::Kiosk => Mode::Kiosk,
         },
-        data_dir: dir.path().join("data"),
+        data_dir,
         kiosk_config: None,
         example_project,
+        robot_character,
         // kittest's pass has no depth: the stage renders offscreen and is copied in.
         egui_depth_bits: 0,
     };
@@ -85,8 +90,7 @@ pub fn settled(app: &ChoreoApp) -> bool {
         && !app.services.is_loading_clips()
         && !app.services.characters.is_loading()
         && app.services.import().is_none()
-        && !app.compose.search_pending()
-        && !app.compose.bake_pending(&app.project)
+        && !app.tabs_busy()
 }
 
 impl TestApp {

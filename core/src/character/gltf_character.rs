@@ -13,12 +13,13 @@ use std::path::Path;
 use glam::{Mat3, Mat4, Quat, Vec3};
 
 use super::{
-    Character, CharacterError, CharacterJoint, INFLUENCES_PER_VERTEX, JointTransform, SkinnedMesh,
+    CharacterError, CharacterJoint, INFLUENCES_PER_VERTEX, JointTransform, SkinnedCharacter,
+    SkinnedMesh,
 };
 use crate::skeleton::Joint;
 
 /// Loads a skinned character from a `.glb` or `.gltf` file.
-pub fn load(path: &Path) -> Result<Character, CharacterError> {
+pub fn load(path: &Path) -> Result<SkinnedCharacter, CharacterError> {
     let shown = path.display().to_string();
     let (document, buffers, _images) =
         gltf::import(path).map_err(|source| CharacterError::Gltf {
@@ -128,7 +129,7 @@ pub fn from_document(
     name: &str,
     document: &gltf::Document,
     buffers: &[gltf::buffer::Data],
-) -> Result<Character, CharacterError> {
+) -> Result<SkinnedCharacter, CharacterError> {
     let invalid = |what: String| CharacterError::BadMesh(what);
     let scene = document
         .default_scene()
@@ -269,7 +270,7 @@ pub fn from_document(
     }
     face_left_on_positive_x(&mut joints, &mut mesh);
     let (lo, hi) = mesh.bounds();
-    Character::new(name, mesh, joints, hi.y - lo.y)
+    SkinnedCharacter::new(name, mesh, joints, hi.y - lo.y)
 }
 
 /// Indices of the ancestors of node `i`, nearest first.
@@ -418,7 +419,7 @@ mod tests {
     use super::*;
     use crate::skeleton::{JOINT_COUNT, Skeleton};
 
-    fn robot() -> Character {
+    fn robot() -> SkinnedCharacter {
         let dir = crate::shared_data::locate().expect("shared data folder");
         load(&dir.join("characters/RobotExpressive.glb")).unwrap()
     }

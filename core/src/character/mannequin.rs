@@ -10,7 +10,8 @@
 use glam::Vec3;
 
 use super::{
-    Character, CharacterError, CharacterJoint, INFLUENCES_PER_VERTEX, JointTransform, SkinnedMesh,
+    CharacterError, CharacterJoint, INFLUENCES_PER_VERTEX, JointTransform, SkinnedCharacter,
+    SkinnedMesh,
 };
 use crate::skeleton::{Joint, Skeleton};
 
@@ -25,9 +26,9 @@ const BODY_COLOR: Vec3 = Vec3::new(0.82, 0.80, 0.76);
 /// Colour of ball joints, hands, feet and nose.
 const ACCENT_COLOR: Vec3 = Vec3::new(0.30, 0.30, 0.33);
 
-/// The mannequin fitted to `skeleton`, posable with [`Character::pose_joints`]. Fails only for a
+/// The mannequin fitted to `skeleton`, posable with [`SkinnedCharacter::pose_joints`]. Fails only for a
 /// skeleton whose legs have no length.
-pub fn mannequin(skeleton: &Skeleton) -> Result<Character, CharacterError> {
+pub fn mannequin(skeleton: &Skeleton) -> Result<SkinnedCharacter, CharacterError> {
     let rest = skeleton.rest_positions_m();
     let joints = Joint::ALL
         .iter()
@@ -42,7 +43,7 @@ pub fn mannequin(skeleton: &Skeleton) -> Result<Character, CharacterError> {
         })
         .collect();
     // Scaled by the skeleton's own height, so the mannequin reproduces FK exactly on its skeleton.
-    Character::new(
+    SkinnedCharacter::new(
         "Mannequin",
         mannequin_mesh(skeleton),
         joints,

@@ -1,13 +1,13 @@
 //! Characters: skinned meshes driven by the canonical skeleton (pure data, no GPU).
 //!
-//! A [`Character`] is a triangle mesh in its own `model` space (Y up, facing +Z, the body's left
+//! A [`SkinnedCharacter`] is a triangle mesh in its own `model` space (Y up, facing +Z, the body's left
 //! on +X, in the file's units), a joint hierarchy with its rest pose, and a retarget that maps
 //! canonical local rotations onto those joints. Two kinds exist: the project's own
 //! [`mannequin`](mannequin::mannequin), built from any [`Skeleton`](crate::skeleton::Skeleton),
 //! and skinned glTF characters ([`gltf_character::load`]).
 //!
-//! Posing is two caller-owned passes that never allocate: [`Character::pose_joints`] (canonical
-//! pose → `world_from_joint` for every character joint) and [`Character::skinning_matrices`]
+//! Posing is two caller-owned passes that never allocate: [`SkinnedCharacter::pose_joints`] (canonical
+//! pose → `world_from_joint` for every character joint) and [`SkinnedCharacter::skinning_matrices`]
 //! (`world_from_joint · joint_from_model` at rest, the matrices a skinning shader multiplies).
 
 pub mod gltf_character;
@@ -100,7 +100,7 @@ impl std::ops::Mul for JointTransform {
 pub struct CharacterJoint {
     /// The name in the source file (canonical names for the mannequin).
     pub name: String,
-    /// Index of the parent joint in [`Character::joints`]; parents come first. `None` for roots.
+    /// Index of the parent joint in [`SkinnedCharacter::joints`]; parents come first. `None` for roots.
     pub parent: Option<usize>,
     /// `model_from_joint` in the rest pose.
     pub model_from_joint_rest: JointTransform,
@@ -119,7 +119,7 @@ pub struct SkinnedMesh {
     pub normals: Vec<Vec3>,
     /// Linear RGB base colour per vertex, in [0, 1]; the renderer multiplies a dancer tint.
     pub colors_linear: Vec<Vec3>,
-    /// Indices into [`Character::joints`], one set per vertex.
+    /// Indices into [`SkinnedCharacter::joints`], one set per vertex.
     pub joint_indices: Vec<[u16; INFLUENCES_PER_VERTEX]>,
     /// Weights of `joint_indices`, summing to 1 per vertex.
     pub joint_weights: Vec<[f32; INFLUENCES_PER_VERTEX]>,
@@ -211,7 +211,7 @@ impl SkinnedMesh {
 
 /// A skinned character that the canonical skeleton can drive.
 #[derive(Clone, Debug)]
-pub struct Character {
+pub struct SkinnedCharacter {
     /// Display name ("Mannequin", the glTF file stem).
     pub name: String,
     /// The mesh in model space at rest.
@@ -223,7 +223,7 @@ pub struct Character {
     retarget: Retarget,
 }
 
-impl Character {
+impl SkinnedCharacter {
     /// Builds a character, checking the mesh and hierarchy and preparing the retarget. The
     /// canonical SpineBase, hips and ankles must each be mapped to a joint.
     /// `standing_height_model` (model units, usually the mesh's rest height) is what gets scaled
@@ -315,7 +315,7 @@ impl Character {
     }
 
     /// Skinning matrices `world_from_joint · joint_from_model_rest`, which take a rest vertex
-    /// of [`Character::mesh`] to world space.
+    /// of [`SkinnedCharacter::mesh`] to world space.
     pub fn skinning_matrices(
         &self,
         world_from_joint: &[JointTransform],
@@ -336,7 +336,7 @@ impl Character {
         Ok(())
     }
 
-    /// A rest vertex skinned on the CPU with matrices from [`Character::skinning_matrices`]
+    /// A rest vertex skinned on the CPU with matrices from [`SkinnedCharacter::skinning_matrices`]
     /// (tests, picking, exports).
     pub fn skin_vertex(&self, vertex: usize, world_from_model: &[Mat4]) -> Vec3 {
         let p = self.mesh.positions[vertex];

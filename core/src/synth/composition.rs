@@ -1,5 +1,6 @@
-//! The editable composition — the undo unit: a drawn path, clips placed on a timeline, stage and
-//! character. Cloning is cheap (clips are shared), so an editor keeps one clone per undo step.
+//! A composition: a floor path and loaded clips placed on a timeline — what [`Baker`](super::Baker)
+//! turns into one dance. Editors change a [`Project`](super::project::Project), which refers to
+//! clips without holding them, and build a composition from it to bake.
 //!
 //! ## Timeline, gaps and overlaps
 //! Times are snapped to whole frames of the 30 fps archive rate. Clips are kept sorted by start
@@ -20,7 +21,6 @@
 //! [`SETTLE_S`](super::bake::SETTLE_S) for windows shorter than that. A clip must keep some of
 //! its body: the windows into and out of it may not overlap (an error names the clip).
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use glam::Vec2;
@@ -119,17 +119,6 @@ pub fn frame_of_s(time_s: f32) -> i64 {
     if frame.is_finite() { frame as i64 } else { 0 }
 }
 
-/// The character the dance is shown and exported on.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Character {
-    /// The project's own skinned mannequin.
-    #[default]
-    Mannequin,
-    /// A skinned glTF character the motion is retargeted onto.
-    Gltf { path: PathBuf },
-}
-
 /// How two neighbouring clips meet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SeamKind {
@@ -181,20 +170,19 @@ pub enum ComposeError {
     BlendsCollide { index: usize, name: String },
     #[error("clip {index} ({name}): a start time or trim is not finite")]
     NonFiniteTime { index: usize, name: String },
+    #[error("clip {index} ({name}) is not loaded")]
+    ClipNotLoaded { index: usize, name: String },
     #[error(transparent)]
     Path(#[from] PathError),
 }
 
-/// The editable composition.
+/// Clips on a timeline along a floor path. Cloning is cheap (clips are shared).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Composition {
-    /// Display name (also the exported clip's name).
+    /// Display name (also the baked clip's name).
     pub name: String,
     path: FloorPath,
     clips: Vec<PlacedClip>,
-    /// Name of the virtual stage preset the dance is shown on.
-    pub stage: String,
-    pub character: Character,
 }
 
 impl Composition {
@@ -204,8 +192,6 @@ impl Composition {
             name: name.into(),
             path,
             clips: Vec::new(),
-            stage: String::from("studio"),
-            character: Character::default(),
         }
     }
 

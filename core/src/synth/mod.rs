@@ -9,11 +9,17 @@
 //! - [`blend`]: ease-in/out weights, slerp, and the per-frame [`Timeline`].
 //! - [`foot_contact`]: contact detection and foot planting with two-bone IK.
 //! - [`bake`]: [`Baker`] turns a composition into a [`Bake`] (one 30 fps clip), incrementally.
+//! - [`project`]: the [`Project`] users edit (path, placed clip references, formation, stage),
+//!   its [`EditCommand`]s and its `.choreo` file; it builds the composition to bake.
+//! - [`formation`]: the dancers who perform the dance — character, offset, mirror, canon delay.
+//! - [`export`]: a baked project written for other tools — `.glb` with every dancer, or BVH.
 
 pub mod bake;
 pub mod blend;
 pub mod composition;
+pub mod export;
 pub mod foot_contact;
+pub mod formation;
 pub mod path;
 pub mod project;
 pub mod quality;
@@ -26,9 +32,9 @@ pub mod travel;
 
 pub use bake::{Bake, Baker, ClipAnalysis};
 pub use blend::{FrameMix, FrameSource, Timeline};
-pub use composition::{
-    Character, ClipRef, ComposeError, Composition, PlacedClip, Seam, SeamKind, Trim,
-};
+pub use composition::{ClipRef, ComposeError, Composition, PlacedClip, Seam, SeamKind, Trim};
+pub use formation::{CharacterChoice, Dancer, Formation, MAX_DANCERS};
 pub use path::{FloorPath, PathCursor, PathError, PathParams, PathSample};
+pub use project::{ClipPlacement, EditCommand, Project, SourceClip};
 pub use spline::FitError;
 pub use travel::ClipTravel;

@@ -100,7 +100,8 @@ fn composing_real_clips_beats_naive_concatenation() {
 #[test]
 fn exports_of_a_real_dance_pass_the_khronos_validator() {
     use crate::character::{gltf_character, mannequin::mannequin};
-    use crate::io::gltf::{export_glb, khronos_validator::validate_glb};
+    use crate::io::gltf::{GltfDancer, export_glb, khronos_validator::validate_glb};
+    use crate::synth::formation::{CharacterChoice, Dancer};
 
     let composition = dance();
     let bake = super::Bake::new(&composition).unwrap();
@@ -111,21 +112,64 @@ fn exports_of_a_real_dance_pass_the_khronos_validator() {
         mannequin(&bake.clip.skeleton).unwrap(),
         gltf_character::load(&robot_path).unwrap(),
     ];
-    for character in &characters {
-        let bytes = export_glb(&bake.clip, character).unwrap();
+    // Each character alone, then a formation of three: the robot mirrored beside the lead and a
+    // mannequin in canon behind, each its own armature with its own keyframe times.
+    let canon = Dancer {
+        delay_s: 0.5,
+        ..Dancer::in_formation(2, CharacterChoice::Mannequin)
+    };
+    let mirrored = Dancer {
+        mirror: true,
+        ..Dancer::in_formation(1, CharacterChoice::Mannequin)
+    };
+    let canon_clip = canon.dance(&bake.clip);
+    let mirrored_clip = mirrored.dance(&bake.clip);
+    let solo = |k: usize| GltfDancer {
+        name: "lead",
+        clip: &bake.clip,
+        character: &characters[k],
+    };
+    let scenes = [
+        vec![solo(0)],
+        vec![solo(1)],
+        vec![
+            solo(0),
+            GltfDancer {
+                name: "dancer 2",
+                clip: &mirrored_clip,
+                character: &characters[1],
+            },
+            GltfDancer {
+                name: "dancer 3",
+                clip: &canon_clip,
+                character: &characters[0],
+            },
+        ],
+    ];
+    for dancers in &scenes {
+        let bytes = export_glb("dance", dancers).unwrap();
         let (document, buffers, _) = gltf::import_slice(&bytes).unwrap();
+        assert_eq!(document.skins().count(), dancers.len());
+        assert_eq!(document.meshes().count(), dancers.len());
         let animation = document.animations().next().unwrap();
-        let channel = animation.channels().next().unwrap();
-        let times: Vec<f32> = channel
-            .reader(|b| Some(&buffers[b.index()]))
-            .read_inputs()
-            .unwrap()
-            .collect();
-        assert_eq!(times.len(), bake.clip.frame_count(), "{}", character.name);
+        // Every dancer's root rotation track is keyed at every frame of its own clip.
+        for (skin, dancer) in document.skins().zip(dancers) {
+            let root = skin.joints().next().unwrap().index();
+            let channel = animation
+                .channels()
+                .find(|c| c.target().node().index() == root)
+                .unwrap();
+            let times: Vec<f32> = channel
+                .reader(|b| Some(&buffers[b.index()]))
+                .read_inputs()
+                .unwrap()
+                .collect();
+            assert_eq!(times.len(), dancer.clip.frame_count(), "{}", dancer.name);
+        }
         if let Some(validation) = validate_glb(&bytes) {
             println!(
-                "{}: {} KiB, Khronos validator: {} errors, {} warnings",
-                character.name,
+                "{} dancers: {} KiB, Khronos validator: {} errors, {} warnings",
+                dancers.len(),
                 bytes.len() / 1024,
                 validation.errors,
                 validation.warnings

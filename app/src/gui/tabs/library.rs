@@ -9,12 +9,16 @@ use serde::{Deserialize, Serialize};
 use choreo_core::db::{ClipId, ClipSummary};
 use choreo_core::motion::{Category, Clip};
 
-use super::{Tab, TabContext, TabId};
-use crate::gui::AppAction;
-use crate::gui::app::ImportPick;
-use crate::gui::preview;
-use crate::gui::services::{ClipSlot, DbAccess};
+use choreo_core::synth::{CharacterChoice, SourceClip};
+
+use super::{Tab, TabContext};
+use crate::gui::model::{AppAction, ImportPick};
+use crate::gui::widgets::stage::{self, StageDancer};
 use crate::gui::widgets::transport::{Playback, transport_ui};
+use crate::gui::workers::bake::root_speed_points;
+use crate::gui::workers::characters;
+use crate::gui::workers::dbio::DbAccess;
+use crate::gui::workers::services::ClipSlot;
 
 /// Library settings kept between runs.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -25,10 +29,8 @@ pub struct LibraryState {
     /// Only this category (its identifier), or all.
     pub category: Option<String>,
     pub selected: Option<i64>,
-    /// Category given to imported clips.
-    pub import_category: String,
     /// Who dances the preview.
-    pub character: choreo_core::synth::Character,
+    pub character: CharacterChoice,
     /// Camera and set of the preview stage.
     pub stage: crate::stage_bridge::StageView,
 }
@@ -42,18 +44,16 @@ pub struct LibraryTab {
 }
 
 impl LibraryTab {
-    /// The tab with persisted settings.
-    pub fn new(state: LibraryState) -> Self {
+    /// The tab's name.
+    pub const NAME: &str = "Library";
+
+    /// The tab with the settings saved in `storage`.
+    pub fn new(storage: Option<&dyn eframe::Storage>) -> Self {
         Self {
-            state,
+            state: super::load_settings(storage, Self::NAME),
             playback: Playback::default(),
             root_speed: None,
         }
-    }
-
-    /// Settings to persist.
-    pub fn state(&self) -> &LibraryState {
-        &self.state
     }
 
     /// The selected clip.
@@ -66,11 +66,6 @@ impl LibraryTab {
         self.state.selected = Some(clip_id.0);
         self.playback.time_s = 0.0;
         self.playback.playing = autoplay;
-    }
-
-    /// The category new imports get.
-    pub fn import_category(&self) -> Category {
-        Category::parse(&self.state.import_category)
     }
 
     fn matches(&self, clip: &ClipSummary) -> bool {
@@ -160,11 +155,11 @@ impl LibraryTab {
                 }
             });
         if !ctx.kiosk {
-            self.import_ui(ui, ctx);
+            Self::import_ui(ui, ctx);
         }
     }
 
-    fn import_ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
+    fn import_ui(ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
         ui.separator();
         if ctx.services.access() == DbAccess::ReadOnly {
             ui.weak("The database is open read-only.");
@@ -183,11 +178,11 @@ impl LibraryTab {
         }
         ui.horizontal(|ui| {
             egui::ComboBox::from_label("category for imports")
-                .selected_text(self.import_category().label().to_owned())
+                .selected_text(Category::parse(&ctx.import.category).label().to_owned())
                 .show_ui(ui, |ui| {
                     for category in Category::BUILT_IN {
                         ui.selectable_value(
-                            &mut self.state.import_category,
+                            &mut ctx.import.category,
                             category.as_str().to_owned(),
                             category.label(),
                         );
@@ -263,7 +258,7 @@ impl LibraryTab {
                     && let Some(info) = &info
                 {
                     ctx.actions.push(AppAction::AddToComposition {
-                        clip: crate::gui::project::ClipRef::from_info(info),
+                        source: SourceClip::from_summary(info),
                     });
                 }
             });
@@ -309,11 +304,11 @@ impl LibraryTab {
             .services
             .characters
             .stage_id(ui.ctx(), &self.state.character);
-        let dancer = preview::StageDancer {
+        let dancer = StageDancer {
             character,
-            ..preview::StageDancer::solo(clip.as_ref(), frame)
+            ..StageDancer::solo(clip.as_ref(), frame)
         };
-        let stage = preview::stage_ui(
+        let stage = stage::stage_ui(
             ui,
             ctx.services.stage_backend(),
             &mut self.state.stage,
@@ -329,7 +324,7 @@ impl LibraryTab {
         let choices = ctx.services.characters.choices();
         egui::ComboBox::from_label("Dancer")
             .width(136.0)
-            .selected_text(crate::gui::characters::label(&self.state.character))
+            .selected_text(characters::label(&self.state.character))
             .show_ui(&mut picker_ui, |ui| {
                 for (label, choice) in &choices {
                     ui.selectable_value(&mut self.state.character, choice.clone(), label);
@@ -341,7 +336,7 @@ impl LibraryTab {
             .as_ref()
             .is_none_or(|(id, _)| *id != clip_id)
         {
-            self.root_speed = Some((clip_id, root_speed_points(clip)));
+            self.root_speed = Some((clip_id, root_speed_points(clip, 0.0)));
         }
         if let Some((_, points)) = &self.root_speed {
             Plot::new("root speed")
@@ -359,22 +354,9 @@ impl LibraryTab {
     }
 }
 
-/// Horizontal speed of the root (m/s) over time (s).
-pub fn root_speed_points(clip: &Clip) -> Vec<[f64; 2]> {
-    clip.root_positions_m
-        .windows(2)
-        .enumerate()
-        .map(|(frame, pair)| {
-            let step = pair[1] - pair[0];
-            let speed = glam::Vec2::new(step.x, step.z).length() * clip.fps;
-            [f64::from(frame as f32 / clip.fps), f64::from(speed)]
-        })
-        .collect()
-}
-
 impl Tab for LibraryTab {
-    fn id(&self) -> TabId {
-        TabId::Library
+    fn name(&self) -> &'static str {
+        Self::NAME
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
@@ -383,5 +365,9 @@ impl Tab for LibraryTab {
             .default_size(400.0)
             .show(ui, |ui| self.list_ui(ui, ctx));
         egui::CentralPanel::default().show(ui, |ui| self.preview_ui(ui, ctx));
+    }
+
+    fn save(&self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, &super::settings_key(Self::NAME), &self.state);
     }
 }

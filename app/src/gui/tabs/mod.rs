@@ -1,35 +1,14 @@
-//! The app's tabs. Each is a struct implementing [`Tab`]; [`TabId`] lists them in order, so a
-//! Capture tab slots in as one more variant and one more struct.
+//! The app's tabs. Each is one type implementing [`Tab`], and [`all_tabs`] is the one list the
+//! app draws, persists and polls them from (in the spirit of egui's demo `Demo`/`View`), so a new
+//! tab is one file and one entry there. Above widgets and workers, below the app.
 
 pub mod compose;
 pub mod library;
 
-use serde::{Deserialize, Serialize};
+use std::any::Any;
 
-use super::AppAction;
-use super::project::ProjectSession;
-use super::services::Services;
-
-/// Which tab is showing.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum TabId {
-    #[default]
-    Library,
-    Compose,
-}
-
-impl TabId {
-    /// All tabs in display order.
-    pub const ALL: [Self; 2] = [Self::Library, Self::Compose];
-
-    /// The tab's title; also its persistence key.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::Library => "Library",
-            Self::Compose => "Compose",
-        }
-    }
-}
+use crate::gui::model::{AppAction, ImportSettings, ProjectSession};
+use crate::gui::workers::services::Services;
 
 /// What a tab may touch while drawing. Tabs read the project and the services, and ask for
 /// changes by pushing [`AppAction`]s; the app performs them after the frame's UI.
@@ -37,6 +16,8 @@ pub struct TabContext<'a> {
     pub services: &'a mut Services,
     pub project: &'a ProjectSession,
     pub actions: &'a mut Vec<AppAction>,
+    /// How imports are made (the Library tab edits it).
+    pub import: &'a mut ImportSettings,
     /// Kiosk mode: no file dialogs, big targets.
     pub kiosk: bool,
     /// Kiosk mode: the operator allows exports to the USB folder.
@@ -46,10 +27,65 @@ pub struct TabContext<'a> {
 }
 
 /// One tab of the main window.
-pub trait Tab {
-    /// Which tab this is.
-    fn id(&self) -> TabId;
+pub trait Tab: Any {
+    /// The tab's title; also its persistence key and the name [`AppAction::ShowTab`] uses.
+    fn name(&self) -> &'static str;
 
     /// Draws the tab into the central area.
     fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>);
+
+    /// Background work after every frame's UI (also while another tab shows).
+    fn after_frame(
+        &mut self,
+        _ctx: &egui::Context,
+        _services: &Services,
+        _project: &ProjectSession,
+    ) {
+    }
+
+    /// A project was opened or started: forget view state tied to the previous one.
+    fn project_replaced(&mut self) {}
+
+    /// Whether the tab still waits for work it started (a search, a bake) for `project`.
+    fn busy(&self, _project: &ProjectSession) -> bool {
+        false
+    }
+
+    /// Writes the tab's settings to eframe's storage (read back by its constructor).
+    fn save(&self, _storage: &mut dyn eframe::Storage) {}
+}
+
+impl dyn Tab {
+    /// The tab as its concrete type.
+    pub fn downcast_ref<T: Tab>(&self) -> Option<&T> {
+        (self as &dyn Any).downcast_ref()
+    }
+
+    /// The tab as its concrete type, mutably.
+    pub fn downcast_mut<T: Tab>(&mut self) -> Option<&mut T> {
+        (self as &mut dyn Any).downcast_mut()
+    }
+}
+
+/// Every tab, in display order, with its settings from `storage`.
+pub fn all_tabs(storage: Option<&dyn eframe::Storage>) -> Vec<Box<dyn Tab>> {
+    vec![
+        Box::new(library::LibraryTab::new(storage)),
+        Box::new(compose::ComposeTab::new(storage)),
+    ]
+}
+
+/// The settings a tab saved under its name, or the defaults.
+pub fn load_settings<T: serde::de::DeserializeOwned + Default>(
+    storage: Option<&dyn eframe::Storage>,
+    name: &str,
+) -> T {
+    storage
+        .and_then(|s| eframe::get_value(s, &settings_key(name)))
+        .unwrap_or_default()
+}
+
+/// The storage key of a tab's settings.
+pub fn settings_key(name: &str) -> String {
+    format!("tab:{name}")
 }

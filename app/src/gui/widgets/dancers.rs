@@ -1,17 +1,16 @@
 //! The dancers panel: who dances the composition and where. One row per dancer (character,
 //! floor offset, mirror, canon delay), the lead first; add and remove dancers.
 
-use choreo_core::synth::Character;
+use choreo_core::synth::{CharacterChoice, Dancer, MAX_DANCERS};
 
-use crate::gui::characters::{self, CharacterState};
-use crate::gui::commands::{Edit, EditCommand, EditPhase};
-use crate::gui::project::{Dancer, MAX_DANCERS, Mirror};
+use crate::gui::model::{Edit, EditCommand, EditPhase};
+use crate::gui::workers::characters::{self, CharacterState};
 
 /// What the panel shows.
 pub struct DancersView<'a> {
     pub dancers: &'a [Dancer],
     /// Characters to offer, with labels.
-    pub choices: &'a [(String, Character)],
+    pub choices: &'a [(String, CharacterChoice)],
     /// Load state of each dancer's character, in dancer order.
     pub states: &'a [CharacterState],
     /// Offer "Load glTF character…" (not in kiosk mode: no file dialogs).
@@ -53,7 +52,7 @@ pub fn dancers_ui(
             let character = view
                 .dancers
                 .last()
-                .map_or(Character::Mannequin, |d| d.character.clone());
+                .map_or(CharacterChoice::Mannequin, |d| d.character.clone());
             edits.push(Edit::done(EditCommand::AddDancer { character }));
         }
     });
@@ -167,7 +166,7 @@ fn row_ui(
         }
     }
 
-    let mut mirrored = dancer.mirror == Mirror::Yes;
+    let mut mirrored = dancer.mirror;
     let response = ui
         .checkbox(&mut mirrored, "")
         .on_hover_text("Dance the mirror image");
@@ -182,7 +181,7 @@ fn row_ui(
     if response.changed() {
         edits.push(set(
             Dancer {
-                mirror: if mirrored { Mirror::Yes } else { Mirror::No },
+                mirror: mirrored,
                 ..dancer.clone()
             },
             EditPhase::Done,

@@ -1,8 +1,10 @@
 //! Reusable widgets; each takes plain data and reports edits instead of changing documents.
+//! Above the model and the workers, below the tabs.
 
 pub mod dancers;
 pub mod mannequin;
 pub mod path_canvas;
+pub mod stage;
 pub mod stick_figure;
 pub mod timeline;
 pub mod transport;

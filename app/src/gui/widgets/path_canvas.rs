@@ -4,7 +4,7 @@
 use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Shape, Stroke, Ui, Vec2};
 use glam::Vec2 as FloorVec;
 
-use crate::gui::commands::{Edit, EditCommand, EditPhase};
+use crate::gui::model::{Edit, EditCommand, EditPhase};
 
 /// Half the stage's width (x) and depth (z) in metres: a 10 m × 8 m floor.
 pub const STAGE_HALF_EXTENT_M: FloorVec = FloorVec::new(5.0, 4.0);
@@ -12,7 +12,7 @@ pub const STAGE_HALF_EXTENT_M: FloorVec = FloorVec::new(5.0, 4.0);
 /// What the canvas shows; floor points are (x, z) in metres.
 #[derive(Clone, Copy, Debug)]
 pub struct PathView<'a> {
-    pub raw_points_m: &'a [FloorVec],
+    pub drawn_points_m: &'a [FloorVec],
     /// The fitted spline sampled densely enough to draw as a polyline.
     pub curve_m: &'a [FloorVec],
     pub control_points_m: &'a [FloorVec],
@@ -129,7 +129,7 @@ pub fn path_canvas_ui(
     if response.drag_stopped() {
         match std::mem::take(&mut gesture) {
             Gesture::Drawing(points) => edits.push(Edit::done(EditCommand::SetPath {
-                raw_points_m: points,
+                drawn_points_m: points,
             })),
             Gesture::Moving { index, last_m } => {
                 edits.push(Edit::done(EditCommand::MoveControlPoint {
@@ -148,7 +148,7 @@ pub fn path_canvas_ui(
         Gesture::Drawing(points) => Some(points.as_slice()),
         _ => None,
     };
-    for p in drawing.unwrap_or(view.raw_points_m) {
+    for p in drawing.unwrap_or(view.drawn_points_m) {
         painter.circle_filled(mapping.to_screen(*p), 1.8, raw_colour);
     }
     if drawing.is_none() {

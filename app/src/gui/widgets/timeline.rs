@@ -3,10 +3,10 @@
 
 use egui::{Align2, Color32, CursorIcon, FontId, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 
-use crate::gui::commands::{Edit, EditCommand, EditPhase};
+use choreo_core::synth::ClipPlacement;
+use choreo_core::synth::project::MIN_CLIP_S;
 
-/// The shortest a trimmed clip may become, in seconds.
-pub const MIN_CLIP_S: f32 = 0.2;
+use crate::gui::model::{Edit, EditCommand, EditPhase};
 
 /// One placed clip as the timeline draws it.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,6 +22,17 @@ pub struct TimelineBlock {
 }
 
 impl TimelineBlock {
+    /// How a project's placed clip is drawn.
+    pub fn from_placement(placement: &ClipPlacement) -> Self {
+        Self {
+            label: placement.source.name.clone(),
+            start_s: placement.start_s,
+            in_s: placement.in_s(),
+            out_s: placement.out_s(),
+            source_duration_s: placement.source.duration_s,
+        }
+    }
+
     /// Where the block ends on the timeline.
     pub fn end_s(&self) -> f32 {
         self.start_s + (self.out_s - self.in_s)

@@ -1,23 +1,29 @@
-//! Animated, skinned glTF 2.0 binary (`.glb`) export of a clip on a [`Character`].
+//! Animated, skinned glTF 2.0 binary (`.glb`) export: one or several dancers, each a
+//! [`SkinnedCharacter`] playing its own clip.
 //!
 //! The JSON is written with `serde_json` and the binary chunk by hand rather than through the
-//! `gltf-json` structs: the file needs a fixed handful of objects (one mesh, one skin, joint
-//! nodes, one animation), and writing them directly keeps every field visible next to the glTF
-//! rule it satisfies (accessor bounds, unit quaternions, 4-byte alignment, IBM last rows), which
-//! is what the Khronos validator checks.
+//! `gltf-json` structs: the file needs a fixed handful of objects per dancer (one mesh, one skin,
+//! joint nodes, animation channels), and writing them directly keeps every field visible next to
+//! the glTF rule it satisfies (accessor bounds, unit quaternions, 4-byte alignment, IBM last
+//! rows), which is what the Khronos validator checks.
 //!
-//! Layout: node 0 holds the skinned mesh (untransformed, a scene root as the spec recommends);
-//! nodes 1.. are the character's joints with their frame-0 local transforms. The animation has a
-//! rotation channel per joint, and translation or scale channels only for joints whose local
-//! translation or scale changes over the clip (the root, for the mannequin). Keyframes are the
-//! clip's frames, linearly interpolated.
+//! Layout, per dancer: a scene root named after the dancer (identity transform) whose children
+//! are a node holding the skinned mesh (untransformed) and the character's root joints; then the
+//! joints with their frame-0 local transforms. Each dancer has its own mesh and skin under its
+//! own root, so importers make one armature per dancer (Blender makes the deepest common
+//! ancestor of a skin's joints its armature; without the dancer's node that would be the scene
+//! for every skin, one armature for all). The file has one animation holding every dancer's channels, each dancer with its
+//! own keyframe times (a canon dancer's clip is longer), so all dancers play together: a rotation
+//! channel per joint, and translation or scale channels only for joints whose local translation
+//! or scale changes over the clip (the root, for the mannequin). Keyframes are the clip's frames,
+//! linearly interpolated.
 
 use std::path::Path;
 
 use glam::{Quat, Vec3};
 use serde_json::{Value, json};
 
-use crate::character::{Character, CharacterError, JointTransform};
+use crate::character::{CharacterError, JointTransform, SkinnedCharacter};
 use crate::motion::Clip;
 
 /// Why a glTF export failed.
@@ -27,6 +33,8 @@ pub enum GltfExportError {
     Character(#[from] CharacterError),
     #[error("the clip has no frames")]
     Empty,
+    #[error("there are no dancers to export")]
+    NoDancers,
     #[error("the binary chunk would be {0} bytes, too close to glTF's 4 GiB limit")]
     TooLarge(usize),
     #[error("writing {path}: {source}")]
@@ -43,39 +51,66 @@ const FLOAT: u32 = 5126;
 const UNSIGNED_SHORT: u32 = 5123;
 const UNSIGNED_INT: u32 = 5125;
 
-/// The GLB bytes of `clip` played on `character`.
-pub fn export_glb(clip: &Clip, character: &Character) -> Result<Vec<u8>, GltfExportError> {
-    let frames = clip.frame_count();
-    if frames == 0 {
-        return Err(GltfExportError::Empty);
-    }
-    let joint_count = character.joint_count();
-    // Local joint transforms per frame, frame-major.
-    let mut world = vec![JointTransform::IDENTITY; joint_count];
-    let mut locals = Vec::with_capacity(frames * joint_count);
-    for frame in 0..frames {
-        character.pose_joints(
-            &clip.skeleton,
-            clip.root_positions_m[frame],
-            clip.pose(frame),
-            &mut world,
-        )?;
-        for (k, joint) in character.joints.iter().enumerate() {
-            locals.push(match joint.parent {
-                Some(parent) => relative(&world[parent], &world[k]),
-                None => world[k],
-            });
-        }
-    }
-    let local = |frame: usize, joint: usize| &locals[frame * joint_count + joint];
+/// One armature of the exported scene: a character dancing a clip.
+#[derive(Clone, Copy, Debug)]
+pub struct GltfDancer<'a> {
+    /// The dancer's node name (the armature's name in Blender).
+    pub name: &'a str,
+    pub clip: &'a Clip,
+    pub character: &'a SkinnedCharacter,
+}
 
-    let mut bin = BinaryBuilder::default();
-    let mut accessors: Vec<Value> = Vec::new();
-    let mut accessor = |view: usize,
-                        component: u32,
-                        count: usize,
-                        kind: &str,
-                        bounds: Option<(Vec<f32>, Vec<f32>)>| {
+/// The GLB bytes of a scene named `scene_name` with every dancer of `dancers`.
+pub fn export_glb(
+    scene_name: &str,
+    dancers: &[GltfDancer<'_>],
+) -> Result<Vec<u8>, GltfExportError> {
+    if dancers.is_empty() {
+        return Err(GltfExportError::NoDancers);
+    }
+    let mut scene = SceneBuilder::default();
+    for dancer in dancers {
+        scene.add_dancer(dancer)?;
+    }
+    scene.finish(scene_name)
+}
+
+/// Writes the GLB of `dancers` to `path`.
+pub fn write_glb(
+    path: &Path,
+    scene_name: &str,
+    dancers: &[GltfDancer<'_>],
+) -> Result<(), GltfExportError> {
+    let bytes = export_glb(scene_name, dancers)?;
+    std::fs::write(path, bytes).map_err(|source| GltfExportError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// The glTF objects of the dancers added so far.
+#[derive(Default)]
+struct SceneBuilder {
+    bin: BinaryBuilder,
+    accessors: Vec<Value>,
+    nodes: Vec<Value>,
+    meshes: Vec<Value>,
+    skins: Vec<Value>,
+    samplers: Vec<Value>,
+    channels: Vec<Value>,
+    scene_roots: Vec<usize>,
+}
+
+impl SceneBuilder {
+    /// Adds an accessor over buffer view `view`; returns its index.
+    fn accessor(
+        &mut self,
+        view: usize,
+        component: u32,
+        count: usize,
+        kind: &str,
+        bounds: Option<(Vec<f32>, Vec<f32>)>,
+    ) -> usize {
         let mut a = json!({
             "bufferView": view,
             "componentType": component,
@@ -86,235 +121,274 @@ pub fn export_glb(clip: &Clip, character: &Character) -> Result<Vec<u8>, GltfExp
             a["min"] = json!(min);
             a["max"] = json!(max);
         }
-        accessors.push(a);
-        accessors.len() - 1
-    };
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
 
-    // Mesh.
-    let mesh = &character.mesh;
-    let vertices = mesh.vertex_count();
-    let (lo, hi) = mesh.bounds();
-    let positions = bin.view(
-        floats(mesh.positions.iter().flat_map(|p| p.to_array())),
-        Some(ARRAY_BUFFER),
-    );
-    let positions = accessor(
-        positions,
-        FLOAT,
-        vertices,
-        "VEC3",
-        Some((lo.to_array().to_vec(), hi.to_array().to_vec())),
-    );
-    // Renormalise: the validator rejects normals off unit length by more than its tolerance.
-    let normals = bin.view(
-        floats(
-            mesh.normals
-                .iter()
-                .flat_map(|n| n.normalize_or_zero().to_array()),
-        ),
-        Some(ARRAY_BUFFER),
-    );
-    let normals = accessor(normals, FLOAT, vertices, "VEC3", None);
-    let colors = bin.view(
-        floats(
-            mesh.colors_linear
-                .iter()
-                .flat_map(|c| c.clamp(Vec3::ZERO, Vec3::ONE).to_array()),
-        ),
-        Some(ARRAY_BUFFER),
-    );
-    let colors = accessor(colors, FLOAT, vertices, "VEC3", None);
-    // A slot with zero weight must name joint 0 (the validator's ACCESSOR_JOINTS_USED_ZERO_WEIGHT).
-    let joints_view = bin.view(
-        mesh.joint_indices
-            .iter()
-            .zip(&mesh.joint_weights)
-            .flat_map(|(joints, weights)| {
-                joints
-                    .iter()
-                    .zip(weights)
-                    .map(|(&j, &w)| if w > 0.0 { j } else { 0 })
-                    .collect::<Vec<u16>>()
-            })
-            .flat_map(u16::to_le_bytes)
-            .collect(),
-        Some(ARRAY_BUFFER),
-    );
-    let joints_accessor = accessor(joints_view, UNSIGNED_SHORT, vertices, "VEC4", None);
-    // Weights renormalised in f32 so each vertex sums to 1 within the validator's tolerance.
-    let weights_view = bin.view(
-        floats(mesh.joint_weights.iter().flat_map(|w| {
-            let sum: f32 = w.iter().sum();
-            w.map(|x| if sum > 0.0 { x / sum } else { 0.0 })
-        })),
-        Some(ARRAY_BUFFER),
-    );
-    let weights = accessor(weights_view, FLOAT, vertices, "VEC4", None);
-    let indices_view = bin.view(
-        mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect(),
-        Some(ELEMENT_ARRAY_BUFFER),
-    );
-    let indices = accessor(
-        indices_view,
-        UNSIGNED_INT,
-        mesh.indices.len(),
-        "SCALAR",
-        None,
-    );
+    /// Adds `values` as a float buffer view and its accessor.
+    fn float_accessor(&mut self, values: Vec<u8>, count: usize, kind: &str) -> usize {
+        let view = self.bin.view(values, None);
+        self.accessor(view, FLOAT, count, kind, None)
+    }
 
-    // Skin: inverse bind matrices with an exact (0, 0, 0, 1) last row.
-    let ibm_view = bin.view(
-        floats(character.inverse_bind_matrices().iter().flat_map(|m| {
-            let mut m = *m;
-            m.x_axis.w = 0.0;
-            m.y_axis.w = 0.0;
-            m.z_axis.w = 0.0;
-            m.w_axis.w = 1.0;
-            m.to_cols_array()
-        })),
-        None,
-    );
-    let ibm = accessor(ibm_view, FLOAT, joint_count, "MAT4", None);
+    /// Adds one dancer: its mesh, skin, joint nodes and animation channels.
+    fn add_dancer(&mut self, dancer: &GltfDancer<'_>) -> Result<(), GltfExportError> {
+        let GltfDancer {
+            name,
+            clip,
+            character,
+        } = *dancer;
+        let frames = clip.frame_count();
+        if frames == 0 {
+            return Err(GltfExportError::Empty);
+        }
+        let joint_count = character.joint_count();
+        // Local joint transforms per frame, frame-major.
+        let mut world = vec![JointTransform::IDENTITY; joint_count];
+        let mut locals = Vec::with_capacity(frames * joint_count);
+        for frame in 0..frames {
+            character.pose_joints(
+                &clip.skeleton,
+                clip.root_positions_m[frame],
+                clip.pose(frame),
+                &mut world,
+            )?;
+            for (k, joint) in character.joints.iter().enumerate() {
+                locals.push(match joint.parent {
+                    Some(parent) => relative(&world[parent], &world[k]),
+                    None => world[k],
+                });
+            }
+        }
+        let local = |frame: usize, joint: usize| &locals[frame * joint_count + joint];
 
-    // Animation.
-    let times: Vec<f32> = (0..frames).map(|f| f as f32 / clip.fps).collect();
-    let end_s = times[frames - 1];
-    let times_view = bin.view(floats(times.iter().copied()), None);
-    let times = accessor(
-        times_view,
-        FLOAT,
-        frames,
-        "SCALAR",
-        Some((vec![0.0], vec![end_s])),
-    );
-    let mut samplers = Vec::new();
-    let mut channels = Vec::new();
-    let mut channel = |node: usize, path: &str, output: usize| {
-        samplers.push(json!({ "input": times, "output": output, "interpolation": "LINEAR" }));
-        channels.push(
-            json!({ "sampler": samplers.len() - 1, "target": { "node": node, "path": path } }),
+        let mesh = self.add_mesh(character);
+        let mesh_index = self.meshes.len();
+        self.meshes
+            .push(json!({ "name": name, "primitives": [mesh] }));
+
+        // Skin: inverse bind matrices with an exact (0, 0, 0, 1) last row.
+        let ibm = self.float_accessor(
+            floats(character.inverse_bind_matrices().iter().flat_map(|m| {
+                let mut m = *m;
+                m.x_axis.w = 0.0;
+                m.y_axis.w = 0.0;
+                m.z_axis.w = 0.0;
+                m.w_axis.w = 1.0;
+                m.to_cols_array()
+            })),
+            joint_count,
+            "MAT4",
         );
-    };
-    for joint in 0..joint_count {
-        let node = joint + 1;
-        let mut previous = Quat::IDENTITY;
-        let rotations: Vec<f32> = (0..frames)
-            .flat_map(|f| {
-                // Keep neighbouring keys in one hemisphere so LINEAR interpolation takes the
-                // short way, and store exactly unit quaternions.
-                let mut q = local(f, joint).rotation.normalize();
-                if q.dot(previous) < 0.0 {
-                    q = -q;
-                }
-                previous = q;
-                q.to_array()
-            })
-            .collect();
-        let view = bin.view(floats(rotations), None);
-        channel(
-            node,
-            "rotation",
-            accessor(view, FLOAT, frames, "VEC4", None),
-        );
-        let first = *local(0, joint);
-        let moves =
-            (1..frames).any(|f| local(f, joint).translation.distance(first.translation) > 1e-6);
-        if moves {
-            let view = bin.view(
-                floats((0..frames).flat_map(|f| local(f, joint).translation.to_array())),
-                None,
-            );
-            channel(
-                node,
-                "translation",
-                accessor(view, FLOAT, frames, "VEC3", None),
-            );
-        }
-        let scales = (1..frames).any(|f| (local(f, joint).scale - first.scale).abs() > 1e-6);
-        if scales {
-            let view = bin.view(
-                floats((0..frames).flat_map(|f| [local(f, joint).scale; 3])),
-                None,
-            );
-            channel(node, "scale", accessor(view, FLOAT, frames, "VEC3", None));
-        }
-    }
-
-    let mut nodes = vec![json!({ "name": character.name, "mesh": 0, "skin": 0 })];
-    let mut scene_roots = vec![0];
-    for (k, joint) in character.joints.iter().enumerate() {
-        let t = local(0, k);
-        let children: Vec<usize> = character
-            .joints
-            .iter()
-            .enumerate()
-            .filter(|(_, j)| j.parent == Some(k))
-            .map(|(c, _)| c + 1)
-            .collect();
-        let scale = [t.scale; 3];
-        let mut node = json!({
-            "name": joint.name,
-            "translation": t.translation.to_array(),
-            "rotation": t.rotation.normalize().to_array(),
-            "scale": scale,
-        });
-        if !children.is_empty() {
-            node["children"] = json!(children);
-        }
-        nodes.push(node);
-        if joint.parent.is_none() {
-            scene_roots.push(k + 1);
-        }
-    }
-
-    let (bin, views) = bin.finish();
-    // The whole file, JSON included, must stay under 4 GiB; the JSON is a small fraction.
-    if bin.len() > (u32::MAX / 2) as usize {
-        return Err(GltfExportError::TooLarge(bin.len()));
-    }
-    let bin_length = bin.len();
-    let document = json!({
-        "asset": { "version": "2.0", "generator": concat!("Choreo ", env!("CARGO_PKG_VERSION")) },
-        "scene": 0,
-        "scenes": [{ "name": clip.meta.name, "nodes": scene_roots }],
-        "nodes": nodes,
-        "meshes": [{
-            "name": character.name,
-            "primitives": [{
-                "attributes": {
-                    "POSITION": positions,
-                    "NORMAL": normals,
-                    "COLOR_0": colors,
-                    "JOINTS_0": joints_accessor,
-                    "WEIGHTS_0": weights,
-                },
-                "indices": indices,
-                "material": 0,
-            }],
-        }],
-        "materials": [{
-            "name": "body",
-            "pbrMetallicRoughness": { "baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8 },
-        }],
-        "skins": [{
+        let dancer_node = self.nodes.len();
+        let mesh_node = dancer_node + 1;
+        let first_joint_node = mesh_node + 1;
+        let skin_index = self.skins.len();
+        self.skins.push(json!({
+            "name": name,
             "inverseBindMatrices": ibm,
-            "joints": (1..=joint_count).collect::<Vec<_>>(),
-        }],
-        "animations": [{ "name": clip.meta.name, "samplers": samplers, "channels": channels }],
-        "accessors": accessors,
-        "bufferViews": views,
-        "buffers": [{ "byteLength": bin_length }],
-    });
-    Ok(glb(&document, &bin))
-}
+            "joints": (first_joint_node..first_joint_node + joint_count).collect::<Vec<_>>(),
+        }));
+        let mut dancer_children = vec![mesh_node];
+        dancer_children.extend(
+            (0..joint_count)
+                .filter(|&k| character.joints[k].parent.is_none())
+                .map(|k| first_joint_node + k),
+        );
+        self.nodes
+            .push(json!({ "name": name, "children": dancer_children }));
+        self.nodes.push(
+            json!({ "name": format!("{name} mesh"), "mesh": mesh_index, "skin": skin_index }),
+        );
+        self.scene_roots.push(dancer_node);
 
-/// Writes the GLB of `clip` on `character` to `path`.
-pub fn write_glb(path: &Path, clip: &Clip, character: &Character) -> Result<(), GltfExportError> {
-    let bytes = export_glb(clip, character)?;
-    std::fs::write(path, bytes).map_err(|source| GltfExportError::Io {
-        path: path.display().to_string(),
-        source,
-    })
+        // Animation.
+        let times: Vec<f32> = (0..frames).map(|f| f as f32 / clip.fps).collect();
+        let end_s = times[frames - 1];
+        let times_view = self.bin.view(floats(times), None);
+        let times = self.accessor(
+            times_view,
+            FLOAT,
+            frames,
+            "SCALAR",
+            Some((vec![0.0], vec![end_s])),
+        );
+        for joint in 0..joint_count {
+            let node = first_joint_node + joint;
+            let mut previous = Quat::IDENTITY;
+            let rotations: Vec<f32> = (0..frames)
+                .flat_map(|f| {
+                    // Keep neighbouring keys in one hemisphere so LINEAR interpolation takes the
+                    // short way, and store exactly unit quaternions.
+                    let mut q = local(f, joint).rotation.normalize();
+                    if q.dot(previous) < 0.0 {
+                        q = -q;
+                    }
+                    previous = q;
+                    q.to_array()
+                })
+                .collect();
+            let output = self.float_accessor(floats(rotations), frames, "VEC4");
+            self.channel(times, node, "rotation", output);
+            let first = *local(0, joint);
+            let moves =
+                (1..frames).any(|f| local(f, joint).translation.distance(first.translation) > 1e-6);
+            if moves {
+                let values =
+                    floats((0..frames).flat_map(|f| local(f, joint).translation.to_array()));
+                let output = self.float_accessor(values, frames, "VEC3");
+                self.channel(times, node, "translation", output);
+            }
+            let scales = (1..frames).any(|f| (local(f, joint).scale - first.scale).abs() > 1e-6);
+            if scales {
+                let values = floats((0..frames).flat_map(|f| [local(f, joint).scale; 3]));
+                let output = self.float_accessor(values, frames, "VEC3");
+                self.channel(times, node, "scale", output);
+            }
+        }
+
+        for (k, joint) in character.joints.iter().enumerate() {
+            let t = local(0, k);
+            let children: Vec<usize> = character
+                .joints
+                .iter()
+                .enumerate()
+                .filter(|(_, j)| j.parent == Some(k))
+                .map(|(c, _)| first_joint_node + c)
+                .collect();
+            let scale = [t.scale; 3];
+            let mut node = json!({
+                "name": joint.name,
+                "translation": t.translation.to_array(),
+                "rotation": t.rotation.normalize().to_array(),
+                "scale": scale,
+            });
+            if !children.is_empty() {
+                node["children"] = json!(children);
+            }
+            self.nodes.push(node);
+        }
+        Ok(())
+    }
+
+    /// Adds the character's mesh data; returns its primitive.
+    fn add_mesh(&mut self, character: &SkinnedCharacter) -> Value {
+        let mesh = &character.mesh;
+        let vertices = mesh.vertex_count();
+        let (lo, hi) = mesh.bounds();
+        let positions = self.bin.view(
+            floats(mesh.positions.iter().flat_map(|p| p.to_array())),
+            Some(ARRAY_BUFFER),
+        );
+        let positions = self.accessor(
+            positions,
+            FLOAT,
+            vertices,
+            "VEC3",
+            Some((lo.to_array().to_vec(), hi.to_array().to_vec())),
+        );
+        // Renormalise: the validator rejects normals off unit length by more than its tolerance.
+        let normals = self.bin.view(
+            floats(
+                mesh.normals
+                    .iter()
+                    .flat_map(|n| n.normalize_or_zero().to_array()),
+            ),
+            Some(ARRAY_BUFFER),
+        );
+        let normals = self.accessor(normals, FLOAT, vertices, "VEC3", None);
+        let colors = self.bin.view(
+            floats(
+                mesh.colors_linear
+                    .iter()
+                    .flat_map(|c| c.clamp(Vec3::ZERO, Vec3::ONE).to_array()),
+            ),
+            Some(ARRAY_BUFFER),
+        );
+        let colors = self.accessor(colors, FLOAT, vertices, "VEC3", None);
+        // A slot with zero weight must name joint 0 (the validator's ACCESSOR_JOINTS_USED_ZERO_WEIGHT).
+        let joints_view = self.bin.view(
+            mesh.joint_indices
+                .iter()
+                .zip(&mesh.joint_weights)
+                .flat_map(|(joints, weights)| {
+                    joints
+                        .iter()
+                        .zip(weights)
+                        .map(|(&j, &w)| if w > 0.0 { j } else { 0 })
+                        .collect::<Vec<u16>>()
+                })
+                .flat_map(u16::to_le_bytes)
+                .collect(),
+            Some(ARRAY_BUFFER),
+        );
+        let joints = self.accessor(joints_view, UNSIGNED_SHORT, vertices, "VEC4", None);
+        // Weights renormalised in f32 so each vertex sums to 1 within the validator's tolerance.
+        let weights_view = self.bin.view(
+            floats(mesh.joint_weights.iter().flat_map(|w| {
+                let sum: f32 = w.iter().sum();
+                w.map(|x| if sum > 0.0 { x / sum } else { 0.0 })
+            })),
+            Some(ARRAY_BUFFER),
+        );
+        let weights = self.accessor(weights_view, FLOAT, vertices, "VEC4", None);
+        let indices_view = self.bin.view(
+            mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect(),
+            Some(ELEMENT_ARRAY_BUFFER),
+        );
+        let indices = self.accessor(
+            indices_view,
+            UNSIGNED_INT,
+            mesh.indices.len(),
+            "SCALAR",
+            None,
+        );
+        json!({
+            "attributes": {
+                "POSITION": positions,
+                "NORMAL": normals,
+                "COLOR_0": colors,
+                "JOINTS_0": joints,
+                "WEIGHTS_0": weights,
+            },
+            "indices": indices,
+            "material": 0,
+        })
+    }
+
+    /// Adds a LINEAR sampler from `times` to `output` driving `path` of `node`.
+    fn channel(&mut self, times: usize, node: usize, path: &str, output: usize) {
+        self.samplers
+            .push(json!({ "input": times, "output": output, "interpolation": "LINEAR" }));
+        self.channels.push(
+            json!({ "sampler": self.samplers.len() - 1, "target": { "node": node, "path": path } }),
+        );
+    }
+
+    fn finish(self, scene_name: &str) -> Result<Vec<u8>, GltfExportError> {
+        let (bin, views) = self.bin.finish();
+        // The whole file, JSON included, must stay under 4 GiB; the JSON is a small fraction.
+        if bin.len() > (u32::MAX / 2) as usize {
+            return Err(GltfExportError::TooLarge(bin.len()));
+        }
+        let document = json!({
+            "asset": { "version": "2.0", "generator": concat!("Choreo ", env!("CARGO_PKG_VERSION")) },
+            "scene": 0,
+            "scenes": [{ "name": scene_name, "nodes": self.scene_roots }],
+            "nodes": self.nodes,
+            "meshes": self.meshes,
+            "materials": [{
+                "name": "body",
+                "pbrMetallicRoughness": { "baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8 },
+            }],
+            "skins": self.skins,
+            "animations": [{ "name": scene_name, "samplers": self.samplers, "channels": self.channels }],
+            "accessors": self.accessors,
+            "bufferViews": views,
+            "buffers": [{ "byteLength": bin.len() }],
+        });
+        Ok(glb(&document, &bin))
+    }
 }
 
 /// `parent⁻¹ · child` for uniform-scale rigid transforms.
@@ -421,7 +495,12 @@ mod tests {
     fn glb_reimports_with_the_same_motion() {
         let clip = wave();
         let character = mannequin(&clip.skeleton).unwrap();
-        let bytes = export_glb(&clip, &character).unwrap();
+        let dancer = GltfDancer {
+            name: "lead",
+            clip: &clip,
+            character: &character,
+        };
+        let bytes = export_glb("wave", &[dancer]).unwrap();
         assert_eq!(bytes.len() % 4, 0);
         let (document, buffers, _) = gltf::import_slice(&bytes).unwrap();
         assert_eq!(document.skins().count(), 1);
@@ -435,7 +514,9 @@ mod tests {
             .count();
         assert_eq!(rotations, character.joint_count());
         // The root's translation track reproduces the clip's root path.
-        let root_node = 1 + character.joint_for(Joint::SpineBase).unwrap();
+        // Node 0 is the dancer, node 1 its mesh, joints follow.
+        let root_joint = character.joint_for(Joint::SpineBase).unwrap();
+        let root_node = 2 + root_joint;
         let translation = animation
             .channels()
             .find(|c| {
@@ -463,7 +544,7 @@ mod tests {
                     &mut world,
                 )
                 .unwrap();
-            let expected = world[root_node - 1].translation;
+            let expected = world[root_joint].translation;
             assert!(
                 (Vec3::from_array(values[f]) - expected).length() < 1e-5,
                 "frame {f}"

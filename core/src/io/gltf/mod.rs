@@ -4,4 +4,4 @@ pub mod export;
 #[cfg(test)]
 pub(crate) mod khronos_validator;
 
-pub use export::{GltfExportError, export_glb, write_glb};
+pub use export::{GltfDancer, GltfExportError, export_glb, write_glb};

@@ -1,5 +1,5 @@
-//! The bridge to `choreo_core::synth`: the composition document becomes a `synth::Composition`,
-//! baked by a long-lived worker whose `Baker` keeps clip analyses and reuses unchanged frames.
+//! The bridge to `choreo_core::synth`: a long-lived worker bakes the open project (its `Baker`
+//! keeps clip analyses and reuses unchanged frames), and exports bake it afresh.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -9,44 +9,15 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use anyhow::Context as _;
 use glam::{Vec2, Vec3};
 
-use choreo_core::character::{gltf_character, mannequin};
 use choreo_core::db::{ClipId, MotionDb};
-use choreo_core::io::{bvh, gltf};
 use choreo_core::motion::Clip;
 use choreo_core::skeleton::{Joint, JointPositions};
-use choreo_core::synth::{self, Baker, Character, Composition, FloorPath, PathParams, Trim};
+use choreo_core::synth::{Baker, FloorPath, Project, export};
 
-use super::dbio;
-use super::project::ComposeDoc;
-use super::services::DbAccess;
-
-/// The path used while none is drawn: straight across the stage, left to right.
-pub const DEFAULT_PATH_M: [Vec2; 2] = [Vec2::new(-3.0, 0.0), Vec2::new(3.0, 0.0)];
+use super::dbio::{self, DbAccess};
 
 /// Points sampled along a path for drawing.
 const CURVE_SAMPLES: usize = 240;
-
-/// The floor path of a document: its control points if any, else the default line.
-pub fn floor_path(doc: &ComposeDoc) -> anyhow::Result<FloorPath> {
-    let params = PathParams::default();
-    let path = if doc.control_points_m.len() >= 4 {
-        FloorPath::from_control_points(
-            doc.raw_path_m.clone(),
-            doc.control_points_m.clone(),
-            &params,
-        )
-    } else {
-        FloorPath::fit(&DEFAULT_PATH_M, &params)
-    };
-    path.context("building the floor path")
-}
-
-/// The fitted control points of a drawn stroke (empty if the stroke cannot be fitted).
-pub fn fit_control_points(raw_points_m: &[Vec2]) -> Vec<Vec2> {
-    FloorPath::fit(raw_points_m, &PathParams::default())
-        .map(|path| path.control_points_m().to_vec())
-        .unwrap_or_default()
-}
 
 /// `path` sampled evenly in its parameter, for drawing.
 pub fn sample_curve(path: &FloorPath) -> Vec<Vec2> {
@@ -55,34 +26,20 @@ pub fn sample_curve(path: &FloorPath) -> Vec<Vec2> {
         .collect()
 }
 
-/// The composition of `doc` with its clips taken from `clips`.
-pub fn composition(
-    doc: &ComposeDoc,
-    clips: &HashMap<ClipId, Arc<Clip>>,
-) -> anyhow::Result<Composition> {
-    let mut composition = Composition::new("Choreo dance", floor_path(doc)?);
-    for placed in &doc.clips {
-        let clip = clips.get(&placed.clip.clip_id).with_context(|| {
-            format!(
-                "clip {} ({}) is not loaded",
-                placed.clip.clip_id, placed.clip.name
-            )
-        })?;
-        let mut synth_clip = synth::PlacedClip::new(
-            synth::ClipRef {
-                clip_id: placed.clip.clip_id,
-                content_hash: placed.clip.content_hash.clone(),
-            },
-            Arc::clone(clip),
-            placed.start_s,
-        );
-        synth_clip.trim = Trim {
-            in_s: placed.in_s,
-            out_s: Some(placed.out_s),
-        };
-        composition.add_clip(synth_clip);
-    }
-    Ok(composition)
+/// Horizontal speed of a clip's root (m/s) over time (s) from `start_s`, for plots.
+pub fn root_speed_points(clip: &Clip, start_s: f32) -> Vec<[f64; 2]> {
+    clip.root_positions_m
+        .windows(2)
+        .enumerate()
+        .map(|(frame, pair)| {
+            let step = pair[1] - pair[0];
+            let speed = Vec2::new(step.x, step.z).length() * clip.fps;
+            [
+                f64::from(start_s + frame as f32 / clip.fps),
+                f64::from(speed),
+            ]
+        })
+        .collect()
 }
 
 /// A baked composition ready to show.
@@ -135,21 +92,9 @@ impl Baked {
 
     /// Root speed (m/s) over timeline time (s), for the plot.
     pub fn root_speed_points(&self) -> Vec<[f64; 2]> {
-        let Some(clip) = &self.clip else {
-            return Vec::new();
-        };
-        clip.root_positions_m
-            .windows(2)
-            .enumerate()
-            .map(|(frame, pair)| {
-                let step = pair[1] - pair[0];
-                let speed = Vec2::new(step.x, step.z).length() * clip.fps;
-                [
-                    f64::from(self.start_s + frame as f32 / clip.fps),
-                    f64::from(speed),
-                ]
-            })
-            .collect()
+        self.clip
+            .as_ref()
+            .map_or_else(Vec::new, |clip| root_speed_points(clip, self.start_s))
     }
 
     /// Blend weight over timeline time (s), for the plot.
@@ -166,33 +111,27 @@ impl Baked {
 /// Background baking: requests go to one worker thread that keeps a `Baker` (incremental) and the
 /// clips it loaded; only the newest waiting request is baked.
 pub struct BakeWorker {
-    requests: Sender<(u64, ComposeDoc)>,
+    requests: Sender<(u64, Project)>,
     results: Receiver<anyhow::Result<Baked>>,
 }
 
 impl BakeWorker {
     /// Starts the worker on the database at `db_path`.
     pub fn spawn(ctx: &egui::Context, db_path: PathBuf, access: DbAccess) -> anyhow::Result<Self> {
-        let (requests, inbox) = channel::<(u64, ComposeDoc)>();
+        let (requests, inbox) = channel::<(u64, Project)>();
         let (outbox, results) = channel();
         let ctx = ctx.clone();
         std::thread::Builder::new()
             .name("bake".to_owned())
             .spawn(move || {
-                let mut state = BakeState {
-                    db_path,
-                    access,
-                    db: None,
-                    clips: HashMap::new(),
-                    baker: Baker::new(),
-                };
+                let mut state = BakeState::new(db_path, access);
                 while let Ok(mut request) = inbox.recv() {
                     // Skip to the newest request: older ones are already out of date.
                     while let Ok(newer) = inbox.try_recv() {
                         request = newer;
                     }
-                    let (revision, doc) = request;
-                    if outbox.send(state.bake(revision, &doc)).is_err() {
+                    let (revision, project) = request;
+                    if outbox.send(state.bake(revision, &project)).is_err() {
                         break;
                     }
                     ctx.request_repaint();
@@ -202,9 +141,9 @@ impl BakeWorker {
         Ok(Self { requests, results })
     }
 
-    /// Asks for a bake of `doc` at `revision`.
-    pub fn request(&self, revision: u64, doc: &ComposeDoc) {
-        self.requests.send((revision, doc.clone())).ok();
+    /// Asks for a bake of `project` at `revision`.
+    pub fn request(&self, revision: u64, project: &Project) {
+        self.requests.send((revision, project.clone())).ok();
     }
 
     /// The newest finished bake, if any arrived.
@@ -227,10 +166,20 @@ struct BakeState {
 }
 
 impl BakeState {
-    fn bake(&mut self, revision: u64, doc: &ComposeDoc) -> anyhow::Result<Baked> {
-        let path = floor_path(doc)?;
+    fn new(db_path: PathBuf, access: DbAccess) -> Self {
+        Self {
+            db_path,
+            access,
+            db: None,
+            clips: HashMap::new(),
+            baker: Baker::new(),
+        }
+    }
+
+    fn bake(&mut self, revision: u64, project: &Project) -> anyhow::Result<Baked> {
+        let path = project.floor_path().context("building the floor path")?;
         let path_curve_m = sample_curve(&path);
-        if doc.clips.is_empty() {
+        if project.clips.is_empty() {
             return Ok(Baked {
                 revision,
                 clip: None,
@@ -239,14 +188,16 @@ impl BakeState {
                 path_curve_m,
             });
         }
-        for placed in &doc.clips {
-            let clip_id = placed.clip.clip_id;
+        for placed in &project.clips {
+            let clip_id = placed.source.clip_ref.clip_id;
             if !self.clips.contains_key(&clip_id) {
                 let clip = dbio::load_clip(&mut self.db, &self.db_path, self.access, clip_id)?;
                 self.clips.insert(clip_id, Arc::new(clip));
             }
         }
-        let composition = composition(doc, &self.clips)?;
+        let composition = project
+            .composition(&self.clips)
+            .context("composing the dance")?;
         let bake = self
             .baker
             .bake(&composition)
@@ -265,42 +216,18 @@ impl BakeState {
     }
 }
 
-/// Bakes `doc` from scratch and writes the dance: `.glb` as the lead dancer's character (the
-/// mannequin built for the dance's skeleton, or its glTF file), anything else as BVH.
+/// Bakes `project` from scratch and writes the dance with its formation (see
+/// `synth::export`); returns the files written.
 pub fn export_dance(
     db_path: &Path,
     access: DbAccess,
-    doc: &ComposeDoc,
+    project: &Project,
     out: &Path,
-) -> anyhow::Result<()> {
-    let mut state = BakeState {
-        db_path: db_path.to_path_buf(),
-        access,
-        db: None,
-        clips: HashMap::new(),
-        baker: Baker::new(),
-    };
-    let baked = state.bake(0, doc)?;
+) -> anyhow::Result<Vec<PathBuf>> {
+    let baked = BakeState::new(db_path.to_path_buf(), access).bake(0, project)?;
     let clip = baked
         .clip
         .context("the composition has no clips to export")?;
-    let writing = || format!("writing {}", out.display());
-    let glb = out
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
-    if !glb {
-        return bvh::write_file(out, &clip).with_context(writing);
-    }
-    let lead = doc
-        .dancers
-        .first()
-        .map_or(Character::Mannequin, |d| d.character.clone());
-    let character = match &lead {
-        Character::Mannequin => {
-            mannequin::mannequin(&clip.skeleton).context("building the mannequin")?
-        }
-        Character::Gltf { path } => gltf_character::load(path)
-            .with_context(|| format!("loading the character {}", path.display()))?,
-    };
-    gltf::write_glb(out, &clip, &character).with_context(writing)
+    let written = export::export_dance(&clip, &project.formation, out)?;
+    Ok(written.files)
 }

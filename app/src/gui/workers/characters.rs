@@ -1,5 +1,5 @@
-//! The characters dancers can be: the built-in mannequin, the shared RobotExpressive when the
-//! shared data is there, and glTF files the user loaded. glTF files load on a worker thread and
+//! The characters dancers can be: the built-in mannequin, the RobotExpressive that ships with
+//! Choreo, and glTF files the user loaded. glTF files load on a worker thread and
 //! are uploaded to the stage renderer on the UI thread; until then (or if loading failed) the
 //! mannequin stands in.
 
@@ -7,19 +7,16 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
-use choreo_core::synth::Character;
+use choreo_core::synth::CharacterChoice;
 
 use super::jobs::Job;
-use super::services::Message;
+use crate::gui::model::Message;
 use crate::stage::CharacterId;
-
-/// The shared CC0 robot, relative to the shared data folder.
-const ROBOT_RELATIVE: &str = "characters/RobotExpressive.glb";
 
 /// Where one glTF character stands.
 #[derive(Debug)]
 enum Slot {
-    Loading(Job<anyhow::Result<choreo_core::character::Character>>),
+    Loading(Job<anyhow::Result<choreo_core::character::SkinnedCharacter>>),
     Ready(CharacterId),
     Failed(String),
 }
@@ -42,11 +39,9 @@ pub struct CharacterShelf {
 }
 
 impl CharacterShelf {
-    /// A shelf that uploads to the stage registered in `render_state` (none: flat fallback).
-    pub fn new(render_state: Option<egui_wgpu::RenderState>) -> Self {
-        let robot_path = choreo_core::shared_data::locate()
-            .map(|data| data.join(ROBOT_RELATIVE))
-            .filter(|p| p.is_file());
+    /// A shelf that uploads to the stage registered in `render_state` (none: flat fallback) and
+    /// offers the robot character file at `robot_path` when there is one.
+    pub fn new(render_state: Option<egui_wgpu::RenderState>, robot_path: Option<PathBuf>) -> Self {
         Self {
             render_state,
             robot_path,
@@ -54,10 +49,10 @@ impl CharacterShelf {
         }
     }
 
-    /// The characters to offer, with their labels: the mannequin, the shared robot when found,
-    /// and every glTF file seen this session.
-    pub fn choices(&self) -> Vec<(String, Character)> {
-        let mut choices = vec![(String::from("Mannequin"), Character::Mannequin)];
+    /// The characters to offer, with their labels: the mannequin, the robot, and every glTF
+    /// file seen this session.
+    pub fn choices(&self) -> Vec<(String, CharacterChoice)> {
+        let mut choices = vec![(String::from("Mannequin"), CharacterChoice::Mannequin)];
         let robot = self.robot_path.iter();
         let loaded = self
             .slots
@@ -65,22 +60,24 @@ impl CharacterShelf {
             .filter(|p| Some(*p) != self.robot_path.as_ref());
         for path in robot.chain(loaded) {
             choices.push((
-                label(&Character::Gltf { path: path.clone() }),
-                Character::Gltf { path: path.clone() },
+                label(&CharacterChoice::Gltf { path: path.clone() }),
+                CharacterChoice::Gltf { path: path.clone() },
             ));
         }
         choices
     }
 
-    /// The shared robot, when the shared data is there.
-    pub fn robot(&self) -> Option<Character> {
-        self.robot_path.clone().map(|path| Character::Gltf { path })
+    /// The robot that ships with Choreo, when its file could be installed.
+    pub fn robot(&self) -> Option<CharacterChoice> {
+        self.robot_path
+            .clone()
+            .map(|path| CharacterChoice::Gltf { path })
     }
 
     /// The stage id of `character`, starting its load on first use; the mannequin while it loads
     /// or if it failed.
-    pub fn stage_id(&mut self, ctx: &egui::Context, character: &Character) -> CharacterId {
-        let Character::Gltf { path } = character else {
+    pub fn stage_id(&mut self, ctx: &egui::Context, character: &CharacterChoice) -> CharacterId {
+        let CharacterChoice::Gltf { path } = character else {
             return CharacterId::MANNEQUIN;
         };
         match self.slots.get(path) {
@@ -99,10 +96,10 @@ impl CharacterShelf {
     }
 
     /// How `character` is doing (without starting a load).
-    pub fn state(&self, character: &Character) -> CharacterState {
+    pub fn state(&self, character: &CharacterChoice) -> CharacterState {
         match character {
-            Character::Mannequin => CharacterState::Ready,
-            Character::Gltf { path } => match self.slots.get(path) {
+            CharacterChoice::Mannequin => CharacterState::Ready,
+            CharacterChoice::Gltf { path } => match self.slots.get(path) {
                 Some(Slot::Ready(_)) => CharacterState::Ready,
                 Some(Slot::Failed(err)) => CharacterState::Failed(err.clone()),
                 Some(Slot::Loading(_)) | None => CharacterState::Loading,
@@ -150,10 +147,10 @@ impl CharacterShelf {
 }
 
 /// A short name for a character: "Mannequin" or the glTF file's stem.
-pub fn label(character: &Character) -> String {
+pub fn label(character: &CharacterChoice) -> String {
     match character {
-        Character::Mannequin => String::from("Mannequin"),
-        Character::Gltf { path } => Path::new(path).file_stem().map_or_else(
+        CharacterChoice::Mannequin => String::from("Mannequin"),
+        CharacterChoice::Gltf { path } => Path::new(path).file_stem().map_or_else(
             || path.display().to_string(),
             |s| s.to_string_lossy().into_owned(),
         ),

@@ -1,4 +1,4 @@
-//! Showing dancers on the stage: the wgpu stage through `stage_bridge`, with a stage-picker
+//! The stage widget: dancers on the wgpu stage through `stage_bridge`, with a set-picker
 //! overlay. Without a wgpu renderer (a GL fallback) a flat oblique view with stick figures stands in.
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
@@ -7,8 +7,10 @@ use glam::Vec3;
 use choreo_core::motion::Clip;
 use choreo_core::skeleton::Joint;
 
-use super::project::Mirror;
-use super::widgets::path_canvas::STAGE_HALF_EXTENT_M;
+use choreo_core::synth::formation::mirror_joints;
+
+use super::path_canvas::STAGE_HALF_EXTENT_M;
+use crate::gui::workers::services::StageBackend;
 use crate::stage::{CharacterId, DancerPose, StagePreset};
 use crate::stage_bridge::{self, StageView};
 
@@ -33,7 +35,8 @@ pub struct StageDancer<'a> {
     pub character: CharacterId,
     /// Added to the clip's root after mirroring (world, metres).
     pub offset_m: Vec3,
-    pub mirror: Mirror,
+    /// Dances the mirror image (see `synth::formation`).
+    pub mirror: bool,
 }
 
 impl<'a> StageDancer<'a> {
@@ -44,16 +47,17 @@ impl<'a> StageDancer<'a> {
             frame,
             character: CharacterId::MANNEQUIN,
             offset_m: Vec3::ZERO,
-            mirror: Mirror::No,
+            mirror: false,
         }
     }
 
     /// The renderer's pose of this dancer, tinted.
     pub fn pose(&self, tint: [f32; 3]) -> DancerPose {
         let pose = DancerPose::from_clip(self.character, self.clip, self.frame, Vec3::ZERO, tint);
-        let mut pose = match self.mirror {
-            Mirror::No => pose,
-            Mirror::Yes => pose.mirrored_across_x(),
+        let mut pose = if self.mirror {
+            pose.mirrored_across_x()
+        } else {
+            pose
         };
         pose.root_m += self.offset_m;
         pose
@@ -62,24 +66,14 @@ impl<'a> StageDancer<'a> {
     /// World joint positions (metres) for the flat view.
     fn joint_positions_m(&self) -> [Vec3; choreo_core::skeleton::JOINT_COUNT] {
         let frame = self.frame.min(self.clip.frame_count().saturating_sub(1));
-        let mut positions = self.clip.joint_positions(frame);
-        if self.mirror == Mirror::Yes {
-            let source = positions;
-            for joint in Joint::ALL {
-                let p = source[joint.mirrored().index()];
-                positions[joint.index()] = Vec3::new(-p.x, p.y, p.z);
-            }
-        }
+        let positions = self.clip.joint_positions(frame);
+        let positions = if self.mirror {
+            mirror_joints(&positions)
+        } else {
+            positions
+        };
         positions.map(|p| p + self.offset_m)
     }
-}
-
-/// Whether the 3D stage renderer is registered with egui's wgpu renderer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum StageBackend {
-    Wgpu,
-    /// No wgpu (or the stage failed to initialise): the flat fallback view.
-    Flat,
 }
 
 /// The key a stage set is saved under in project files (`"theatre"`, `"studio"`, `"open-air"`).
@@ -88,7 +82,7 @@ pub fn preset_key(preset: StagePreset) -> String {
 }
 
 /// The stage set saved under `key` (case and separators ignored); the theatre if unknown.
-pub fn preset_from_key(key: &str) -> StagePreset {
+pub fn parse_preset(key: &str) -> StagePreset {
     let simple = |s: &str| s.to_lowercase().replace([' ', '-', '_'], "");
     StagePreset::ALL
         .into_iter()

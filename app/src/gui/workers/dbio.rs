@@ -9,7 +9,28 @@ use choreo_core::io::bvh;
 use choreo_core::motion::{Category, Clip};
 
 use super::jobs::Progress;
-use super::services::DbAccess;
+
+/// Whether the database may be written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DbAccess {
+    ReadWrite,
+    /// Kiosk mode: the database is opened read-only; importing is refused.
+    ReadOnly,
+}
+
+/// A snapshot of the database's clip list, shared with worker threads.
+#[derive(Clone, Debug, Default)]
+pub struct Catalog {
+    pub db_path: PathBuf,
+    pub clips: Vec<ClipSummary>,
+}
+
+impl Catalog {
+    /// The clip with this id.
+    pub fn clip(&self, clip_id: ClipId) -> Option<&ClipSummary> {
+        self.clips.iter().find(|c| c.clip_id == clip_id)
+    }
+}
 
 /// What happened to one imported file: a one-line summary, or the error.
 #[derive(Clone, Debug)]

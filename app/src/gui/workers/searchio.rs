@@ -15,7 +15,7 @@ use choreo_core::search::{self, FeatureTable, Query, SearchOptions};
 use choreo_core::skeleton::JointPositions;
 
 use super::dbio;
-use super::services::{Catalog, DbAccess};
+use super::dbio::{Catalog, DbAccess};
 
 /// A single-posture query.
 #[derive(Clone, Debug)]
@@ -26,7 +26,7 @@ pub struct SearchRequest {
 
 /// One search result as the Compose tab lists it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SearchHit {
+pub struct DanceMatch {
     pub clip_id: ClipId,
     pub name: String,
     pub category: Category,
@@ -41,7 +41,7 @@ pub struct SearchHit {
 /// The search worker: one thread owning the feature table.
 pub struct SearchWorker {
     requests: Sender<(u64, SearchRequest, Arc<Catalog>)>,
-    results: Receiver<(u64, anyhow::Result<Vec<SearchHit>>)>,
+    results: Receiver<(u64, anyhow::Result<Vec<DanceMatch>>)>,
 }
 
 impl SearchWorker {
@@ -84,7 +84,7 @@ impl SearchWorker {
     }
 
     /// The newest finished result with the number of the query it answers, if any arrived.
-    pub fn poll(&self) -> Option<(u64, anyhow::Result<Vec<SearchHit>>)> {
+    pub fn poll(&self) -> Option<(u64, anyhow::Result<Vec<DanceMatch>>)> {
         let mut newest = None;
         while let Ok(result) = self.results.try_recv() {
             newest = Some(result);
@@ -105,7 +105,7 @@ fn run(
     table: &FeatureTable,
     catalog: &Catalog,
     request: &SearchRequest,
-) -> anyhow::Result<Vec<SearchHit>> {
+) -> anyhow::Result<Vec<DanceMatch>> {
     let features = PostureFeatures::from_positions_measured(&request.posture_m);
     let options = SearchOptions {
         categories: request.category.iter().cloned().collect(),
@@ -116,7 +116,7 @@ fn run(
         .into_iter()
         .filter_map(|hit| {
             let info = catalog.clip(hit.clip_id)?;
-            Some(SearchHit {
+            Some(DanceMatch {
                 clip_id: hit.clip_id,
                 name: info.name.clone(),
                 category: info.category.clone(),

@@ -8,39 +8,20 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 
 use choreo_core::db::{ClipId, ClipSummary};
 use choreo_core::motion::{Category, Clip};
+use choreo_core::synth::Project;
 
+use super::bake;
 use super::characters::CharacterShelf;
-use super::dbio::{self, FileOutcome};
+use super::dbio::{self, Catalog, DbAccess, FileOutcome};
 use super::jobs::{Job, Progress};
-use super::preview::StageBackend;
+use crate::gui::model::Message;
 
-/// Whether the database may be written.
+/// Whether the 3D stage renderer is registered with egui's wgpu renderer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DbAccess {
-    ReadWrite,
-    /// Kiosk mode: the database is opened read-only; importing is refused.
-    ReadOnly,
-}
-
-/// A snapshot of the database's clip list, shared with worker threads.
-#[derive(Clone, Debug, Default)]
-pub struct Catalog {
-    pub db_path: PathBuf,
-    pub clips: Vec<ClipSummary>,
-}
-
-impl Catalog {
-    /// The clip with this id.
-    pub fn clip(&self, clip_id: ClipId) -> Option<&ClipSummary> {
-        self.clips.iter().find(|c| c.clip_id == clip_id)
-    }
-}
-
-/// A message for the status bar.
-#[derive(Clone, Debug)]
-pub struct Message {
-    pub text: String,
-    pub is_error: bool,
+pub enum StageBackend {
+    Wgpu,
+    /// No wgpu (or the stage failed to initialise): the flat fallback view.
+    Flat,
 }
 
 /// A clip being loaded, loaded, or failed.
@@ -70,7 +51,9 @@ pub struct Services {
     import: Option<ImportRun>,
     /// Per-file results of the last finished import.
     pub last_import: Vec<FileOutcome>,
-    exports: Vec<Job<anyhow::Result<PathBuf>>>,
+    exports: Vec<Job<anyhow::Result<Vec<PathBuf>>>>,
+    /// How the last finished export ended: the files written, or why not.
+    pub last_export: Option<Result<Vec<PathBuf>, String>>,
     stage_backend: StageBackend,
     /// Characters for the stage's dancers.
     pub characters: CharacterShelf,
@@ -79,14 +62,16 @@ pub struct Services {
 }
 
 impl Services {
-    /// Opens the database at `db_path` (listing runs in the background) and registers the stage
-    /// for egui's pass (single-sampled, with `egui_depth_bits` of depth).
+    /// Opens the database at `db_path` (listing runs in the background), registers the stage
+    /// for egui's pass (single-sampled, with `egui_depth_bits` of depth) and offers the robot
+    /// character at `robot_path`.
     pub fn open(
         ctx: &egui::Context,
         db_path: &Path,
         access: DbAccess,
         render_state: Option<&egui_wgpu::RenderState>,
         egui_depth_bits: u8,
+        robot_path: Option<PathBuf>,
     ) -> Self {
         let (stage_backend, stage_error) = match render_state.map(|rs| {
             let pass = crate::stage::EguiPass {
@@ -138,11 +123,13 @@ impl Services {
             import: None,
             last_import: Vec::new(),
             exports: Vec::new(),
+            last_export: None,
             stage_backend,
             characters: CharacterShelf::new(
                 render_state
                     .filter(|_| stage_backend == StageBackend::Wgpu)
                     .cloned(),
+                robot_path,
             ),
             pending: stage_error
                 .map(|text| Message {
@@ -262,7 +249,16 @@ impl Services {
         let access = DbAccess::ReadOnly;
         self.exports.push(Job::spawn("export-clip", ctx, move || {
             dbio::export_clip(&db_path, access, clip_id, &path)?;
-            Ok(path)
+            Ok(vec![path])
+        }));
+    }
+
+    /// Bakes `project` from scratch and exports the dance with its formation to `path` (`.glb`,
+    /// else BVH files, one per dancer).
+    pub fn export_dance(&mut self, ctx: &egui::Context, project: Project, path: PathBuf) {
+        let db_path = self.catalog.db_path.clone();
+        self.exports.push(Job::spawn("export-dance", ctx, move || {
+            bake::export_dance(&db_path, DbAccess::ReadOnly, &project, &path)
         }));
     }
 
@@ -322,23 +318,34 @@ impl Services {
             self.last_import = outcomes;
             self.refresh(ctx);
         }
+        let mut finished = Vec::new();
         self.exports.retain_mut(|job| match job.poll() {
-            Some(Ok(path)) => {
-                messages.push(Message {
-                    text: format!("Exported {}", path.display()),
-                    is_error: false,
-                });
-                false
-            }
-            Some(Err(err)) => {
-                messages.push(Message {
-                    text: format!("{err:#}"),
-                    is_error: true,
-                });
+            Some(result) => {
+                finished.push(result.map_err(|err| format!("export failed: {err:#}")));
                 false
             }
             None => job.is_running(),
         });
+        for result in finished {
+            messages.push(match &result {
+                Ok(files) => Message {
+                    text: format!(
+                        "Exported {}",
+                        files
+                            .iter()
+                            .map(|f| f.display().to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                    is_error: false,
+                },
+                Err(text) => Message {
+                    text: text.clone(),
+                    is_error: true,
+                },
+            });
+            self.last_export = Some(result);
+        }
         messages
     }
 

@@ -1,7 +1,95 @@
-//! The kiosk's operator dialogs: an on-screen PIN pad and the operator panel.
+//! The kiosk's overlays: the idle timer and close guard, the attract loop, an on-screen PIN pad
+//! and the operator panel.
 
-use super::AppAction;
-use super::kiosk::{Kiosk, PinPurpose};
+use super::kiosk::{self, IdleAction, Kiosk, PinPurpose};
+use super::{ChoreoApp, Screen};
+use crate::gui::model::{AppAction, ProjectSession};
+use crate::gui::widgets::stage::{self, StageDancer};
+
+impl ChoreoApp {
+    /// Idle timer, close guard and overlays of kiosk mode.
+    pub(super) fn kiosk_frame(&mut self, ctx: &egui::Context, actions: &mut Vec<AppAction>) {
+        let Some(kiosk) = &mut self.kiosk else {
+            return;
+        };
+        if ctx.input(|i| i.viewport().close_requested()) && !kiosk.quit_allowed {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            kiosk.ask_pin(PinPurpose::Quit);
+        }
+        let now = ctx.input(|i| i.time);
+        let had_input = ctx.input(kiosk::had_user_input);
+        let (idle, next_s) = kiosk.tick(now, had_input);
+        if next_s.is_finite() {
+            ctx.request_repaint_after(std::time::Duration::from_secs_f64(next_s.max(0.05)));
+        }
+        let attract = kiosk.attract;
+        if idle == IdleAction::Reset {
+            kiosk.pin_pad = None;
+            kiosk.operator_panel = false;
+            self.replace_project(ProjectSession::default());
+            self.screen = Screen::Start;
+        }
+        if attract {
+            self.attract_ui(ctx);
+        }
+        let Some(kiosk) = &mut self.kiosk else {
+            return;
+        };
+        if let Some(purpose) = pin_pad_ui(ctx, kiosk) {
+            match purpose {
+                PinPurpose::OpenOperatorPanel => kiosk.operator_panel = true,
+                PinPurpose::Quit => {
+                    kiosk.quit_allowed = true;
+                    actions.push(AppAction::Quit);
+                }
+            }
+        }
+        if kiosk.operator_panel {
+            operator_panel_ui(ctx, kiosk, actions);
+        }
+    }
+
+    /// The attract loop: the library's dances play full screen until someone touches it.
+    fn attract_ui(&mut self, ctx: &egui::Context) {
+        let time_s = ctx.input(|i| i.time) as f32;
+        egui::Area::new(egui::Id::unique("attract"))
+            .order(egui::Order::Foreground)
+            .fixed_pos(egui::Pos2::ZERO)
+            .show(ctx, |ui| {
+                let rect = ctx.content_rect();
+                ui.painter().rect_filled(rect, 0.0, ui.visuals().panel_fill);
+                ui.allocate_rect(rect, egui::Sense::click());
+                let clips = self.services.clips();
+                if !clips.is_empty() {
+                    // A new dance every 8 s.
+                    let pick = (time_s / 8.0) as usize % clips.len();
+                    let clip_id = clips[pick].clip_id;
+                    if let Some(clip) = self.services.clip(clip_id) {
+                        let frame = ((time_s * clip.fps) as usize) % clip.frame_count().max(1);
+                        let stage =
+                            rect.shrink2(egui::vec2(rect.width() * 0.1, rect.height() * 0.15));
+                        let mut stage_ui = ui.new_child(egui::UiBuilder::new().max_rect(stage));
+                        let backend = self.services.stage_backend();
+                        stage::stage_ui(
+                            &mut stage_ui,
+                            backend,
+                            &mut self.attract_view,
+                            &[StageDancer::solo(clip.as_ref(), frame)],
+                            stage.size(),
+                        );
+                    }
+                }
+                ui.painter().text(
+                    rect.center_bottom() - egui::vec2(0.0, rect.height() * 0.07),
+                    egui::Align2::CENTER_CENTER,
+                    "Strike a pose and find your dance — touch to start",
+                    egui::FontId::proportional(36.0),
+                    ui.visuals().strong_text_color(),
+                );
+            });
+        ctx.request_repaint_after(std::time::Duration::from_millis(33));
+    }
+}
 
 /// Shows the PIN pad if one is open; returns the purpose once the right PIN was entered.
 pub fn pin_pad_ui(ctx: &egui::Context, kiosk: &mut Kiosk) -> Option<PinPurpose> {

@@ -3,15 +3,13 @@
 //! at start-up means the last session crashed or quit with unsaved work.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context as _;
 
 use super::jobs::Job;
-use super::project::ProjectSession;
 use super::project_io;
-use super::services::Catalog;
+use crate::gui::model::ProjectSession;
 
 /// Seconds of quiet after an edit before autosaving.
 const QUIET_S: f64 = 2.0;
@@ -74,7 +72,7 @@ impl Autosave {
     }
 
     /// Called once per frame: starts a save when the project changed and then stayed quiet.
-    pub fn tick(&mut self, ctx: &egui::Context, project: &ProjectSession, catalog: &Arc<Catalog>) {
+    pub fn tick(&mut self, ctx: &egui::Context, project: &ProjectSession) {
         if let Some(job) = &mut self.job
             && let Some(result) = job.poll()
         {
@@ -100,7 +98,6 @@ impl Autosave {
         self.saved_revision = project.revision;
         let path = self.path.clone();
         let doc = project.doc.clone();
-        let catalog = Arc::clone(catalog);
         self.job = Some(Job::spawn("autosave", ctx, move || {
             // On a first run the data folder may not exist yet (eframe makes it only when it
             // first saves its own settings).
@@ -108,7 +105,7 @@ impl Autosave {
                 std::fs::create_dir_all(folder)
                     .with_context(|| format!("creating {}", folder.display()))?;
             }
-            project_io::save(&path, &doc, &catalog)
+            project_io::save(&path, &doc)
         }));
     }
 }

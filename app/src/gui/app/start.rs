@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-use super::AppAction;
-use super::tabs::TabId;
+use crate::gui::model::AppAction;
+use crate::gui::tabs::library::LibraryTab;
 
 /// What the start screen offers.
 #[derive(Clone, Copy, Debug)]
@@ -74,7 +74,7 @@ pub fn start_screen_ui(ui: &mut egui::Ui, view: &StartView<'_>, actions: &mut Ve
             )
             .clicked()
         {
-            actions.push(AppAction::ShowTab(TabId::Library));
+            actions.push(AppAction::ShowTab(LibraryTab::NAME));
         }
         if !view.kiosk {
             if ui

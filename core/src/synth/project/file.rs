@@ -23,9 +23,10 @@
 //! }
 //! ```
 //!
-//! The first dancer is the lead: its character is the composition's (shown and exported); the
-//! others dance the same composition in formation. Version 1 files had a single `"character"`;
-//! they are migrated on load to one lead dancer with that character.
+//! The first dancer is the lead; the others dance the same composition in formation (see
+//! [`formation`](crate::synth::formation)). Version 1 files had a single `"character"`; they are
+//! migrated on load to one lead dancer with that character. A glTF character inside the project's
+//! folder is stored relative to it, so a folder moved with its characters keeps working.
 //!
 //! Points are floor `[x, z]` in metres. Clips are referenced by database id *and* content hash:
 //! a clip whose id now holds other content (or nothing) is looked up by its hash, so a project
@@ -36,15 +37,15 @@
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use super::composition::{Character, ClipRef, Composition, PlacedClip, Trim};
-use super::path::{FloorPath, PathError, PathParams};
+use super::{ClipPlacement, Project, SourceClip};
 use crate::db::{ClipId, DbError, MotionDb};
-use crate::motion::Clip;
+use crate::synth::composition::Trim;
+use crate::synth::formation::{CharacterChoice, Dancer, Formation};
+use crate::synth::path::{FloorPath, PathError, PathParams};
 
 /// The `format` tag of project files.
 pub const PROJECT_FORMAT: &str = "choreo-project";
@@ -109,36 +110,7 @@ pub struct ProjectFile {
     pub clips: Vec<ClipEntry>,
     pub stage: String,
     /// The formation, lead first (never empty in a file this build wrote).
-    pub dancers: Vec<DancerEntry>,
-}
-
-/// One dancer of the formation. Every dancer dances the whole composition.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct DancerEntry {
-    pub character: Character,
-    /// Where the dancer stands relative to the composed dance, floor `[x, z]` in metres (world
-    /// axes, so the formation keeps its shape as the dance travels).
-    #[serde(default)]
-    pub offset_m: [f32; 2],
-    /// Dances the mirror image (left and right swapped, reflected across the stage's centre
-    /// line x = 0) before the offset is added.
-    #[serde(default)]
-    pub mirror: bool,
-    /// Canon: starts this many seconds after the lead (holds its first pose until then).
-    #[serde(default)]
-    pub delay_s: f32,
-}
-
-impl DancerEntry {
-    /// A dancer in the lead's place, not mirrored, not delayed.
-    pub fn lead(character: Character) -> Self {
-        Self {
-            character,
-            offset_m: [0.0, 0.0],
-            mirror: false,
-            delay_s: 0.0,
-        }
-    }
+    pub dancers: Vec<Dancer>,
 }
 
 /// The drawn path and its fitted control points.
@@ -169,41 +141,48 @@ fn points(values: &[Vec2]) -> Vec<[f32; 2]> {
 }
 
 impl ProjectFile {
-    /// The file contents of a composition.
-    pub fn from_composition(composition: &Composition) -> Self {
-        let path = composition.path();
-        Self {
+    /// The file contents of a project to be saved at `file` (glTF characters inside its folder
+    /// are stored relative to it). A project without a drawn path is saved with the default
+    /// straight path it is shown on.
+    pub fn from_project(project: &Project, file: &Path) -> Result<Self, ProjectError> {
+        let path = project.floor_path().map_err(|e| ProjectError::Field {
+            path: file.to_path_buf(),
+            field: String::from("path"),
+            message: e.to_string(),
+        })?;
+        let folder = file.parent();
+        Ok(Self {
             format: String::from(PROJECT_FORMAT),
             version: PROJECT_VERSION,
-            name: composition.name.clone(),
+            name: project.name.clone(),
             path: PathFile {
                 drawn_points_m: points(path.drawn_points_m()),
                 control_points_m: points(path.control_points_m()),
                 params: *path.params(),
             },
-            clips: composition
-                .clips()
+            clips: project
+                .clips
                 .iter()
                 .map(|p| ClipEntry {
-                    clip_id: p.clip_ref.clip_id.0,
-                    content_hash: p.clip_ref.content_hash.clone(),
-                    name: p.clip.meta.name.clone(),
+                    clip_id: p.source.clip_ref.clip_id.0,
+                    content_hash: p.source.clip_ref.content_hash.clone(),
+                    name: p.source.name.clone(),
                     start_s: p.start_s,
                     trim_in_s: p.trim.in_s,
                     trim_out_s: p.trim.out_s,
                 })
                 .collect(),
-            stage: composition.stage.clone(),
-            dancers: vec![DancerEntry::lead(composition.character.clone())],
-        }
-    }
-
-    /// The lead dancer's character (the mannequin if the formation is empty).
-    pub fn lead_character(&self) -> Character {
-        self.dancers
-            .first()
-            .map(|d| d.character.clone())
-            .unwrap_or_default()
+            stage: project.stage.clone(),
+            dancers: project
+                .formation
+                .dancers()
+                .iter()
+                .map(|d| Dancer {
+                    character: relative_character(&d.character, folder),
+                    ..d.clone()
+                })
+                .collect(),
+        })
     }
 
     /// Reads and checks a project file (format, version, field values) without resolving clips.
@@ -292,7 +271,7 @@ impl ProjectFile {
             ));
         }
         for (i, dancer) in self.dancers.iter().enumerate() {
-            if !(dancer.offset_m.iter().all(|v| v.is_finite()) && dancer.delay_s.is_finite()) {
+            if !(dancer.offset_m.is_finite() && dancer.delay_s.is_finite()) {
                 return Err(field(
                     format!("dancers[{i}]"),
                     "an offset or delay is not finite",
@@ -320,36 +299,66 @@ impl ProjectFile {
         )
     }
 
-    /// Builds the composition, fetching each clip with `fetch(index, entry)`; `file` names the
-    /// project in errors.
+    /// Builds the project, looking up each clip with `lookup(index, entry)`; `file` names the
+    /// project in errors and anchors relative character paths.
     pub fn resolve(
         &self,
         file: &Path,
-        mut fetch: impl FnMut(usize, &ClipEntry) -> Result<(ClipRef, Arc<Clip>), ProjectError>,
-    ) -> Result<Composition, ProjectError> {
-        let path = self.floor_path().map_err(|e| ProjectError::Field {
+        mut lookup: impl FnMut(usize, &ClipEntry) -> Result<SourceClip, ProjectError>,
+    ) -> Result<Project, ProjectError> {
+        let field = |field: &str, message: String| ProjectError::Field {
             path: file.to_path_buf(),
-            field: String::from("path"),
-            message: e.to_string(),
-        })?;
-        let mut composition = Composition::new(self.name.clone(), path);
-        composition.stage = self.stage.clone();
-        composition.character = self.lead_character();
-        for (index, entry) in self.clips.iter().enumerate() {
-            let (clip_ref, clip) = fetch(index, entry)?;
-            let mut placed = PlacedClip::new(clip_ref, clip, entry.start_s);
-            placed.trim = Trim {
-                in_s: entry.trim_in_s,
-                out_s: entry.trim_out_s,
-            };
-            composition.add_clip(placed);
-        }
-        Ok(composition)
+            field: field.to_owned(),
+            message,
+        };
+        let path = self
+            .floor_path()
+            .map_err(|e| field("path", e.to_string()))?;
+        let folder = file.parent().unwrap_or_else(|| Path::new("."));
+        let dancers = self
+            .dancers
+            .iter()
+            .map(|d| Dancer {
+                character: match &d.character {
+                    CharacterChoice::Gltf { path } => CharacterChoice::Gltf {
+                        path: folder.join(path),
+                    },
+                    CharacterChoice::Mannequin => CharacterChoice::Mannequin,
+                },
+                ..d.clone()
+            })
+            .collect::<Vec<_>>();
+        let formation =
+            Formation::try_from(dancers).map_err(|e| field("dancers", e.to_string()))?;
+        let clips = self
+            .clips
+            .iter()
+            .enumerate()
+            .map(|(index, entry)| {
+                Ok(ClipPlacement {
+                    source: lookup(index, entry)?,
+                    start_s: entry.start_s,
+                    trim: Trim {
+                        in_s: entry.trim_in_s,
+                        out_s: entry.trim_out_s,
+                    },
+                })
+            })
+            .collect::<Result<_, ProjectError>>()?;
+        Ok(Project {
+            name: self.name.clone(),
+            stage: self.stage.clone(),
+            drawn_points_m: path.drawn_points_m().to_vec(),
+            control_points_m: path.control_points_m().to_vec(),
+            path_params: *path.params(),
+            clips,
+            formation,
+        })
     }
 
-    /// Builds the composition with clips from a motion database: by id when the id still holds
-    /// the same content, else by content hash; fails naming the clip when neither finds it.
-    pub fn resolve_in(&self, file: &Path, db: &MotionDb) -> Result<Composition, ProjectError> {
+    /// Builds the project with clips from a motion database: by id when the id still holds the
+    /// same content, else by content hash; fails naming the clip when neither finds it.
+    pub fn resolve_in(&self, file: &Path, db: &MotionDb) -> Result<Project, ProjectError> {
         let mut listing = None;
         self.resolve(file, |index, entry| {
             let database_error = |source| ProjectError::Database {
@@ -382,14 +391,7 @@ impl ProjectFile {
                     })?
                 }
             };
-            let clip = db.load_clip(summary.clip_id).map_err(database_error)?;
-            Ok((
-                ClipRef {
-                    clip_id: summary.clip_id,
-                    content_hash: entry.content_hash.clone(),
-                },
-                Arc::new(clip),
-            ))
+            Ok(SourceClip::from_summary(&summary))
         })
     }
 
@@ -450,7 +452,7 @@ fn compact_pairs(pretty: &str) -> String {
     let mut i = 0;
     while i < lines.len() {
         let pair = i + 3 < lines.len()
-            && lines[i].trim() == "["
+            && lines[i].trim_end().ends_with('[')
             && is_number(lines[i + 1])
             && is_number(lines[i + 2])
             && lines[i + 3].trim().trim_end_matches(',') == "]";
@@ -471,93 +473,112 @@ fn compact_pairs(pretty: &str) -> String {
     out
 }
 
-/// Saves a composition as a project file (atomically).
-pub fn save(path: &Path, composition: &Composition) -> Result<(), ProjectError> {
-    ProjectFile::from_composition(composition).save(path)
+/// A glTF character relative to `folder` when it lies inside it; otherwise as given.
+fn relative_character(character: &CharacterChoice, folder: Option<&Path>) -> CharacterChoice {
+    match character {
+        CharacterChoice::Gltf { path } => CharacterChoice::Gltf {
+            path: folder
+                .filter(|f| !f.as_os_str().is_empty())
+                .and_then(|f| path.strip_prefix(f).ok())
+                .map_or_else(|| path.clone(), Path::to_path_buf),
+        },
+        CharacterChoice::Mannequin => CharacterChoice::Mannequin,
+    }
 }
 
-/// Loads a project file and its clips from a motion database.
-pub fn load(path: &Path, db: &MotionDb) -> Result<Composition, ProjectError> {
+/// Saves a project as a project file (atomically).
+pub fn save(path: &Path, project: &Project) -> Result<(), ProjectError> {
+    ProjectFile::from_project(project, path)?.save(path)
+}
+
+/// Loads a project file, resolving its clips in a motion database.
+pub fn load(path: &Path, db: &MotionDb) -> Result<Project, ProjectError> {
     ProjectFile::load(path)?.resolve_in(path, db)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::test_clips::clip_from_track;
+    use crate::synth::composition::ClipRef;
+    use crate::synth::project::EditCommand;
 
-    fn composition() -> Composition {
-        let drawn: Vec<Vec2> = (0..50)
-            .map(|k| Vec2::new(0.1 * k as f32, 0.02 * (k * k) as f32))
-            .collect();
-        let path = FloorPath::fit(&drawn, &PathParams::default()).unwrap();
-        let mut c = Composition::new("round trip", path);
-        let clip = Arc::new(clip_from_track(2.0, |t| Vec2::new(t, 0.0), |_| 0.0));
-        let mut placed = PlacedClip::new(
-            ClipRef {
-                clip_id: ClipId(7),
-                content_hash: String::from("ab12"),
+    fn source(clip_id: i64, hash: &str) -> SourceClip {
+        SourceClip {
+            clip_ref: ClipRef {
+                clip_id: ClipId(clip_id),
+                content_hash: hash.to_owned(),
             },
-            clip,
-            1.5,
-        );
-        placed.trim = Trim {
+            name: format!("clip {clip_id}"),
+            duration_s: 2.0,
+        }
+    }
+
+    /// A project with a drawn path, a trimmed clip and a glTF lead, saved in `folder`.
+    fn project(folder: &Path) -> Project {
+        let mut project = Project {
+            name: String::from("round trip"),
+            stage: String::from("studio"),
+            ..Project::default()
+        };
+        project.apply(EditCommand::SetPath {
+            drawn_points_m: (0..50)
+                .map(|k| Vec2::new(0.1 * k as f32, 0.02 * (k * k) as f32))
+                .collect(),
+        });
+        project.apply(EditCommand::AddClip {
+            source: source(7, "ab12"),
+            start_s: 1.5,
             in_s: 0.25,
-            out_s: Some(1.75),
-        };
-        c.add_clip(placed);
-        c.character = Character::Gltf {
-            path: PathBuf::from("robot.glb"),
-        };
-        c.stage = String::from("theatre");
-        c
+            out_s: 1.75,
+        });
+        project.formation = Formation::solo(CharacterChoice::Gltf {
+            path: folder.join("robot.glb"),
+        });
+        project
     }
 
     #[test]
     fn save_then_load_round_trips() {
-        let mut composition = composition();
-        let moved = composition.path().control_points_m()[2] + Vec2::new(0.2, -0.1);
-        composition.set_control_point(2, moved).unwrap();
         let dir = tempfile::tempdir().unwrap();
+        let mut project = project(dir.path());
+        let moved = project.control_points_m[2] + Vec2::new(0.2, -0.1);
+        project.apply(EditCommand::MoveControlPoint {
+            index: 2,
+            to_m: moved,
+        });
         let file = dir.path().join("dance.choreo");
-        save(&file, &composition).unwrap();
+        save(&file, &project).unwrap();
         // Saving over an existing file replaces it and leaves no temporary files behind.
-        save(&file, &composition).unwrap();
+        save(&file, &project).unwrap();
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1);
         let loaded = ProjectFile::load(&file).unwrap();
-        let clips = composition.clips().to_vec();
+        // The character is stored relative to the project's folder.
+        assert_eq!(
+            loaded.dancers[0].character,
+            CharacterChoice::Gltf {
+                path: PathBuf::from("robot.glb")
+            }
+        );
         let back = loaded
             .resolve(&file, |index, entry| {
-                assert_eq!(entry.name, clips[index].clip.meta.name);
-                Ok((clips[index].clip_ref.clone(), clips[index].clip.clone()))
+                assert_eq!(entry.name, project.clips[index].source.name);
+                Ok(project.clips[index].source.clone())
             })
             .unwrap();
-        assert_eq!(back.clips(), composition.clips());
+        assert_eq!(back, project);
         assert_eq!(
-            back.path().control_points_m(),
-            composition.path().control_points_m()
+            back.floor_path().unwrap().length_m(),
+            project.floor_path().unwrap().length_m()
         );
-        assert_eq!(
-            back.path().drawn_points_m(),
-            composition.path().drawn_points_m()
-        );
-        assert_eq!(back.path().length_m(), composition.path().length_m());
-        assert_eq!(
-            (&back.name, &back.stage, &back.character),
-            (
-                &composition.name,
-                &composition.stage,
-                &composition.character
-            )
-        );
-        assert!(back == composition, "paths differ");
     }
 
     #[test]
     fn newer_versions_and_bad_fields_are_refused_clearly() {
         let file = Path::new("dance.choreo");
-        let text = serde_json::to_string(&ProjectFile::from_composition(&composition())).unwrap();
+        let project = project(Path::new("."));
+        let text =
+            serde_json::to_string(&ProjectFile::from_project(&project, file).unwrap()).unwrap();
         let newer = text.replace("\"version\":2", "\"version\":7");
         let error = ProjectFile::parse(&newer, file).unwrap_err().to_string();
         assert_eq!(
@@ -592,8 +613,9 @@ mod tests {
     #[test]
     fn version_1_files_load_as_a_formation_of_one() {
         let file = Path::new("old.choreo");
+        let project = project(Path::new("."));
         let mut value =
-            serde_json::to_value(ProjectFile::from_composition(&composition())).unwrap();
+            serde_json::to_value(ProjectFile::from_project(&project, file).unwrap()).unwrap();
         let object = value.as_object_mut().unwrap();
         object.remove("dancers");
         object.insert(String::from("version"), serde_json::json!(1));
@@ -603,16 +625,15 @@ mod tests {
         );
         let loaded = ProjectFile::parse(&value.to_string(), file).unwrap();
         assert_eq!(loaded.version, PROJECT_VERSION);
-        let robot = Character::Gltf {
+        let robot = CharacterChoice::Gltf {
             path: PathBuf::from("robot.glb"),
         };
-        assert_eq!(loaded.dancers, vec![DancerEntry::lead(robot.clone())]);
-        assert_eq!(loaded.lead_character(), robot);
+        assert_eq!(loaded.dancers, vec![Dancer::lead(robot)]);
         // A formation survives a save and load; bad numbers name the dancer.
-        let mut formation = ProjectFile::from_composition(&composition());
-        formation.dancers.push(DancerEntry {
-            character: Character::Mannequin,
-            offset_m: [1.2, -0.8],
+        let mut formation = ProjectFile::from_project(&project, file).unwrap();
+        formation.dancers.push(Dancer {
+            character: CharacterChoice::Mannequin,
+            offset_m: Vec2::new(1.2, -0.8),
             mirror: true,
             delay_s: 0.5,
         });
@@ -621,6 +642,7 @@ mod tests {
         formation.save(&saved).unwrap();
         assert_eq!(ProjectFile::load(&saved).unwrap(), formation);
         let text = std::fs::read_to_string(&saved).unwrap();
+        assert!(text.contains("\"offset_m\": [1.2, -0.8]"), "{text}");
         let bad = text.replace("\"delay_s\": 0.5", "\"delay_s\": 1e99");
         let error = ProjectFile::parse(&bad, file).unwrap_err().to_string();
         assert_eq!(
@@ -643,22 +665,25 @@ mod tests {
         .unwrap();
         let imported = db.import_clip(&clip).unwrap().clip_id();
         let summary = db.clip_summary(imported).unwrap();
-        let mut file = ProjectFile::from_composition(&composition());
+        let project_file = dir.path().join("dance.choreo");
+        let mut file = ProjectFile::from_project(&project(dir.path()), &project_file).unwrap();
         // The right content under a stale id resolves by hash; unknown content fails clearly.
         file.clips[0].clip_id = 999;
         file.clips[0].content_hash = summary.content_hash_hex();
-        let project = dir.path().join("dance.choreo");
-        let composition = file.resolve_in(&project, &db).unwrap();
-        assert_eq!(composition.clips()[0].clip_ref.clip_id, summary.clip_id);
+        let project = file.resolve_in(&project_file, &db).unwrap();
+        assert_eq!(project.clips[0].source, SourceClip::from_summary(&summary));
+        assert_eq!(project.clips[0].source.name, "93_04");
+        let clips = project.load_clips(&db).unwrap();
+        let composition = project.composition(&clips).unwrap();
         assert_eq!(composition.clips()[0].clip.meta.name, "93_04");
         file.clips[0].content_hash = String::from("00ff");
         file.clips[0].name = String::from("lost dance");
-        let error = file.resolve_in(&project, &db).unwrap_err().to_string();
+        let error = file.resolve_in(&project_file, &db).unwrap_err().to_string();
         assert_eq!(
             error,
             format!(
                 "{}: clips[0] (\"lost dance\", clip 999, content 00ff) is not in the database {}: no clip has that content",
-                project.display(),
+                project_file.display(),
                 db_path.display()
             )
         );
