@@ -5,7 +5,7 @@
 @group(0) @binding(1) var stage_sampler: sampler;
 
 struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) position: vec4<f32>,
     @location(0) uv: vec2<f32>,
 };
 
@@ -14,7 +14,7 @@ fn vs_main(@builtin(vertex_index) index: u32) -> VertexOut {
     let uv = vec2<f32>(f32((index << 1u) & 2u), f32(index & 2u));
     var out: VertexOut;
     out.uv = vec2<f32>(uv.x, 1.0 - uv.y);
-    out.clip = vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
+    out.position = vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
     return out;
 }
 

@@ -3,13 +3,13 @@
 #include "common/lighting.wgsl"
 
 struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) position: vec4<f32>,
     @location(0) world_pos: vec3<f32>,
     @location(1) unshadowed: vec3<f32>,
     @location(2) sun: vec3<f32>,
     @location(3) specular: vec3<f32>,
     @location(4) fog: f32,
-    @location(5) sun_clip: vec3<f32>,
+    @location(5) sun_ndc: vec3<f32>,
 };
 
 @vertex
@@ -26,13 +26,13 @@ fn vs_main(@builtin(vertex_index) index: u32) -> VertexOut {
     let xz = mix(frame.floor_rect.xy, frame.floor_rect.zw, uv);
     var out: VertexOut;
     out.world_pos = vec3<f32>(xz.x, 0.0, xz.y);
-    out.clip = frame.clip_from_world * vec4<f32>(out.world_pos, 1.0);
+    out.position = frame.projection_from_world * vec4<f32>(out.world_pos, 1.0);
     let light = irradiance(vec3<f32>(0.0, 1.0, 0.0), out.world_pos, frame.grid.z);
     out.unshadowed = light.unshadowed;
     out.sun = light.sun;
     out.specular = light.specular;
     out.fog = fog_amount(out.world_pos);
-    out.sun_clip = sun_clip(out.world_pos, vec3<f32>(0.0, 1.0, 0.0));
+    out.sun_ndc = sun_ndc(out.world_pos, vec3<f32>(0.0, 1.0, 0.0));
     return out;
 }
 
@@ -80,6 +80,6 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     light.unshadowed = in.unshadowed;
     light.sun = in.sun;
     light.specular = in.specular;
-    let visibility = sun_visibility(in.sun_clip);
+    let visibility = sun_visibility(in.sun_ndc);
     return vec4<f32>(finish(radiance(albedo, light, visibility), in.fog), 1.0);
 }

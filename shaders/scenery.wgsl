@@ -10,7 +10,7 @@ struct VertexIn {
 };
 
 struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) position: vec4<f32>,
     @location(0) color: vec4<f32>,
     // Lit colour before fog and tone mapping.
     @location(1) radiance: vec3<f32>,
@@ -19,7 +19,7 @@ struct VertexOut {
 
 fn lit_vertex(v: VertexIn, gloss: f32) -> VertexOut {
     var out: VertexOut;
-    out.clip = frame.clip_from_world * vec4<f32>(v.position, 1.0);
+    out.position = frame.projection_from_world * vec4<f32>(v.position, 1.0);
     out.color = v.color;
     // The set receives no dancer shadows: they fall on the floor.
     let lit = radiance(v.color.rgb, irradiance(v.normal, v.position, gloss), 1.0);

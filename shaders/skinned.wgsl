@@ -12,7 +12,7 @@ struct VertexIn {
 };
 
 struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) position: vec4<f32>,
     @location(0) world_pos: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) color: vec3<f32>,
@@ -24,7 +24,7 @@ fn vs_main(v: VertexIn) -> VertexOut {
     let m = skinning_matrix(v.joints, v.weights, dancer.joint_offset);
     let world = m * vec4<f32>(v.position, 1.0);
     var out: VertexOut;
-    out.clip = frame.clip_from_world * world;
+    out.position = frame.projection_from_world * world;
     out.world_pos = world.xyz;
     // Joint transforms have uniform scale, so the matrix itself carries normals.
     out.normal = (m * vec4<f32>(v.normal, 0.0)).xyz;
@@ -36,13 +36,13 @@ fn vs_main(v: VertexIn) -> VertexOut {
 fn vs_shadow(v: VertexIn) -> @builtin(position) vec4<f32> {
     let dancer = dancers[v.dancer];
     let m = skinning_matrix(v.joints, v.weights, dancer.joint_offset);
-    return frame.light_clip_from_world * (m * vec4<f32>(v.position, 1.0));
+    return frame.light_projection_from_world * (m * vec4<f32>(v.position, 1.0));
 }
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     let n = normalize(in.normal);
     let light = irradiance(n, in.world_pos, 0.35);
-    let visibility = sun_visibility(sun_clip(in.world_pos, n));
+    let visibility = sun_visibility(sun_ndc(in.world_pos, n));
     return vec4<f32>(finish(radiance(in.color, light, visibility), fog_amount(in.world_pos)), 1.0);
 }

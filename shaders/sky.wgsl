@@ -3,9 +3,9 @@
 #include "common/lighting.wgsl"
 
 struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) position: vec4<f32>,
     // The far-plane point under this pixel in homogeneous world coordinates; all three vertices
-    // have w = 1 in clip space, so it interpolates exactly.
+    // have w = 1 in projection space, so it interpolates exactly.
     @location(0) far_world: vec4<f32>,
 };
 
@@ -15,8 +15,8 @@ fn vs_main(@builtin(vertex_index) index: u32) -> VertexOut {
     let uv = vec2<f32>(f32((index << 1u) & 2u), f32(index & 2u));
     let ndc = uv * 2.0 - 1.0;
     var out: VertexOut;
-    out.clip = vec4<f32>(ndc, 1.0, 1.0);
-    out.far_world = frame.world_from_clip * vec4<f32>(ndc, 1.0, 1.0);
+    out.position = vec4<f32>(ndc, 1.0, 1.0);
+    out.far_world = frame.world_from_projection * vec4<f32>(ndc, 1.0, 1.0);
     return out;
 }
 

@@ -2,6 +2,5 @@
 
 pub mod cli;
 pub mod gui;
-pub mod stage;
 pub mod stage_bridge;
 pub mod user_data;

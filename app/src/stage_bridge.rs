@@ -4,7 +4,7 @@
 
 use egui_wgpu::{CallbackResources, CallbackTrait, ScreenDescriptor};
 
-use crate::stage::{
+use choreo_stage::{
     CharacterId, DancerPose, EguiPass, FloorGrid, OrbitCamera, StageOptions, StagePreset,
     StageRenderer, StageScene, ViewId,
 };
@@ -174,12 +174,12 @@ impl CallbackTrait for StageCallback {
         if let Some(stage) = callback_resources.get::<StageRenderer>() {
             let viewport = info.viewport_in_pixels();
             // egui's scissor for this callback, kept inside the target as egui keeps it.
-            let clip = info.clip_rect_in_pixels();
+            let scissor = info.clip_rect_in_pixels();
             let [width, height] = info.screen_size_px.map(|v| v as i32);
-            let x0 = clip.left_px.clamp(0, width);
-            let y0 = clip.top_px.clamp(0, height);
-            let x1 = (clip.left_px + clip.width_px).clamp(x0, width);
-            let y1 = (clip.top_px + clip.height_px).clamp(y0, height);
+            let x0 = scissor.left_px.clamp(0, width);
+            let y0 = scissor.top_px.clamp(0, height);
+            let x1 = (scissor.left_px + scissor.width_px).clamp(x0, width);
+            let y1 = (scissor.top_px + scissor.height_px).clamp(y0, height);
             stage.paint(
                 self.view,
                 render_pass,

@@ -3,11 +3,11 @@
 //! egui_kittest's pass has no depth buffer (the stage renders offscreen and is copied in); the
 //! bench's offscreen renderer checks the direct path, into a pass with depth, gives the same image.
 
-use choreo_app::cli::bench::OffscreenEgui;
-use choreo_app::stage::{CharacterId, DancerPose, EguiPass, OrbitCamera, StagePreset};
 use choreo_app::stage_bridge::{StageView, add_character, register_stage, stage_ui};
 use choreo_core::character::gltf_character;
 use choreo_core::skeleton::{Joint, Skeleton};
+use choreo_stage::{CharacterId, DancerPose, EguiPass, OrbitCamera, StagePreset};
+use choreo_stage_harness::OffscreenEgui;
 use egui_kittest::Harness;
 use glam::{Quat, Vec3};
 
@@ -88,8 +88,9 @@ impl eframe::App for StageApp {
 
 /// Where `world_m` lands in the window, in pixels (one pixel per point).
 fn window_px(rect: egui::Rect, camera: &OrbitCamera, world_m: Vec3) -> (i32, i32) {
-    let clip = camera.clip_from_world(rect.width() / rect.height()) * world_m.extend(1.0);
-    let ndc = clip.truncate() / clip.w;
+    let projected =
+        camera.projection_from_world(rect.width() / rect.height()) * world_m.extend(1.0);
+    let ndc = projected.truncate() / projected.w;
     let x = rect.left() + (ndc.x * 0.5 + 0.5) * rect.width();
     let y = rect.top() + (0.5 - ndc.y * 0.5) * rect.height();
     (x as i32, y as i32)

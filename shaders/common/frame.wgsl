@@ -1,5 +1,5 @@
 // Per-view frame data shared by every stage shader (bind group 0).
-// Mirrors `FrameUniform` and `SpotLight` in app/src/stage/gpu_types.rs.
+// Mirrors `FrameUniform` and `SpotLight` in stage/src/gpu_types.rs.
 
 struct SpotLight {
     // xyz: position in world (m); w: range (m).
@@ -12,9 +12,9 @@ struct SpotLight {
 
 struct FrameUniform {
     // Includes the mirror reflection in a mirror pass; lighting uses unreflected positions.
-    clip_from_world: mat4x4<f32>,
-    world_from_clip: mat4x4<f32>,
-    light_clip_from_world: mat4x4<f32>,
+    projection_from_world: mat4x4<f32>,
+    world_from_projection: mat4x4<f32>,
+    light_projection_from_world: mat4x4<f32>,
     // xyz: camera position (reflected in a mirror pass).
     eye_world: vec4<f32>,
     // xyz: unit direction towards the sun; w: shadow strength in [0, 1].

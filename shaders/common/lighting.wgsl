@@ -39,14 +39,15 @@ fn irradiance(normal_in: vec3<f32>, world_pos: vec3<f32>, gloss: f32) -> Irradia
     return out;
 }
 
-// Position in the sun's clip space (orthographic, so it interpolates linearly across triangles).
+// Position in the sun's normalised device coordinates (NDC; orthographic, so it interpolates
+// linearly across triangles).
 // Offsetting along the normal keeps surfaces from shadowing themselves (acne).
-fn sun_clip(world_pos: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {
-    return (frame.light_clip_from_world * vec4<f32>(world_pos + normal * 0.03, 1.0)).xyz;
+fn sun_ndc(world_pos: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {
+    return (frame.light_projection_from_world * vec4<f32>(world_pos + normal * 0.03, 1.0)).xyz;
 }
 
-// Fraction of sunlight reaching a point at `ndc` in the sun's clip space (1 = lit), from one
-// bilinear (2×2 PCF) tap of the shadow map, weighted by the frame's shadow strength.
+// Fraction of sunlight reaching a point at `ndc` in the sun's NDC (1 = lit), from one bilinear
+// (2×2 PCF) tap of the shadow map, weighted by the frame's shadow strength.
 fn sun_visibility(ndc: vec3<f32>) -> f32 {
     let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
     if (any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) || ndc.z > 1.0) {

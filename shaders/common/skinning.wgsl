@@ -1,5 +1,5 @@
 // Dancers (bind group 1): one joint-matrix array for all dancers of a frame and one record per
-// dancer. Mirrors `DancerInstance` in app/src/stage/gpu_types.rs.
+// dancer. Mirrors `DancerInstance` in stage/src/gpu_types.rs.
 
 struct DancerInstance {
     // rgb: linear tint multiplied into the character's colours; a: unused.

@@ -11,7 +11,7 @@ use choreo_core::synth::Character;
 
 use super::jobs::Job;
 use super::services::Message;
-use crate::stage::CharacterId;
+use choreo_stage::CharacterId;
 
 /// The shared CC0 robot, relative to the shared data folder.
 const ROBOT_RELATIVE: &str = "characters/RobotExpressive.glb";

@@ -9,8 +9,8 @@ use choreo_core::skeleton::Joint;
 
 use super::project::Mirror;
 use super::widgets::path_canvas::STAGE_HALF_EXTENT_M;
-use crate::stage::{CharacterId, DancerPose, StagePreset};
 use crate::stage_bridge::{self, StageView};
+use choreo_stage::{CharacterId, DancerPose, StagePreset};
 
 /// Colours given to dancers in order (linear RGB tints).
 pub const TINTS: [[f32; 3]; 8] = [

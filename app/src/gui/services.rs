@@ -89,9 +89,9 @@ impl Services {
         egui_depth_bits: u8,
     ) -> Self {
         let (stage_backend, stage_error) = match render_state.map(|rs| {
-            let pass = crate::stage::EguiPass {
+            let pass = choreo_stage::EguiPass {
                 depth_format: egui_wgpu::depth_format_from_bits(egui_depth_bits, 0),
-                ..crate::stage::EguiPass::color_only(rs.target_format)
+                ..choreo_stage::EguiPass::color_only(rs.target_format)
             };
             crate::stage_bridge::register_stage(rs, pass)
         }) {

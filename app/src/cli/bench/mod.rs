@@ -1,6 +1,5 @@
 //! `choreo bench <name>`: benchmarks that print ratios against a baseline measured in the same run.
 
-mod offscreen;
 pub mod search;
 pub mod stage;
 pub mod synth;
@@ -8,8 +7,6 @@ pub mod synth;
 use std::io::Write;
 
 use clap::Subcommand;
-
-pub use offscreen::{FrameTiming, OffscreenEgui};
 
 use super::Cli;
 

@@ -15,10 +15,11 @@ use anyhow::Context as _;
 use choreo_core::character::gltf_character;
 use choreo_core::io::bvh::{ImportOptions, import_file};
 use choreo_core::motion::Clip;
+use choreo_stage::{CharacterId, DancerPose, StagePreset, StageRenderer};
+use choreo_stage_harness::OffscreenEgui;
 use glam::Vec3;
 
-use super::{OffscreenEgui, load_average, median};
-use crate::stage::{CharacterId, DancerPose, StagePreset, StageRenderer};
+use super::{load_average, median};
 use crate::stage_bridge::{StageView, add_character, register_stage, stage_ui};
 
 /// Real dances for the dancers, under the shared data's `mocap/`: a salsa couple recorded

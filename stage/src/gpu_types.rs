@@ -1,5 +1,5 @@
 //! `#[repr(C)]` data shared with the WGSL shaders, padded to WGSL's uniform and storage layout.
-//! `app/tests/shaders.rs` checks every size against naga's layout of the same-named WGSL struct.
+//! `stage/tests/shaders.rs` checks every size against naga's layout of the same-named WGSL struct.
 
 use bytemuck::{Pod, Zeroable};
 
@@ -22,9 +22,9 @@ pub struct SpotLight {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct FrameUniform {
-    pub clip_from_world: [[f32; 4]; 4],
-    pub world_from_clip: [[f32; 4]; 4],
-    pub light_clip_from_world: [[f32; 4]; 4],
+    pub projection_from_world: [[f32; 4]; 4],
+    pub world_from_projection: [[f32; 4]; 4],
+    pub light_projection_from_world: [[f32; 4]; 4],
     pub eye_world: [f32; 4],
     pub sun_direction: [f32; 4],
     pub sun_color: [f32; 4],

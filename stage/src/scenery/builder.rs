@@ -2,7 +2,7 @@
 
 use glam::Vec3;
 
-use crate::stage::gpu_types::SceneryVertex;
+use crate::gpu_types::SceneryVertex;
 
 /// A vertical curtain from `from` to `to` (its bottom corners, at one height), `height_m` tall,
 /// with `folds` sinusoidal folds `depth_m` deep, its front facing `front`.

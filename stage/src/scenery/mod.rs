@@ -128,7 +128,7 @@ fn spot(position_m: Vec3, target_m: Vec3, rgb: Vec3, half_angles_deg: (f32, f32)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stage::gpu_types::MAX_SPOT_LIGHTS;
+    use crate::gpu_types::MAX_SPOT_LIGHTS;
 
     #[test]
     fn every_preset_builds_valid_geometry() {

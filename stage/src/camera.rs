@@ -1,5 +1,5 @@
 //! The stage camera: orbits a target point on a sphere, pans in the view plane, zooms along the
-//! view ray. Right-handed, Y up, WebGPU clip space (z in [0, 1]).
+//! view ray. Right-handed, Y up, WebGPU projection (NDC depth in [0, 1]).
 
 use glam::{Mat4, Vec2, Vec3};
 
@@ -70,8 +70,8 @@ impl OrbitCamera {
         (2.0 * half_tan.atan()).min(120_f32.to_radians())
     }
 
-    /// `clip_from_view` for a viewport of this width / height.
-    pub fn clip_from_view(&self, aspect_ratio: f32) -> Mat4 {
+    /// `projection_from_view` for a viewport of this width / height.
+    pub fn projection_from_view(&self, aspect_ratio: f32) -> Mat4 {
         let (near_m, far_m) = self.depth_range_m();
         glam::camera::rh::proj::directx::perspective(
             self.fov_y_for_aspect(aspect_ratio),
@@ -81,9 +81,9 @@ impl OrbitCamera {
         )
     }
 
-    /// `clip_from_world` for a viewport of this width / height.
-    pub fn clip_from_world(&self, aspect_ratio: f32) -> Mat4 {
-        self.clip_from_view(aspect_ratio) * self.view_from_world()
+    /// `projection_from_world` for a viewport of this width / height.
+    pub fn projection_from_world(&self, aspect_ratio: f32) -> Mat4 {
+        self.projection_from_view(aspect_ratio) * self.view_from_world()
     }
 
     /// Near and far planes: tight around the target for depth precision, far enough for the
@@ -132,15 +132,15 @@ mod tests {
     fn default_view_looks_at_the_stage_from_the_audience() {
         let camera = OrbitCamera::default();
         assert!(camera.eye_m().z > 5.0 && camera.eye_m().y > camera.target_m.y);
-        let clip = camera.clip_from_world(16.0 / 9.0) * camera.target_m.extend(1.0);
-        let ndc = clip.truncate() / clip.w;
+        let projected = camera.projection_from_world(16.0 / 9.0) * camera.target_m.extend(1.0);
+        let ndc = projected.truncate() / projected.w;
         assert!(
             ndc.x.abs() < 1e-5 && ndc.y.abs() < 1e-5,
             "target at the centre: {ndc}"
         );
         assert!((0.0..1.0).contains(&ndc.z), "depth {ndc}");
         // A dancer faces +Z, towards this camera, so world +X (the dancer's left) is on screen right.
-        let right = camera.clip_from_world(1.0) * Vec3::new(1.0, 1.0, 0.0).extend(1.0);
+        let right = camera.projection_from_world(1.0) * Vec3::new(1.0, 1.0, 0.0).extend(1.0);
         assert!(right.x / right.w > 0.0);
     }
 
@@ -150,11 +150,11 @@ mod tests {
         // A dancer at the side of the stage (x = 3.5 m, on the front line z = 0).
         let side = Vec3::new(3.5, 1.0, 0.0).extend(1.0);
         for aspect in [1.0, 1.1, 1.6, 2.4] {
-            let clip = camera.clip_from_world(aspect) * side;
+            let projected = camera.projection_from_world(aspect) * side;
             assert!(
-                clip.x / clip.w < 0.95,
+                projected.x / projected.w < 0.95,
                 "aspect {aspect}: ndc x {}",
-                clip.x / clip.w
+                projected.x / projected.w
             );
         }
         assert_eq!(camera.fov_y_for_aspect(2.0), camera.fov_y_rad);

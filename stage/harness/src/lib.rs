@@ -1,5 +1,12 @@
 //! egui rendered offscreen through `egui_wgpu` into a texture that is read back every frame, the
 //! way a window's frame costs on a software rasteriser (fill plus read-back), without a display.
+//! `choreo bench stage` times frames with it; the app's stage tests read its pixels.
+//!
+//! A crate of its own because it needs `egui_wgpu`, which `choreo_stage` must not depend on (the
+//! stage knows nothing of egui), while the bench and the tests share it, so it belongs to neither
+//! the app's command line nor one test file. It is not split into a pure-wgpu target in the stage
+//! plus an egui part in the app: the target, its depth buffer and the read-back exist only to host
+//! egui's pass, so the halves would not be used apart.
 
 use std::time::Instant;
 
@@ -117,8 +124,8 @@ impl OffscreenEgui {
     }
 
     /// egui's pass as configured here, for the stage.
-    pub fn egui_pass(&self) -> crate::stage::EguiPass {
-        crate::stage::EguiPass {
+    pub fn egui_pass(&self) -> choreo_stage::EguiPass {
+        choreo_stage::EguiPass {
             color_format: self.render_state.target_format,
             depth_format: self.depth_format,
             msaa_samples: 1,

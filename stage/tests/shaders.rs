@@ -5,8 +5,8 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use choreo_app::stage::gpu_types::{DancerInstance, FrameUniform, SpotLight};
-use choreo_app::stage::shaders;
+use choreo_stage::gpu_types::{DancerInstance, FrameUniform, SpotLight};
+use choreo_stage::shaders;
 
 fn shader_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders")
@@ -50,7 +50,7 @@ fn every_shader_file_is_compiled_in_and_validates() {
         .collect();
     assert_eq!(
         on_disk, compiled_in,
-        "shaders/ and stage::shaders::SOURCES differ"
+        "shaders/ and choreo_stage::shaders::SOURCES differ"
     );
     assert!(on_disk.len() >= 8, "only {} shader files", on_disk.len());
 

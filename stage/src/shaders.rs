@@ -2,7 +2,7 @@
 //!
 //! Every file under `shaders/` is compiled into the binary with `include_str!`; an `#include` line
 //! is replaced by the named file (relative to `shaders/`), each file at most once per shader, so
-//! shared structs and bindings in `shaders/common/` are written once. `app/tests/shaders.rs`
+//! shared structs and bindings in `shaders/common/` are written once. `stage/tests/shaders.rs`
 //! validates every shader through [`resolve`], exactly as the renderer loads it.
 
 use anyhow::Context as _;
@@ -11,34 +11,28 @@ use anyhow::Context as _;
 pub const SOURCES: &[(&str, &str)] = &[
     (
         "common/frame.wgsl",
-        include_str!("../../../shaders/common/frame.wgsl"),
+        include_str!("../../shaders/common/frame.wgsl"),
     ),
     (
         "common/lighting.wgsl",
-        include_str!("../../../shaders/common/lighting.wgsl"),
+        include_str!("../../shaders/common/lighting.wgsl"),
     ),
     (
         "common/srgb.wgsl",
-        include_str!("../../../shaders/common/srgb.wgsl"),
+        include_str!("../../shaders/common/srgb.wgsl"),
     ),
     (
         "common/skinning.wgsl",
-        include_str!("../../../shaders/common/skinning.wgsl"),
+        include_str!("../../shaders/common/skinning.wgsl"),
     ),
     (
         "composite.wgsl",
-        include_str!("../../../shaders/composite.wgsl"),
+        include_str!("../../shaders/composite.wgsl"),
     ),
-    ("floor.wgsl", include_str!("../../../shaders/floor.wgsl")),
-    (
-        "scenery.wgsl",
-        include_str!("../../../shaders/scenery.wgsl"),
-    ),
-    (
-        "skinned.wgsl",
-        include_str!("../../../shaders/skinned.wgsl"),
-    ),
-    ("sky.wgsl", include_str!("../../../shaders/sky.wgsl")),
+    ("floor.wgsl", include_str!("../../shaders/floor.wgsl")),
+    ("scenery.wgsl", include_str!("../../shaders/scenery.wgsl")),
+    ("skinned.wgsl", include_str!("../../shaders/skinned.wgsl")),
+    ("sky.wgsl", include_str!("../../shaders/sky.wgsl")),
 ];
 
 /// The complete WGSL of shader `name` (e.g. `"skinned.wgsl"`), includes expanded.

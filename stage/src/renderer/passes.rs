@@ -1,0 +1,239 @@
+//! The render passes of one view: the sun's shadow pass, the 3D pass into the offscreen target,
+//! and the scene they and egui's pass share, with the mirror's reflection drawn first inside the
+//! glass's screen box. Drawing order and scissors live here; what is drawn comes prepared.
+
+use glam::{Mat4, Vec2, Vec3};
+
+use super::StageRenderer;
+use super::meshes::{GpuCharacter, GpuScenery};
+use super::posing::DrawBatch;
+use super::uniforms::floor_cells;
+use super::view::{OffscreenTarget, ViewResources};
+use crate::pipelines::{Pipelines, Winding};
+
+/// Whether the scene first resets depth inside its viewport (in egui's shared pass).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum DepthReset {
+    Yes,
+    No,
+}
+
+impl StageRenderer {
+    /// The sun's shadow map of `view`: dancers only (the set receives but doesn't cast).
+    pub(super) fn record_shadow_pass(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        view: &ViewResources,
+    ) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("stage shadows"),
+            color_attachments: &[],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &view.shadow_map,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            ..wgpu::RenderPassDescriptor::default()
+        });
+        pass.set_pipeline(&self.pipelines.shadow);
+        pass.set_bind_group(0, &view.shadow_frame_group, &[]);
+        pass.set_bind_group(1, &view.dancers.group, &[]);
+        draw_dancers(&mut pass, &self.characters, &view.batches);
+    }
+
+    /// The whole scene of `view` into its offscreen `target`, filling the view.
+    pub(super) fn record_offscreen_pass(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        view: &ViewResources,
+        target: &OffscreenTarget,
+    ) {
+        let (color_view, resolve_target) = match &target.msaa_color {
+            Some(msaa) => (msaa, Some(&target.color)),
+            None => (&target.color, None),
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("stage"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: color_view,
+                depth_slice: None,
+                resolve_target,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            ..wgpu::RenderPassDescriptor::default()
+        });
+        let full = [0, 0, view.size_px[0], view.size_px[1]];
+        self.record_scene(&mut pass, view, DepthReset::No, [0, 0], full);
+    }
+
+    /// The 3D scene of one view, front to back so hidden pixels fail the depth test before
+    /// shading: (the reflection and the mirror glass,) dancers, floor, set, sky. The view's
+    /// pixel (0, 0) is the target's `origin_px`; `scissor_px` is the pass's scissor, restored
+    /// after the reflection.
+    pub(super) fn record_scene(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        view: &ViewResources,
+        reset: DepthReset,
+        origin_px: [i32; 2],
+        scissor_px: [u32; 4],
+    ) {
+        let Some(scenery) = self.sceneries.get(&view.preset) else {
+            return;
+        };
+        let pipelines = &self.pipelines;
+        pass.set_bind_group(0, &view.frame_group, &[]);
+        pass.set_bind_group(1, &view.dancers.group, &[]);
+        if reset == DepthReset::Yes {
+            pass.set_pipeline(&pipelines.depth_reset);
+            pass.draw(0..3, 0..1);
+        }
+        if let Some(mirror_box) = view.mirror_box_px
+            && let Some(glass) = &scenery.glass
+        {
+            let [x, y, width, height] = intersect_px(mirror_box, origin_px, scissor_px);
+            pass.set_scissor_rect(x, y, width, height);
+            pass.set_bind_group(0, &view.mirror_frame_group, &[]);
+            pass.set_pipeline(pipelines.skinned.get(Winding::Mirrored));
+            draw_dancers(pass, &self.characters, &view.batches);
+            draw_set(pass, pipelines, scenery, Winding::Mirrored);
+            pass.set_bind_group(0, &view.frame_group, &[]);
+            pass.set_pipeline(&pipelines.glass);
+            glass.draw(pass, 0..1);
+            let [x, y, width, height] = scissor_px;
+            pass.set_scissor_rect(x, y, width, height);
+        }
+        pass.set_pipeline(pipelines.skinned.get(Winding::Direct));
+        draw_dancers(pass, &self.characters, &view.batches);
+        draw_set(pass, pipelines, scenery, Winding::Direct);
+        pass.set_pipeline(&pipelines.sky);
+        pass.draw(0..3, 0..1);
+    }
+}
+
+/// The floor, then the set behind it.
+fn draw_set(
+    pass: &mut wgpu::RenderPass<'_>,
+    pipelines: &Pipelines,
+    scenery: &GpuScenery,
+    winding: Winding,
+) {
+    let [cells_x, cells_z] = floor_cells(&scenery.look);
+    pass.set_pipeline(pipelines.floor.get(winding));
+    pass.draw(0..6 * cells_x * cells_z, 0..1);
+    pass.set_pipeline(pipelines.scenery.get(winding));
+    scenery.opaque.draw(pass, 0..1);
+}
+
+fn draw_dancers(
+    pass: &mut wgpu::RenderPass<'_>,
+    characters: &[GpuCharacter],
+    batches: &[DrawBatch],
+) {
+    for batch in batches {
+        characters[batch.character].mesh.draw(
+            pass,
+            batch.first_instance..batch.first_instance + batch.instance_count,
+        );
+    }
+}
+
+/// The pixel box (x, y, width, height) of a viewport `size_px` covering `points_m` as seen
+/// through `projection_from_world`; the whole viewport if a point is behind the eye, `None` if
+/// the box is empty or off screen.
+pub(super) fn screen_box_px(
+    points_m: &[Vec3],
+    projection_from_world: Mat4,
+    size_px: [u32; 2],
+) -> Option<[u32; 4]> {
+    let (mut min, mut max) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+    for &point in points_m {
+        let projected = projection_from_world * point.extend(1.0);
+        if projected.w <= 1e-4 {
+            return Some([0, 0, size_px[0], size_px[1]]);
+        }
+        let ndc = Vec2::new(projected.x, projected.y) / projected.w;
+        min = min.min(ndc);
+        max = max.max(ndc);
+    }
+    // NDC y points up, pixel rows down; one pixel of margin for rasterisation rounding.
+    let size = Vec2::new(size_px[0] as f32, size_px[1] as f32);
+    let to_px = |x: f32, y: f32| Vec2::new((x * 0.5 + 0.5) * size.x, (0.5 - y * 0.5) * size.y);
+    let top_left = (to_px(min.x, max.y) - 1.0).max(Vec2::ZERO).floor();
+    let bottom_right = (to_px(max.x, min.y) + 1.0).min(size).ceil();
+    let extent = bottom_right - top_left;
+    (extent.x >= 1.0 && extent.y >= 1.0).then_some([
+        top_left.x as u32,
+        top_left.y as u32,
+        extent.x as u32,
+        extent.y as u32,
+    ])
+}
+
+/// The part of `view_box` (x, y, width, height in view pixels; the view starts at `origin_px` in
+/// the target) inside `scissor` (target pixels); zero-sized if they don't meet.
+fn intersect_px(view_box: [u32; 4], origin_px: [i32; 2], scissor: [u32; 4]) -> [u32; 4] {
+    let [x, y, w, h] = view_box.map(i64::from);
+    let (x, y) = (x + i64::from(origin_px[0]), y + i64::from(origin_px[1]));
+    let [sx, sy, sw, sh] = scissor.map(i64::from);
+    // Even an empty overlap stays inside the scissor (wgpu refuses scissors outside the target).
+    let (x0, y0) = (x.clamp(sx, sx + sw), y.clamp(sy, sy + sh));
+    let (x1, y1) = ((x + w).min(sx + sw).max(x0), (y + h).min(sy + sh).max(y0));
+    [x0, y0, x1 - x0, y1 - y0].map(|v| v as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::OrbitCamera;
+
+    #[test]
+    fn mirror_box_covers_the_glass_on_screen_and_stays_inside_the_scissor() {
+        let camera = OrbitCamera::default();
+        let size_px = [800, 500];
+        let projection_from_world = camera.projection_from_world(1.6);
+        // A glass pane on the back wall: on screen, narrower and lower than the whole view.
+        let glass = [
+            Vec3::new(-2.0, 0.2, -5.0),
+            Vec3::new(2.0, 0.2, -5.0),
+            Vec3::new(2.0, 2.5, -5.0),
+            Vec3::new(-2.0, 2.5, -5.0),
+        ];
+        let [x, y, w, h] = screen_box_px(&glass, projection_from_world, size_px).unwrap();
+        assert!(
+            x > 0 && y > 0 && x + w < 800 && y + h < 500,
+            "{x} {y} {w} {h}"
+        );
+        // Behind the camera: off screen.
+        let behind = glass.map(|p| Vec3::new(p.x, p.y, 30.0));
+        assert_eq!(
+            screen_box_px(&behind, projection_from_world, size_px),
+            Some([0, 0, 800, 500])
+        );
+        let beside = glass.map(|p| p + Vec3::new(40.0, 0.0, 0.0));
+        assert_eq!(screen_box_px(&beside, projection_from_world, size_px), None);
+        // A view partly left of the target, cut by egui's scissor.
+        assert_eq!(
+            intersect_px([0, 0, 100, 50], [-40, 10], [0, 0, 1280, 800]),
+            [0, 10, 60, 50]
+        );
+        assert_eq!(
+            intersect_px([0, 0, 100, 50], [500, 500], [0, 0, 100, 100]),
+            [100, 100, 0, 0]
+        );
+    }
+}

@@ -1,0 +1,173 @@
+//! Per-view GPU resources: each on-screen stage view (a [`ViewId`](crate::ViewId)) has its own
+//! frame uniforms, shadow map, dancer buffers and, for an egui pass without depth, offscreen
+//! target, all sized to the view, so several stages can be drawn in one frame.
+
+use super::posing::{DancerBuffers, DrawBatch};
+use super::{Output, StageRenderer};
+use crate::StagePreset;
+use crate::gpu_types::FrameUniform;
+use crate::pipelines::{DEPTH_FORMAT, STAGE_COLOR_FORMAT};
+
+/// Largest shadow map edge, in texels (fitted around the dancers, so 1024 gives about 5 mm).
+const MAX_SHADOW_MAP_PX: u32 = 1024;
+
+/// Views not prepared for this many frames are dropped with their textures.
+pub(super) const VIEW_MAX_IDLE_FRAMES: u64 = 3;
+
+/// An offscreen colour + depth target, for an egui pass without depth.
+pub(super) struct OffscreenTarget {
+    /// Multisampled colour, when MSAA is on.
+    pub msaa_color: Option<wgpu::TextureView>,
+    pub depth: wgpu::TextureView,
+    /// The (resolved) image the composite samples.
+    pub color: wgpu::TextureView,
+    pub composite_group: wgpu::BindGroup,
+}
+
+/// One on-screen view's buffers, shadow map, optional offscreen target, and what to draw.
+pub(super) struct ViewResources {
+    pub size_px: [u32; 2],
+    pub frame: wgpu::Buffer,
+    pub mirror_frame: wgpu::Buffer,
+    pub frame_group: wgpu::BindGroup,
+    pub mirror_frame_group: wgpu::BindGroup,
+    pub shadow_frame_group: wgpu::BindGroup,
+    pub shadow_map: wgpu::TextureView,
+    pub dancers: DancerBuffers,
+    pub offscreen: Option<OffscreenTarget>,
+    pub preset: StagePreset,
+    /// The mirror pass's scissor box in view pixels (x, y, width, height), when it runs (a mirror
+    /// exists, the eye is in front of it and the glass is on screen).
+    pub mirror_box_px: Option<[u32; 4]>,
+    pub batches: Vec<DrawBatch>,
+    pub last_frame: u64,
+}
+
+impl StageRenderer {
+    /// A view's resources for `size_px` (physical pixels, both at least 1).
+    pub(super) fn create_view(&self, device: &wgpu::Device, size_px: [u32; 2]) -> ViewResources {
+        let extent = wgpu::Extent3d {
+            width: size_px[0],
+            height: size_px[1],
+            depth_or_array_layers: 1,
+        };
+        let texture = |label: &str, format, samples, usage| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: extent,
+                    mip_level_count: 1,
+                    sample_count: samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+                .create_view(&wgpu::TextureViewDescriptor::default())
+        };
+        let samples = self.options.msaa_samples;
+        let attachment = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        let sampled = attachment | wgpu::TextureUsages::TEXTURE_BINDING;
+        let offscreen = matches!(self.output, Output::Offscreen { .. }).then(|| {
+            let color = texture("stage image", STAGE_COLOR_FORMAT, 1, sampled);
+            let composite_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("stage composite"),
+                layout: &self.layouts.composite,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&color),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(&self.image_sampler),
+                    },
+                ],
+            });
+            OffscreenTarget {
+                msaa_color: (samples > 1)
+                    .then(|| texture("stage msaa", STAGE_COLOR_FORMAT, samples, attachment)),
+                depth: texture("stage depth", DEPTH_FORMAT, samples, attachment),
+                color,
+                composite_group,
+            }
+        });
+        // Shadow texels follow the view size: small previews get small maps.
+        let shadow_size = size_px[0]
+            .max(size_px[1])
+            .next_power_of_two()
+            .clamp(256, MAX_SHADOW_MAP_PX);
+        let shadow_map = device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("stage shadow map"),
+                size: wgpu::Extent3d {
+                    width: shadow_size,
+                    height: shadow_size,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: DEPTH_FORMAT,
+                usage: sampled,
+                view_formats: &[],
+            })
+            .create_view(&wgpu::TextureViewDescriptor::default());
+
+        let uniform = |label: &str| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: size_of::<FrameUniform>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let frame = uniform("stage frame");
+        let mirror_frame = uniform("stage mirror frame");
+        let frame_group_for = |buffer: &wgpu::Buffer| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("stage frame"),
+                layout: &self.layouts.frame,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: buffer.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&shadow_map),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::Sampler(&self.shadow_sampler),
+                    },
+                ],
+            })
+        };
+        let frame_group = frame_group_for(&frame);
+        let mirror_frame_group = frame_group_for(&mirror_frame);
+        let shadow_frame_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("stage shadow frame"),
+            layout: &self.layouts.frame_shadow,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame.as_entire_binding(),
+            }],
+        });
+        ViewResources {
+            size_px,
+            frame,
+            mirror_frame,
+            frame_group,
+            mirror_frame_group,
+            shadow_frame_group,
+            shadow_map,
+            dancers: DancerBuffers::new(device, &self.layouts.dancers, 256, 8),
+            offscreen,
+            preset: StagePreset::default(),
+            mirror_box_px: None,
+            batches: Vec::new(),
+            last_frame: 0,
+        }
+    }
+}
