@@ -20,5 +20,10 @@ if cargo tree -p choreo_core -e normal --locked | grep -E '^\S*[ │├└─]*(
   echo "choreo_core must not depend on egui, eframe, wgpu or winit" >&2
   exit 1
 fi
+echo "== layering: choreo_stage has no GUI toolkit dependency"
+if cargo tree -p choreo_stage -e normal --locked | grep -E '^\S*[ │├└─]*(egui|eframe|winit) ' ; then
+  echo "choreo_stage must not depend on egui, eframe or winit" >&2
+  exit 1
+fi
 echo "== cargo test"
 cargo test --workspace --locked
