@@ -46,16 +46,15 @@ pub(super) struct ViewResources {
 impl StageRenderer {
     /// A view's resources for `size_px` (physical pixels, both at least 1).
     pub(super) fn create_view(&self, device: &wgpu::Device, size_px: [u32; 2]) -> ViewResources {
-        let extent = wgpu::Extent3d {
-            width: size_px[0],
-            height: size_px[1],
-            depth_or_array_layers: 1,
-        };
-        let texture = |label: &str, format, samples, usage| {
+        let texture = |label: &str, [width, height]: [u32; 2], format, samples, usage| {
             device
                 .create_texture(&wgpu::TextureDescriptor {
                     label: Some(label),
-                    size: extent,
+                    size: wgpu::Extent3d {
+                        width,
+                        height,
+                        depth_or_array_layers: 1,
+                    },
                     mip_level_count: 1,
                     sample_count: samples,
                     dimension: wgpu::TextureDimension::D2,
@@ -69,7 +68,7 @@ impl StageRenderer {
         let attachment = wgpu::TextureUsages::RENDER_ATTACHMENT;
         let sampled = attachment | wgpu::TextureUsages::TEXTURE_BINDING;
         let offscreen = matches!(self.output, Output::Offscreen { .. }).then(|| {
-            let color = texture("stage image", STAGE_COLOR_FORMAT, 1, sampled);
+            let color = texture("stage image", size_px, STAGE_COLOR_FORMAT, 1, sampled);
             let composite_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("stage composite"),
                 layout: &self.layouts.composite,
@@ -85,9 +84,16 @@ impl StageRenderer {
                 ],
             });
             OffscreenTarget {
-                msaa_color: (samples > 1)
-                    .then(|| texture("stage msaa", STAGE_COLOR_FORMAT, samples, attachment)),
-                depth: texture("stage depth", DEPTH_FORMAT, samples, attachment),
+                msaa_color: (samples > 1).then(|| {
+                    texture(
+                        "stage msaa",
+                        size_px,
+                        STAGE_COLOR_FORMAT,
+                        samples,
+                        attachment,
+                    )
+                }),
+                depth: texture("stage depth", size_px, DEPTH_FORMAT, samples, attachment),
                 color,
                 composite_group,
             }
@@ -97,22 +103,13 @@ impl StageRenderer {
             .max(size_px[1])
             .next_power_of_two()
             .clamp(256, MAX_SHADOW_MAP_PX);
-        let shadow_map = device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("stage shadow map"),
-                size: wgpu::Extent3d {
-                    width: shadow_size,
-                    height: shadow_size,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: DEPTH_FORMAT,
-                usage: sampled,
-                view_formats: &[],
-            })
-            .create_view(&wgpu::TextureViewDescriptor::default());
+        let shadow_map = texture(
+            "stage shadow map",
+            [shadow_size; 2],
+            DEPTH_FORMAT,
+            1,
+            sampled,
+        );
 
         let uniform = |label: &str| {
             device.create_buffer(&wgpu::BufferDescriptor {
