@@ -1,7 +1,8 @@
 //! The stage inside a real eframe app, rendered headless with egui_kittest's wgpu renderer
 //! (lavapipe on CI): two dancers stand on the studio floor, cast shadows and appear in its mirror.
-//! egui_kittest's pass has no depth buffer (the stage renders offscreen and is copied in); the
-//! bench's offscreen renderer checks the direct path, into a pass with depth, gives the same image.
+//! egui_kittest's pass has no depth buffer (the stage renders offscreen and is copied in);
+//! `choreo_stage_harness`'s offscreen egui, whose pass can have depth, checks the direct path into
+//! it gives the same image.
 
 use choreo_app::stage_bridge::{StageView, add_character, register_stage, stage_ui};
 use choreo_core::character::gltf_character;
@@ -142,7 +143,7 @@ fn render_with_kittest(preset: StagePreset) -> (Harness<'static, StageApp>, Rend
     (harness, rendered)
 }
 
-/// The same scene through the bench's offscreen egui renderer, whose pass can have depth.
+/// The same scene through `choreo_stage_harness`'s offscreen egui, whose pass can have depth.
 fn render_offscreen(depth_format: Option<wgpu::TextureFormat>) -> Rendered {
     let mut offscreen = OffscreenEgui::new([800, 500], depth_format).expect("wgpu device");
     let mut app = StageApp::from_render_state(offscreen.render_state(), offscreen.egui_pass());

@@ -1,5 +1,7 @@
 //! The 3D stage on wgpu: floor, set, lights, shadows and skinned dancers. No egui types here;
-//! `choreo_app::stage_bridge` shows it in egui through a paint callback.
+//! `choreo_app::stage_bridge` shows it in egui through a paint callback. A crate of its own so
+//! that this stays true: it cannot reach egui, eframe or winit, and `packaging/test.sh` checks
+//! its dependency tree for them.
 //!
 //! [`StageRenderer::prepare`] records the sun's shadow pass. Where egui's pass has a depth
 //! buffer (the app's window asks eframe for one), [`StageRenderer::paint`] draws the 3D scene
