@@ -194,7 +194,7 @@ fn blender_check(glb: &Path) {
         eprintln!("skipping the Blender import check: blender is not installed");
         return;
     };
-    let script = tempfile::NamedTempFile::with_suffix(".py").unwrap();
+    let script = tempfile::NamedTempFile::with_suffix(".py").expect("a script file");
     // Blender 3.4's glTF importer still uses `numpy.bool`, which NumPy 1.24 removed.
     std::fs::write(
         script.path(),
@@ -210,21 +210,24 @@ fn blender_check(glb: &Path) {
          \x20       root = o.matrix_world @ o.pose.bones[0].head\n\
          \x20       print('ARMATURE', root.x, root.y, root.z, 'ANIMATED' if a and len(a.fcurves) > 0 else 'STILL')\n",
     )
-    .unwrap();
+    .expect("the Blender script");
     let output = std::process::Command::new(blender)
         .args(["--background", "--factory-startup", "--python"])
         .arg(script.path())
         .arg("--")
         .arg(glb)
         .output()
-        .unwrap();
+        .expect("Blender runs");
     let stdout = String::from_utf8_lossy(&output.stdout);
     let armatures: Vec<(glam::Vec3, bool)> = stdout
         .lines()
         .filter_map(|l| l.strip_prefix("ARMATURE "))
         .map(|l| {
             let fields: Vec<&str> = l.split_whitespace().collect();
-            let at: Vec<f32> = fields[..3].iter().map(|v| v.parse().unwrap()).collect();
+            let at: Vec<f32> = fields[..3]
+                .iter()
+                .map(|v| v.parse().expect("a coordinate"))
+                .collect();
             (
                 glam::Vec3::new(at[0], at[1], at[2]),
                 fields[3] == "ANIMATED",

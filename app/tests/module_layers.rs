@@ -16,8 +16,8 @@ fn repository() -> PathBuf {
 }
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
+    for entry in std::fs::read_dir(dir).expect("a source folder") {
+        let path = entry.expect("a folder entry").path();
         if path.is_dir() {
             rust_files(&path, out);
         } else if path.extension().is_some_and(|e| e == "rs") {
@@ -28,7 +28,10 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 
 /// The module path of `file` below `dir`: `a.rs` and `a/mod.rs` → [a], `a/b.rs` → [a, b].
 fn module_path(dir: &Path, file: &Path) -> Vec<String> {
-    let relative = file.strip_prefix(dir).unwrap().with_extension("");
+    let relative = file
+        .strip_prefix(dir)
+        .expect("a file under the folder")
+        .with_extension("");
     let mut parts: Vec<String> = relative
         .components()
         .map(|c| c.as_os_str().to_string_lossy().into_owned())
@@ -107,7 +110,7 @@ fn module_graph(folder: &Folder) -> BTreeMap<String, BTreeSet<String>> {
         let Some(from) = path.first() else {
             continue;
         };
-        let text = std::fs::read_to_string(file).unwrap();
+        let text = std::fs::read_to_string(file).expect("a source file");
         let mut targets = heads_after(&text, folder.crate_path);
         // `super::x` from a module at depth d names `x` at depth d − 1: a child of the folder
         // when that is 0, else something inside this file's own child module.

@@ -11,8 +11,8 @@ use choreo_core::synth::formation::mirror_joints;
 
 use super::path_canvas::STAGE_HALF_EXTENT_M;
 use crate::gui::workers::services::StageBackend;
-use crate::stage::{CharacterId, DancerPose, StagePreset};
 use crate::stage_bridge::{self, StageView};
+use choreo_stage::{CharacterId, DancerPose, StagePreset};
 
 /// Colours given to dancers in order (linear RGB tints).
 pub const TINTS: [[f32; 3]; 8] = [

@@ -11,7 +11,7 @@ use choreo_core::synth::CharacterChoice;
 
 use super::jobs::Job;
 use crate::gui::model::Message;
-use crate::stage::CharacterId;
+use choreo_stage::CharacterId;
 
 /// Where one glTF character stands.
 #[derive(Debug)]
