@@ -356,12 +356,13 @@ fn the_library_starts_as_the_sample_and_choreo_db_overrides_it() {
     let before = std::fs::read(&sample).unwrap();
     let data = tempfile::tempdir().unwrap();
     let library = data.path().join("choreo-data").join("library.sqlite");
-    // From a subfolder of the checkout, without --db: the user's library, which starts as a copy
-    // of the bundled sample, and takes the edits.
+    // From a folder far from the checkout (a new user's home), without --db: the user's
+    // library, which starts as a copy of the sample built into the binary, and takes the edits.
+    let home = tempfile::tempdir().unwrap();
     let without_db = |args: &[&str]| {
         Command::new(env!("CARGO_BIN_EXE_choreo"))
             .args(args)
-            .current_dir(root.join("app"))
+            .current_dir(home.path())
             .env_remove("CHOREO_DB")
             .env("CHOREO_DATA_DIR", data.path().join("choreo-data"))
             .output()
