@@ -13,6 +13,7 @@
 pub mod bake;
 pub mod blend;
 pub mod composition;
+mod floor_angle;
 pub mod foot_contact;
 pub mod path;
 pub mod project;

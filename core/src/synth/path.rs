@@ -264,7 +264,7 @@ impl FloorPath {
                         0.0
                     },
             tangent,
-            heading_rad: near + super::travel::wrap_angle(tangent.x.atan2(tangent.y) - near),
+            heading_rad: near + super::floor_angle::wrap_angle(tangent.x.atan2(tangent.y) - near),
         }
     }
 

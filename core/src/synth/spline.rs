@@ -389,7 +389,7 @@ impl ArcLengthTable {
             self.chord_heading_rad[chord] = match chord.checked_sub(1) {
                 Some(previous) => {
                     let before = self.chord_heading_rad[previous];
-                    before + super::travel::wrap_angle(raw - before)
+                    before + super::floor_angle::wrap_angle(raw - before)
                 }
                 None => raw,
             };

@@ -12,9 +12,11 @@
 //! clip nor advances it along the path. A clip with less than [`IN_PLACE_TRAVEL_M`] of travelling
 //! motion is in place as a whole and is placed rigidly (see `bake`).
 
-use glam::{Quat, Vec2, Vec3};
+use glam::Vec2;
 
 use super::PathParams;
+use super::floor_angle::unwrap_angles;
+pub use super::floor_angle::{facing_rad, rotate_to, rotate_yaw, wrap_angle};
 use super::spline::CubicBSpline;
 use crate::motion::Clip;
 
@@ -101,53 +103,6 @@ impl ClipTravel {
     }
 }
 
-/// Yaw of a rotation: the heading of its +Z axis on the floor, radians.
-pub fn facing_rad(rotation: Quat) -> f32 {
-    let forward = rotation * Vec3::Z;
-    forward.x.atan2(forward.z)
-}
-
-/// Rotates a floor vector by a yaw about +Y (`Quat::from_rotation_y(yaw_rad)` on x–z).
-#[inline]
-pub fn rotate_yaw(v: Vec2, yaw_rad: f32) -> Vec2 {
-    let (sin, cos) = yaw_rad.sin_cos();
-    Vec2::new(v.x * cos + v.y * sin, -v.x * sin + v.y * cos)
-}
-
-/// Rotates a floor vector by the yaw whose heading is the unit vector `direction` (`rotate_yaw`
-/// by `atan2(direction.x, direction.y)`, without the trigonometry).
-#[inline]
-pub fn rotate_to(v: Vec2, direction: Vec2) -> Vec2 {
-    let (sin, cos) = (direction.x, direction.y);
-    Vec2::new(v.x * cos + v.y * sin, -v.x * sin + v.y * cos)
-}
-
-/// The angle in (−π, π] equal to `angle_rad` modulo 2π.
-pub fn wrap_angle(angle_rad: f32) -> f32 {
-    let wrapped =
-        (angle_rad + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
-    if wrapped <= -std::f32::consts::PI {
-        wrapped + std::f32::consts::TAU
-    } else {
-        wrapped
-    }
-}
-
-/// Removes 2π jumps between consecutive angles.
-fn unwrap_angles(angles_rad: &[f32]) -> Vec<f32> {
-    let mut out = Vec::with_capacity(angles_rad.len());
-    let mut previous: Option<f32> = None;
-    for &a in angles_rad {
-        let a = match previous {
-            Some(p) => p + wrap_angle(a - p),
-            None => a,
-        };
-        out.push(a);
-        previous = Some(a);
-    }
-    out
-}
-
 /// Headings of travelling frames, unwrapped, with in-place frames interpolated between the
 /// travelling frames around them and held before the first and after the last.
 fn held_headings(raw_rad: &[f32], travelling: &[bool]) -> Vec<f32> {
@@ -219,6 +174,7 @@ fn fit_travel_curve(smoothed: &[Vec2], fps: f32, params: &PathParams) -> (Vec<Ve
 mod tests {
     use super::*;
     use crate::synth::test_clips::clip_from_track;
+    use glam::{Quat, Vec3};
 
     #[test]
     fn walking_with_sway_separates_travel_from_sway() {
