@@ -9,7 +9,9 @@ use anyhow::{Context as _, bail};
 use choreo_core::db::{ClipId, ClipSummary, MotionDb};
 use choreo_core::motion::Category;
 use choreo_core::search::pose_json::PoseFile;
-use choreo_core::search::{Align, FeatureTable, Mirror, Query, SearchHit, SearchOptions, search};
+use choreo_core::search::{
+    Align, FeatureTable, Mirror, Query, SearchHit, SearchOptions, WindowCache, search,
+};
 use clap::{Args, ValueEnum};
 
 use super::Cli;
@@ -167,12 +169,13 @@ pub fn run(cli: &Cli, args: &SearchArgs, out: &mut dyn Write) -> anyhow::Result<
         },
         ..SearchOptions::default()
     };
+    let windows = WindowCache::default();
     let searched = Instant::now();
     // A first posture query builds the window table; a second timed query shows the steady state.
-    let hits = search(&table, &query, &options).context("searching")?;
+    let hits = search(&table, &windows, &query, &options).context("searching")?;
     let first_s = searched.elapsed().as_secs_f64();
     let again = Instant::now();
-    search(&table, &query, &options).context("searching")?;
+    search(&table, &windows, &query, &options).context("searching")?;
     let query_s = again.elapsed().as_secs_f64();
 
     if args.json {

@@ -11,7 +11,7 @@ use choreo_core::db::ClipId;
 use choreo_core::motion::Category;
 use choreo_core::motion::features::PostureFeatures;
 use choreo_core::search::pose_json::PoseFile;
-use choreo_core::search::{self, FeatureTable, Query, SearchOptions};
+use choreo_core::search::{self, FeatureTable, Query, SearchOptions, WindowCache};
 use choreo_core::skeleton::JointPositions;
 
 use super::dbio;
@@ -53,7 +53,8 @@ impl SearchWorker {
         std::thread::Builder::new()
             .name("search".to_owned())
             .spawn(move || {
-                let mut table: Option<FeatureTable> = None;
+                // The table and the window tables its queries build, kept for later queries.
+                let mut table: Option<(FeatureTable, WindowCache)> = None;
                 while let Ok(mut request) = inbox.recv() {
                     // Only the newest posture matters.
                     while let Ok(newer) = inbox.try_recv() {
@@ -61,10 +62,11 @@ impl SearchWorker {
                     }
                     let (sequence, request, catalog) = request;
                     let result = match &table {
-                        Some(table) => run(table, &catalog, &request),
+                        Some((table, windows)) => run(table, windows, &catalog, &request),
                         None => build_table(&db_path, access).and_then(|built| {
-                            let result = run(&built, &catalog, &request);
-                            table = Some(built);
+                            let windows = WindowCache::default();
+                            let result = run(&built, &windows, &catalog, &request);
+                            table = Some((built, windows));
                             result
                         }),
                     };
@@ -103,6 +105,7 @@ fn build_table(db_path: &Path, access: DbAccess) -> anyhow::Result<FeatureTable>
 
 fn run(
     table: &FeatureTable,
+    windows: &WindowCache,
     catalog: &Catalog,
     request: &SearchRequest,
 ) -> anyhow::Result<Vec<SearchHit>> {
@@ -111,7 +114,8 @@ fn run(
         categories: request.category.iter().cloned().collect(),
         ..SearchOptions::default()
     };
-    let hits = search::search(table, &Query::Posture(features), &options).context("searching")?;
+    let hits =
+        search::search(table, windows, &Query::Posture(features), &options).context("searching")?;
     Ok(hits
         .into_iter()
         .filter_map(|hit| {

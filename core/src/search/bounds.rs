@@ -24,12 +24,9 @@
 //! the worst rounding of that arithmetic.
 
 use super::best_first::{BlockSpan, push_blocks};
+use super::layout::{BLOCK_WINDOWS, ENERGY_DIM, WINDOW_DIMS};
 use super::score::{Align, SearchWeights};
-use super::windows::{ENERGY_DIM, WINDOW_DIMS};
 use crate::motion::features::{FEATURE_DIMS, NORMAL_COUNT, PostureFeatures, VECTOR_COUNT};
-
-/// Windows per block (about a second of motion at 30 fps; a multiple of the kernels' lanes).
-pub(crate) const BLOCK_WINDOWS: usize = 32;
 
 const SLOTS: usize = VECTOR_COUNT + NORMAL_COUNT;
 

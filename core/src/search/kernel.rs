@@ -2,15 +2,32 @@
 //! compiled for the best instruction set the CPU has (AVX2 + FMA where present) through `pulp`'s
 //! runtime dispatch.
 
+use super::layout::{BLOCK_WINDOWS, WINDOW_DIMS};
 use super::score::Align;
-use super::windows::{FoldedTerms, WINDOW_DIMS};
 use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
+
+/// Query coefficients folded with a quantised table's offsets and steps: `f32` values the kernel
+/// applies to raw `u16` codes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct FoldedTerms {
+    /// Per slot (5 vectors, 2 normals): `[cos·x, cos·z, sin·x, sin·z, −vertical·y]` per step.
+    pub slot: [[f32; 5]; 7],
+    /// `w_i` per step for the x and z of each vector (the centroid `G`).
+    pub centroid: [[f32; 2]; VECTOR_COUNT],
+    /// Energy coefficient (its step).
+    pub energy: f32,
+    /// Constants of `κ`, `a`, `b`, `G_x`, `G_z` from the offsets.
+    pub constant: [f32; 5],
+    /// The query's `H` (x, z) and `1 / W`.
+    pub query_centroid: [f32; 2],
+    pub inv_vector_total: f32,
+}
 
 /// Windows per block of the quantised scan.
 const LANES: usize = 8;
 
 // The scan reads whole lane blocks, and the window table's blocks hold whole lane blocks.
-const _: () = assert!(super::bounds::BLOCK_WINDOWS.is_multiple_of(LANES));
+const _: () = assert!(BLOCK_WINDOWS.is_multiple_of(LANES));
 
 /// Windows per block of the sequence correlation (accumulators stay in registers).
 pub(crate) const SEQUENCE_BLOCK: usize = 16;

@@ -11,7 +11,8 @@
 //!   similarity.
 //! - [`WindowTable`]: the query-independent window sums, quantised to 16 bits and stored in
 //!   blocks of consecutive windows, with yaw-invariant summaries per block (`bounds`) that bound
-//!   a single-posture score below.
+//!   a single-posture score below; built once per table and kept in a [`WindowCache`] that the
+//!   searcher holds beside the table. `layout` holds the sizes these modules share.
 //! - [`search`]: top-k windows that do not overlap each other by more than a set fraction, ties
 //!   broken by (clip id, start frame), optionally by category and also mirrored. It evaluates
 //!   windows best-first under lower bounds (`best_first`: block summaries, then quantised scores,
@@ -24,6 +25,7 @@
 mod best_first;
 mod bounds;
 mod kernel;
+mod layout;
 pub mod pose_json;
 mod query;
 pub mod score;
@@ -40,10 +42,11 @@ use std::path::PathBuf;
 pub use crate::db::ClipId;
 
 pub use best_first::PruningStats;
+pub use layout::WINDOW_DIMS;
 pub use query::{Mirror, Query, SearchHit, SearchOptions, search, search_with_stats};
 pub use score::{Align, Alignment, SearchWeights};
 pub use table::{COLUMN_PAD_FRAMES, ClipRange, FeatureTable, FeatureTableBuilder};
-pub use windows::{WINDOW_DIMS, WindowTable, window_count};
+pub use windows::{WindowCache, WindowTable, window_count};
 
 /// Why a search or a table could not be made.
 #[derive(Debug, thiserror::Error)]

@@ -9,14 +9,10 @@
 
 use std::os::unix::fs::FileExt as _;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
-use parking_lot::Mutex;
 use rayon::prelude::*;
 
-use super::score::Taper;
-use super::windows::WindowTable;
-use super::{ClipId, SearchError, SearchWeights};
+use super::{ClipId, SearchError};
 use crate::db::StoredFeatures;
 use crate::motion::features::{FEATURE_DIMS, NORMAL_COUNT, PostureFeatures, VECTOR_COUNT};
 use crate::motion::{Category, Clip};
@@ -60,8 +56,6 @@ pub struct FeatureTable {
     /// Largest length of a torso normal over all frames (1 for unit normals; bounds below how
     /// negative a frame's normal term can be).
     max_normal_norm: f32,
-    /// Window tables built so far, one per (window length, vector weights).
-    windows: Mutex<Vec<Arc<WindowTable>>>,
 }
 
 impl std::fmt::Debug for FeatureTable {
@@ -138,7 +132,6 @@ impl FeatureTable {
             clips,
             ranges: [[0.0; 2]; FEATURE_DIMS],
             max_normal_norm: 0.0,
-            windows: Mutex::new(Vec::new()),
         };
         (table.ranges, table.max_normal_norm) = table.scan_ranges()?;
         Ok(table)
@@ -273,32 +266,6 @@ impl FeatureTable {
                 Ok(std::array::from_fn(|d| &scratch[d * len..(d + 1) * len]))
             }
         }
-    }
-
-    /// The quantised window table for this taper and these vector weights, built on first use and
-    /// kept for later queries.
-    pub fn window_table(
-        &self,
-        taper: Taper,
-        weights: &SearchWeights,
-    ) -> Result<Arc<WindowTable>, SearchError> {
-        if let Some(table) = self
-            .windows
-            .lock()
-            .iter()
-            .find(|t| t.matches(taper, weights))
-        {
-            return Ok(Arc::clone(table));
-        }
-        // Built outside the lock: a second thread asking for the same table builds its own copy
-        // rather than waiting; only one is kept.
-        let table = Arc::new(WindowTable::build(self, taper, weights)?);
-        let mut cache = self.windows.lock();
-        if let Some(existing) = cache.iter().find(|t| t.matches(taper, weights)) {
-            return Ok(Arc::clone(existing));
-        }
-        cache.push(Arc::clone(&table));
-        Ok(table)
     }
 
     /// The ranges of the dimensions and the largest normal length.
@@ -448,7 +415,6 @@ impl FeatureTableBuilder {
             clips: self.clips,
             ranges,
             max_normal_norm,
-            windows: Mutex::new(Vec::new()),
         }
     }
 }

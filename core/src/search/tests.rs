@@ -279,6 +279,7 @@ pub(crate) fn synthetic_clip(rng: &mut StdRng, frames: usize, name: &str) -> Cli
 
 pub(crate) struct Database {
     pub table: FeatureTable,
+    pub windows: WindowCache,
     pub clips: Vec<RefClip>,
 }
 
@@ -294,7 +295,11 @@ pub(crate) fn database_from_clips(clips: &[(ClipId, Clip)]) -> Database {
                 .collect(),
         })
         .collect();
-    Database { table, clips }
+    Database {
+        table,
+        windows: WindowCache::default(),
+        clips,
+    }
 }
 
 fn random_database(rng: &mut StdRng, clip_count: usize) -> Database {
@@ -365,7 +370,7 @@ fn fast_search_equals_the_reference_on_random_databases() {
             let frame = rng.random_range(0..source.frames.len());
             let posture = perturbed(&mut rng, &source.frames[frame], 0.03);
             let query = Query::Posture(posture);
-            let fast = search(&db.table, &query, &options).unwrap();
+            let fast = search(&db.table, &db.windows, &query, &options).unwrap();
             let reference = reference_search(&db.clips, &query, &options);
             assert_same_hits(
                 &fast,
@@ -385,7 +390,7 @@ fn fast_search_equals_the_reference_on_random_databases() {
                     .map(|p| perturbed(&mut rng, p, 0.02))
                     .collect(),
             );
-            let fast = search(&db.table, &sequence, &options).unwrap();
+            let fast = search(&db.table, &db.windows, &sequence, &options).unwrap();
             let reference = reference_search(&db.clips, &sequence, &options);
             assert_same_hits(
                 &fast,
@@ -441,7 +446,7 @@ fn fast_scores_match_the_window_definition_and_the_alignment_reproduces_them() {
         };
         let clip = &db.clips[0];
         let posture = perturbed(&mut rng, &clip.frames[10], 0.05);
-        for hit in search(&db.table, &Query::Posture(posture), &options).unwrap() {
+        for hit in search(&db.table, &db.windows, &Query::Posture(posture), &options).unwrap() {
             let frames = &db
                 .clips
                 .iter()
@@ -480,7 +485,7 @@ fn quantised_scores_stay_within_their_bound() {
     let db = random_database(&mut rng, 6);
     let weights = SearchWeights::default();
     let taper = Taper::new(30, 11);
-    let windows = db.table.window_table(taper, &weights).unwrap();
+    let windows = db.windows.window_table(&db.table, taper, &weights).unwrap();
     for align in [Align::Off, Align::Yaw, Align::YawShift] {
         let clip = &db.clips[1];
         let posture = perturbed(&mut rng, &clip.frames[3], 0.05);
@@ -541,14 +546,20 @@ fn column_file_table_searches_like_the_in_memory_one() {
         ..SearchOptions::default()
     };
     let posture = perturbed(&mut rng, &db.clips[2].frames[40], 0.02);
-    let a = search(&db.table, &Query::Posture(posture), &options).unwrap();
-    let b = search(&on_disk, &Query::Posture(posture), &options).unwrap();
+    let a = search(&db.table, &db.windows, &Query::Posture(posture), &options).unwrap();
+    let b = search(
+        &on_disk,
+        &WindowCache::default(),
+        &Query::Posture(posture),
+        &options,
+    )
+    .unwrap();
     assert_eq!(a, b);
     assert!(!a.is_empty());
     let long = db.clips.iter().find(|c| c.frames.len() >= 60).unwrap();
     let sequence = Query::Sequence(long.frames[..60].to_vec());
-    let a = search(&db.table, &sequence, &options).unwrap();
-    let b = search(&on_disk, &sequence, &options).unwrap();
+    let a = search(&db.table, &db.windows, &sequence, &options).unwrap();
+    let b = search(&on_disk, &WindowCache::default(), &sequence, &options).unwrap();
     assert_eq!(a, b);
     assert!(!a.is_empty());
     // A short file is refused.
@@ -566,7 +577,7 @@ fn bad_queries_and_options_are_errors() {
     let p = db.clips[0].frames[0];
     let short = Query::Sequence(vec![p; 3]);
     assert!(matches!(
-        search(&db.table, &short, &SearchOptions::default()),
+        search(&db.table, &db.windows, &short, &SearchOptions::default()),
         Err(SearchError::SequenceLength {
             expected: 60,
             actual: 3
@@ -575,7 +586,12 @@ fn bad_queries_and_options_are_errors() {
     let mut nan = p;
     nan.vectors[2].x = f32::NAN;
     assert!(matches!(
-        search(&db.table, &Query::Posture(nan), &SearchOptions::default()),
+        search(
+            &db.table,
+            &db.windows,
+            &Query::Posture(nan),
+            &SearchOptions::default()
+        ),
         Err(SearchError::NonFiniteQuery { frame: 0 })
     ));
     let options = SearchOptions {
@@ -583,7 +599,7 @@ fn bad_queries_and_options_are_errors() {
         ..SearchOptions::default()
     };
     assert!(matches!(
-        search(&db.table, &Query::Posture(p), &options),
+        search(&db.table, &db.windows, &Query::Posture(p), &options),
         Err(SearchError::BadOption(_))
     ));
     let options = SearchOptions {
@@ -591,7 +607,7 @@ fn bad_queries_and_options_are_errors() {
         ..SearchOptions::default()
     };
     assert!(
-        search(&db.table, &Query::Posture(p), &options)
+        search(&db.table, &db.windows, &Query::Posture(p), &options)
             .unwrap()
             .is_empty()
     );
@@ -655,7 +671,8 @@ fn every_bound_is_at_most_the_score_of_its_window() {
                     }
                     v
                 };
-                let bounds = query::window_lower_bounds(&db.table, &query, &options).unwrap();
+                let bounds =
+                    query::window_lower_bounds(&db.table, &db.windows, &query, &options).unwrap();
                 for (index, bounds) in bounds {
                     let clip = &db.clips[index];
                     for (t, &bound) in bounds.iter().enumerate() {
@@ -746,6 +763,7 @@ fn replicated_database(rng: &mut StdRng, clips: usize, copies: usize) -> Databas
     }
     Database {
         table: builder.finish(),
+        windows: WindowCache::default(),
         clips: ref_clips,
     }
 }
@@ -797,7 +815,8 @@ fn bounded_search_equals_the_reference_on_a_replicated_database_and_skips_most_o
                 .collect(),
         );
         for query in [posture, sequence] {
-            let (fast, stats) = search_with_stats(&db.table, &query, &options).unwrap();
+            let (fast, stats) =
+                search_with_stats(&db.table, &db.windows, &query, &options).unwrap();
             let reference = reference_search(&db.clips, &query, &options);
             let is_sequence = matches!(query, Query::Sequence(_));
             assert_same_hits(

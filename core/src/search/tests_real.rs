@@ -62,6 +62,7 @@ fn real_database() -> &'static Database {
             .collect();
         Database {
             table: FeatureTable::from_stored(stored).unwrap(),
+            windows: WindowCache::default(),
             clips,
         }
     })
@@ -96,7 +97,7 @@ fn fast_search_equals_the_reference_on_the_real_clips() {
         let source = &db.clips[rng.random_range(0..db.clips.len())];
         let frame = rng.random_range(0..source.frames.len());
         let query = Query::Posture(source.frames[frame]);
-        let fast = search(&db.table, &query, &options).unwrap();
+        let fast = search(&db.table, &db.windows, &query, &options).unwrap();
         assert_eq!(fast.len(), 10);
         let reference = reference_search(&db.clips, &query, &options);
         assert_same_hits(&fast, &reference, &format!("real round {round}"));
@@ -105,7 +106,7 @@ fn fast_search_equals_the_reference_on_the_real_clips() {
             let n = options.window_frames as usize;
             let start = rng.random_range(0..=source.frames.len() - n);
             let sequence = Query::Sequence(source.frames[start..start + n].to_vec());
-            let fast = search(&db.table, &sequence, &options).unwrap();
+            let fast = search(&db.table, &db.windows, &sequence, &options).unwrap();
             let reference = reference_search(&db.clips, &sequence, &options);
             assert_same_hits(&fast, &reference, &format!("real sequence round {round}"));
             assert_eq!(
@@ -191,7 +192,8 @@ fn sensed_postures_find_their_source_window() {
                 let (clip_id, clip) = &clips[rng.random_range(0..clips.len())];
                 let frame = rng.random_range(half..clip.frame_count() - half);
                 let posture = sensed_posture(&mut rng, clip, frame, noise_m, height);
-                let hits = search(&db.table, &Query::Posture(posture), &options).unwrap();
+                let hits =
+                    search(&db.table, &db.windows, &Query::Posture(posture), &options).unwrap();
                 // The source window: same clip, centred within a quarter window of the frame.
                 let found = hits.iter().position(|h| {
                     h.clip_id == *clip_id

@@ -12,18 +12,18 @@
 //! ([`WindowTable::score_error_bound`]); the query re-ranks the clips that could hold a top-k
 //! window with exact `f64` features, so the result is exactly that of the unquantised scores.
 
+use std::sync::Arc;
+
+use parking_lot::Mutex;
+
+use super::SearchError;
 use super::best_first::BlockSpan;
-use super::bounds::{BLOCK_WINDOWS, BlockSummaries, summarise_clip};
+use super::bounds::{BlockSummaries, summarise_clip};
+use super::kernel::{self, FoldedTerms};
+use super::layout::{BLOCK_WINDOWS, ENERGY_DIM, WINDOW_DIMS};
 use super::score::{Align, PostureTerms, QueryTotals, SearchWeights, Taper};
 use super::table::{ClipColumns, FeatureTable};
-use super::{SearchError, kernel};
 use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
-
-/// Values per window: the 21 taper-weighted mean features, then `Σ τ Σ w_i |v_i|²`.
-pub const WINDOW_DIMS: usize = FEATURE_DIMS + 1;
-
-/// Index of the energy dimension.
-pub(crate) const ENERGY_DIM: usize = FEATURE_DIMS;
 
 /// Codes per block.
 const BLOCK_CODES: usize = WINDOW_DIMS * BLOCK_WINDOWS;
@@ -93,23 +93,6 @@ pub(crate) fn window_features(
             out[d * windows + t] = (hi[d] - lo[d]) * norm;
         }
     }
-}
-
-/// Query coefficients folded with a quantised table's offsets and steps: `f32` values the kernel
-/// applies to raw `u16` codes.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(crate) struct FoldedTerms {
-    /// Per slot (5 vectors, 2 normals): `[cos·x, cos·z, sin·x, sin·z, −vertical·y]` per step.
-    pub slot: [[f32; 5]; 7],
-    /// `w_i` per step for the x and z of each vector (the centroid `G`).
-    pub centroid: [[f32; 2]; VECTOR_COUNT],
-    /// Energy coefficient (its step).
-    pub energy: f32,
-    /// Constants of `κ`, `a`, `b`, `G_x`, `G_z` from the offsets.
-    pub constant: [f32; 5],
-    /// The query's `H` (x, z) and `1 / W`.
-    pub query_centroid: [f32; 2],
-    pub inv_vector_total: f32,
 }
 
 /// The quantised per-window features of a [`FeatureTable`] for one window length and vector
@@ -404,4 +387,41 @@ fn quantise(features: &[f64], offset: &[f64; WINDOW_DIMS], step: &[f64; WINDOW_D
         }
     }
     codes
+}
+
+/// The window tables of one [`FeatureTable`] built so far, one per (window length, vector
+/// weights), so that later queries reuse them. Whoever searches a table keeps one cache beside it
+/// (a table with another cache only builds its tables again; a cache must not serve two tables).
+#[derive(Debug, Default)]
+pub struct WindowCache {
+    tables: Mutex<Vec<Arc<WindowTable>>>,
+}
+
+impl WindowCache {
+    /// The quantised window table of `table` for this taper and these vector weights, built on
+    /// first use and kept for later queries.
+    pub fn window_table(
+        &self,
+        table: &FeatureTable,
+        taper: Taper,
+        weights: &SearchWeights,
+    ) -> Result<Arc<WindowTable>, SearchError> {
+        if let Some(built) = self
+            .tables
+            .lock()
+            .iter()
+            .find(|t| t.matches(taper, weights))
+        {
+            return Ok(Arc::clone(built));
+        }
+        // Built outside the lock: a second thread asking for the same table builds its own copy
+        // rather than waiting; only one is kept.
+        let built = Arc::new(WindowTable::build(table, taper, weights)?);
+        let mut tables = self.tables.lock();
+        if let Some(existing) = tables.iter().find(|t| t.matches(taper, weights)) {
+            return Ok(Arc::clone(existing));
+        }
+        tables.push(Arc::clone(&built));
+        Ok(built)
+    }
 }

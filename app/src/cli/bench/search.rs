@@ -11,7 +11,7 @@ use choreo_core::db::ClipId;
 use choreo_core::motion::features::{FEATURE_DIMS, PostureFeatures};
 use choreo_core::search::{
     ClipRange, FeatureTable, FeatureTableBuilder, Mirror, PruningStats, Query, SearchOptions,
-    search_with_stats,
+    WindowCache, search_with_stats,
 };
 use clap::Args;
 use rayon::prelude::*;
@@ -107,7 +107,8 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
     }
     let table = builder.finish();
     let options = SearchOptions::default();
-    let windows = table.window_table(options.posture_taper(), &options.weights)?;
+    let cache = WindowCache::default();
+    let windows = cache.window_table(&table, options.posture_taper(), &options.weights)?;
     writeln!(
         out,
         "\npaper scale: {} frames in {} clips, built in {:.1} s; window table {:.1} MB of 16-bit \
@@ -127,7 +128,7 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         windows.scan_bytes() as f64 / 1e6,
         windows.scan_bytes() as f64 / bound_ms / 1e6
     )?;
-    let posture = time_queries(&table, &queries, &options, args.repeats)?;
+    let posture = time_queries(&table, &cache, &queries, &options, args.repeats)?;
     let posture_ms = posture.median_ms;
     writeln!(
         out,
@@ -139,7 +140,7 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         mirror: Mirror::Both,
         ..SearchOptions::default()
     };
-    let mirrored = time_queries(&table, &queries, &mirrored, args.repeats)?;
+    let mirrored = time_queries(&table, &cache, &queries, &mirrored, args.repeats)?;
     writeln!(
         out,
         "  single posture and its mirror: median {:.2} ms = {:.2} × the read bound; {}",
@@ -147,7 +148,7 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         mirrored.median_ms / bound_ms,
         mirrored.describe(bound_ms)
     )?;
-    let sequence = time_sequences(&table, args.repeats.clamp(5, 9))?;
+    let sequence = time_sequences(&table, &cache, args.repeats.clamp(5, 9))?;
     let frame_bytes = table.frame_count() * FEATURE_DIMS * 4;
     let frame_bound_ms = table
         .column(0)
@@ -285,17 +286,18 @@ impl Timing {
 /// Median time of the queries, each repeated, after one untimed warm-up query.
 fn time_queries(
     table: &FeatureTable,
+    cache: &WindowCache,
     queries: &[PostureFeatures],
     options: &SearchOptions,
     repeats: usize,
 ) -> anyhow::Result<Timing> {
-    search_with_stats(table, &Query::Posture(queries[0]), options)?;
+    search_with_stats(table, cache, &Query::Posture(queries[0]), options)?;
     let mut times = Vec::new();
     let mut stats = Vec::new();
     for _ in 0..repeats.max(1) {
         for q in queries {
             let started = Instant::now();
-            let (hits, s) = search_with_stats(table, &Query::Posture(*q), options)?;
+            let (hits, s) = search_with_stats(table, cache, &Query::Posture(*q), options)?;
             times.push(started.elapsed().as_secs_f64() * 1e3);
             std::hint::black_box(hits);
             stats.push(s);
@@ -307,7 +309,11 @@ fn time_queries(
 /// Median time of 60-frame sequence queries: stretches of the table's own clips as a depth
 /// sensor would see them again (1 cm of noise per vector component, in standing heights, and the
 /// dancer turned to another facing).
-fn time_sequences(table: &FeatureTable, count: usize) -> anyhow::Result<Timing> {
+fn time_sequences(
+    table: &FeatureTable,
+    cache: &WindowCache,
+    count: usize,
+) -> anyhow::Result<Timing> {
     let options = SearchOptions::default();
     let n = options.window_frames;
     let mut jitter = Jitter(1234);
@@ -338,7 +344,7 @@ fn time_sequences(table: &FeatureTable, count: usize) -> anyhow::Result<Timing> 
             })
             .collect::<Result<Vec<_>, choreo_core::search::SearchError>>()?;
         let started = Instant::now();
-        let (hits, s) = search_with_stats(table, &Query::Sequence(frames), &options)?;
+        let (hits, s) = search_with_stats(table, cache, &Query::Sequence(frames), &options)?;
         let elapsed_ms = started.elapsed().as_secs_f64() * 1e3;
         std::hint::black_box(hits);
         // The first query warms the caches up.
@@ -545,7 +551,8 @@ fn large_table(
     let table = FeatureTable::from_column_file(&path, clips)?;
     let written_s = started.elapsed().as_secs_f64();
     let options = SearchOptions::default();
-    let windows = table.window_table(options.posture_taper(), &options.weights)?;
+    let cache = WindowCache::default();
+    let windows = cache.window_table(&table, options.posture_taper(), &options.weights)?;
     writeln!(
         out,
         "\n100×: {} frames in {} clips; column file {:.2} GB written and scanned in {written_s:.0} s, \
@@ -563,7 +570,7 @@ fn large_table(
         "  memory read bound: {bound_ms:.0} ms ({:.1} GB/s)",
         windows.scan_bytes() as f64 / bound_ms / 1e6
     )?;
-    let posture = time_queries(&table, queries, &options, repeats)?;
+    let posture = time_queries(&table, &cache, queries, &options, repeats)?;
     writeln!(
         out,
         "  single posture, top 10: median {:.1} ms = {:.3} × the read bound; {}",
