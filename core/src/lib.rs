@@ -1,7 +1,10 @@
 //! Choreo's engine: everything but the GUI.
 //!
-//! Data flows left to right and a module uses only modules to its left (plus `skeleton`):
-//! `sensors → capture → motion → io → db → search → synth`. See `ARCHITECTURE.md` for the map.
+//! Layers: `skeleton`, `motion` and `character` are the foundation that every other module may
+//! use. Above them data flows left to right, and a module uses only modules to its left:
+//! `sensors → capture → io → db → search → synth`. `capture` does not exist yet (it arrives with
+//! the capture work). `shared_data` locates the test data and is for tests and the sample build
+//! only. See `ARCHITECTURE.md` for the map.
 //!
 //! Spaces: `world` is the stage floor frame (Y up, metres, right-handed); `model` is a skeleton's
 //! own frame (root at the origin, facing +Z); `floor` is the x–z plane of drawn paths.
