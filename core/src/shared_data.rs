@@ -1,5 +1,7 @@
 //! Locating the project's shared data folder (`../shared/data` beside the repository): the real
 //! motion capture and characters that tests, benchmarks, demos and `choreo db build-sample` read.
+//! It searches from this crate's source directory, which an installed binary does not have, so
+//! product code (import, search, synthesis) never depends on it.
 
 use std::path::{Path, PathBuf};
 
@@ -29,33 +31,12 @@ pub fn locate() -> Option<PathBuf> {
     None
 }
 
-/// All `.bvh` files under `dir`, sorted by path.
-pub fn bvh_files_under(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for entry in std::fs::read_dir(&dir)? {
-            let path = entry?.path();
-            if path.is_dir() {
-                stack.push(path);
-            } else if path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
-            {
-                out.push(path);
-            }
-        }
-    }
-    out.sort();
-    Ok(out)
-}
-
 #[cfg(test)]
 mod tests {
     #[test]
     fn finds_the_real_mocap() {
         let dir = super::locate().expect("shared data folder beside the repository");
-        let files = super::bvh_files_under(&dir.join("mocap")).unwrap();
+        let files = crate::io::bvh::files_under(&dir.join("mocap")).unwrap();
         assert!(
             files.len() >= 51,
             "expected the 51 shared dance clips, found {}",

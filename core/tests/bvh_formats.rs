@@ -12,9 +12,12 @@ use glam::Vec3;
 fn charleston() -> Clip {
     let dir = shared_data::locate().expect("shared data folder beside the repository");
     let path = dir.join("mocap/cmu-charleston/93_04.bvh");
-    bvh::import_file(&path, &ImportOptions::for_shared_file(&path))
-        .expect("the shared clip imports")
-        .0
+    bvh::import_file(
+        &path,
+        &choreo_core::db::sample::shared_file_preset(&path).options(),
+    )
+    .expect("the shared clip imports")
+    .0
 }
 
 fn worst_distance_m(a: &Clip, b: &Clip) -> f32 {
@@ -282,16 +285,31 @@ fn rate_override_and_skipped_frames_change_timing_only() {
 
 #[test]
 fn shared_folder_presets_follow_the_data_readme() {
-    let modern = ImportOptions::for_shared_folder("cmu-modern");
+    use choreo_core::db::sample::shared_folder_preset;
+    use choreo_core::io::bvh::ImportPreset;
+    assert_eq!(
+        shared_folder_preset("cmu-modern"),
+        ImportPreset::CmuAsfUnits
+    );
+    let modern = ImportPreset::CmuAsfUnits.options();
     assert_eq!(modern.skip_leading_frames, 1);
     assert_eq!(modern.units, Units::Factor(bvh::CMU_ASF_METRES_PER_UNIT));
-    let salsa = ImportOptions::for_shared_folder("cmu-salsa");
+    assert_eq!(shared_folder_preset("cmu-salsa"), ImportPreset::Cmu60Fps);
+    let salsa = ImportPreset::Cmu60Fps.options();
     assert_eq!(salsa.fps_override, Some(60.0));
     assert_eq!(salsa.target_height_m, Some(bvh::TYPICAL_HEIGHT_M));
     for other in ["cmu-charleston", "cmu-chicken-dance", "anything"] {
-        assert_eq!(
-            ImportOptions::for_shared_folder(other),
-            ImportOptions::default()
-        );
+        assert_eq!(shared_folder_preset(other), ImportPreset::Standard);
     }
+    assert_eq!(ImportPreset::Standard.options(), ImportOptions::default());
+}
+
+#[test]
+fn presets_are_named_on_the_command_line() {
+    use choreo_core::io::bvh::ImportPreset;
+    for preset in ImportPreset::ALL {
+        assert_eq!(preset.name().parse::<ImportPreset>(), Ok(preset));
+        assert_eq!(preset.to_string(), preset.name());
+    }
+    assert!("cmu-modern".parse::<ImportPreset>().is_err());
 }

@@ -12,7 +12,8 @@ use rayon::prelude::*;
 #[ignore = "prints import timings and residuals; run in release"]
 fn import_all_shared_clips_and_report() {
     let dir = shared_data::locate().expect("shared data folder beside the repository");
-    let files = shared_data::bvh_files_under(&dir.join("mocap")).expect("readable mocap folder");
+    let files =
+        choreo_core::io::bvh::files_under(&dir.join("mocap")).expect("readable mocap folder");
     let bytes: u64 = files
         .iter()
         .map(|f| std::fs::metadata(f).map_or(0, |m| m.len()))
@@ -29,7 +30,11 @@ fn import_all_shared_clips_and_report() {
 
     // Full import (parse, retarget IK, resample), serial then parallel.
     let import = |path: &std::path::PathBuf| {
-        bvh::import_file(path, &ImportOptions::for_shared_file(path)).expect("importable clip")
+        bvh::import_file(
+            path,
+            &choreo_core::db::sample::shared_file_preset(path).options(),
+        )
+        .expect("importable clip")
     };
     let start = Instant::now();
     let serial: Vec<_> = files.iter().map(import).collect();

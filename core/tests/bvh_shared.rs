@@ -12,7 +12,8 @@ use rayon::prelude::*;
 
 fn shared_bvh_files() -> Vec<PathBuf> {
     let dir = shared_data::locate().expect("shared data folder beside the repository");
-    let files = shared_data::bvh_files_under(&dir.join("mocap")).expect("readable mocap folder");
+    let files =
+        choreo_core::io::bvh::files_under(&dir.join("mocap")).expect("readable mocap folder");
     assert!(
         files.len() >= 51,
         "expected the 51 shared clips, found {}",
@@ -28,9 +29,11 @@ fn import_all() -> &'static [(PathBuf, Clip, ImportReport)] {
         shared_bvh_files()
             .into_par_iter()
             .map(|path| {
-                let (clip, report) =
-                    bvh::import_file(&path, &ImportOptions::for_shared_file(&path))
-                        .unwrap_or_else(|e| panic!("{e}"));
+                let (clip, report) = bvh::import_file(
+                    &path,
+                    &choreo_core::db::sample::shared_file_preset(&path).options(),
+                )
+                .unwrap_or_else(|e| panic!("{e}"));
                 (path, clip, report)
             })
             .collect()
@@ -209,7 +212,7 @@ fn standing_heights_are_reported_and_rescaling_works() {
     let (path, clip, report) = &imported[0];
     let options = ImportOptions {
         target_height_m: Some(1.55),
-        ..ImportOptions::for_shared_file(path)
+        ..choreo_core::db::sample::shared_file_preset(path).options()
     };
     let (small, small_report) = bvh::import_file(path, &options).unwrap();
     assert!((small_report.standing_height_after_m - 1.55).abs() < 1e-3);

@@ -2,7 +2,7 @@
 
 use choreo_core::db::codec::ROTATION_ERROR_BOUND_RAD;
 use choreo_core::db::{ImportOutcome, MotionDb, OpenMode};
-use choreo_core::io::bvh::{self, ImportOptions};
+use choreo_core::io::bvh;
 use glam::Quat;
 
 /// Rotation angle between unit quaternions, accurate for tiny angles.
@@ -18,14 +18,18 @@ fn angle_between(a: Quat, b: Quat) -> f64 {
 #[test]
 fn every_shared_clip_round_trips_within_the_bound() {
     let shared = choreo_core::shared_data::locate().expect("shared data folder");
-    let files = choreo_core::shared_data::bvh_files_under(&shared.join("mocap")).unwrap();
+    let files = choreo_core::io::bvh::files_under(&shared.join("mocap")).unwrap();
     assert!(files.len() >= 51, "{} shared clips", files.len());
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("round-trip.sqlite");
     let mut db = MotionDb::create(&path).unwrap();
     let mut originals = Vec::new();
     for file in &files {
-        let (clip, _) = bvh::import_file(file, &ImportOptions::for_shared_file(file)).unwrap();
+        let (clip, _) = bvh::import_file(
+            file,
+            &choreo_core::db::sample::shared_file_preset(file).options(),
+        )
+        .unwrap();
         let ImportOutcome::Inserted(clip_id) = db.import_clip(&clip).unwrap() else {
             panic!("{file:?} is a duplicate");
         };

@@ -23,7 +23,7 @@ fn the_sample_holds_every_shared_clip_and_passes_check() {
     let report = db.check().unwrap();
     assert!(report.is_ok(), "{:?}", report.problems);
     let shared = shared();
-    let files = choreo_core::shared_data::bvh_files_under(&shared.join("mocap")).unwrap();
+    let files = choreo_core::io::bvh::files_under(&shared.join("mocap")).unwrap();
     assert!(files.len() >= 51, "{} shared clips", files.len());
     let clips = db.clips().unwrap();
     assert_eq!(clips.len(), files.len(), "one clip per shared file");

@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{Context as _, bail};
 use choreo_core::db::sample::{self, SAMPLE_CREATED_UNIX_S};
 use choreo_core::db::{ClipSummary, ImportFileError, MotionDb, OpenMode};
-use choreo_core::io::bvh::{self, ImportOptions, Units};
+use choreo_core::io::bvh::{self, ImportOptions, ImportPreset, Units};
 use choreo_core::motion::{Category, Clip};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -82,8 +82,13 @@ pub struct ImportArgs {
     /// Length units of the file: auto, m, cm, mm, in, or metres per unit as a number.
     #[arg(long, value_name = "UNITS", value_parser = parse_units)]
     pub units: Option<Units>,
-    /// Start from the shared-data folder presets (by each file's folder name), then apply the
-    /// options above.
+    /// Start from this import preset, then apply the options above: standard (units and up axis
+    /// detected; the default), cmu-asf-units (skip frame 0, CMU ASF units) or cmu-60fps (60 fps,
+    /// rescaled to 1.70 m). See docs/import-presets.md.
+    #[arg(long, value_name = "NAME", conflicts_with = "shared_presets")]
+    pub preset: Option<ImportPreset>,
+    /// Start from the preset the sample database gives each file's shared-data folder
+    /// (`mocap/cmu-modern`, `mocap/cmu-salsa`, …), then apply the options above.
     #[arg(long)]
     pub shared_presets: bool,
     /// Terms of use to record with the clips.
@@ -94,11 +99,12 @@ pub struct ImportArgs {
 impl ImportArgs {
     /// The BVH import options for one file.
     fn options_for(&self, path: &Path) -> ImportOptions {
-        let mut options = if self.shared_presets {
-            ImportOptions::for_shared_file(path)
+        let preset = if self.shared_presets {
+            sample::shared_file_preset(path)
         } else {
-            ImportOptions::default()
+            self.preset.unwrap_or_default()
         };
+        let mut options = preset.options();
         if let Some(fps) = self.fps {
             options.fps_override = Some(fps);
         }

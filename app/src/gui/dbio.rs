@@ -78,7 +78,7 @@ pub fn import(
         Err(err) => return fail_all(format!("{err:#}")),
     };
     let load = |path: &Path| {
-        bvh::import_file(path, &bvh::ImportOptions::for_shared_file(path))
+        bvh::import_file(path, &bvh::ImportPreset::Standard.options())
             .map(|(clip, _)| clip)
             .map_err(|e| ImportFileError::Read(Box::new(e)))
     };

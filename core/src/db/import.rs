@@ -332,7 +332,7 @@ fn expand_folders(paths: &[PathBuf], skipped: &mut Vec<SkippedFile>) -> Vec<Path
     let mut files = Vec::new();
     for path in paths {
         if path.is_dir() {
-            match crate::shared_data::bvh_files_under(path) {
+            match crate::io::bvh::files_under(path) {
                 Ok(found) => files.extend(found),
                 Err(error) => skipped.push(SkippedFile {
                     path: path.clone(),

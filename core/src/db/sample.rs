@@ -1,6 +1,6 @@
 //! The bundled sample database: every BVH clip of the shared `mocap/` folders, imported with each
-//! folder's preset ([`ImportOptions::for_shared_folder`]) at 30 fps and put in a category by a
-//! documented per-folder rule.
+//! folder's preset ([`shared_folder_preset`]) at 30 fps and put in a category by a documented
+//! per-folder rule.
 //!
 //! | folder | category |
 //! |---|---|
@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::{DbError, ImportOutcome, MotionDb};
-use crate::io::bvh::{self, BvhImportError, ImportOptions};
+use crate::io::bvh::{self, BvhImportError, ImportPreset};
 use crate::motion::Category;
 
 /// Terms of the CMU Graphics Lab Motion Capture Database, with the acknowledgement it asks for.
@@ -41,6 +41,44 @@ pub const MODERN_MARKERS: [&str; 6] = [
 /// Import time stamped on every sample clip (2026-12-14 00:00:00 UTC) unless `SOURCE_DATE_EPOCH`
 /// says otherwise, so rebuilds are byte-identical.
 pub const SAMPLE_CREATED_UNIX_S: i64 = 1_797_206_400;
+
+/// The import preset of each shared `mocap/` folder, from the data README:
+///
+/// | folder | preset | why |
+/// |---|---|---|
+/// | `cmu-modern` | [`ImportPreset::CmuAsfUnits`]: skip frame 0, units × 0.056444 | cgspeed prepends a T-pose; CMU ASF units |
+/// | `cmu-salsa` | [`ImportPreset::Cmu60Fps`]: 60 fps, standing height 1.70 m | CMU's index says 60 fps (header 120); bodies about 0.7× adult size |
+/// | `cmu-charleston`, `cmu-chicken-dance` | [`ImportPreset::Standard`] | metres, 120 fps, no T-pose frame |
+///
+/// Both salsa subjects (60, 61) share one skeleton, so rescaling both to one height keeps the
+/// couple's relative size; 1.70 m is the typical adult the unit detection also assumes. Other
+/// names get the standard preset.
+pub fn shared_folder_preset(folder: &str) -> ImportPreset {
+    match folder {
+        "cmu-modern" => ImportPreset::CmuAsfUnits,
+        "cmu-salsa" => ImportPreset::Cmu60Fps,
+        _ => ImportPreset::Standard,
+    }
+}
+
+/// The preset of a file under the shared data's `mocap/` folder, by its parent folder's name.
+pub fn shared_file_preset(path: &Path) -> ImportPreset {
+    let folder = path
+        .parent()
+        .and_then(Path::file_name)
+        .and_then(std::ffi::OsStr::to_str)
+        .unwrap_or("");
+    shared_folder_preset(folder)
+}
+
+// The tests of `synth::project` (rewritten elsewhere) still ask `ImportOptions` for a shared
+// file's options; test builds only.
+#[cfg(test)]
+impl crate::io::bvh::ImportOptions {
+    pub(crate) fn for_shared_file(path: &Path) -> Self {
+        shared_file_preset(path).options()
+    }
+}
 
 /// Why the sample database could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -80,7 +118,7 @@ pub fn build_sample(
     progress: &mut dyn FnMut(usize, usize, &Path),
 ) -> Result<Vec<SampleClip>, SampleError> {
     let mocap = shared_dir.join("mocap");
-    let files = crate::shared_data::bvh_files_under(&mocap).map_err(|source| SampleError::Io {
+    let files = bvh::files_under(&mocap).map_err(|source| SampleError::Io {
         path: mocap.clone(),
         source,
     })?;
@@ -119,7 +157,7 @@ pub fn build_sample(
         let entry = descriptions
             .get(&folder)
             .and_then(|index| index.get(&file_name));
-        let (mut clip, _) = bvh::import_file(path, &ImportOptions::for_shared_folder(&folder))?;
+        let (mut clip, _) = bvh::import_file(path, &shared_folder_preset(&folder).options())?;
         let stem = path
             .file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned());

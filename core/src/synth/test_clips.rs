@@ -39,8 +39,11 @@ pub fn shared_clip(relative: &str) -> (crate::synth::ClipRef, std::sync::Arc<Cli
         .expect("shared data folder")
         .join("mocap")
         .join(relative);
-    let (clip, _) = bvh::import_file(&path, &bvh::ImportOptions::for_shared_file(&path))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let (clip, _) = bvh::import_file(
+        &path,
+        &crate::db::sample::shared_file_preset(&path).options(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let hash = blake3::hash(relative.as_bytes()).to_hex().to_string();
     let clip_id = i64::from(u32::from_le_bytes(
         hash.as_bytes()[..4].try_into().expect("4 bytes"),

@@ -13,7 +13,8 @@ use std::path::Path;
 
 use anyhow::Context as _;
 use choreo_core::character::gltf_character;
-use choreo_core::io::bvh::{ImportOptions, import_file};
+use choreo_core::db::sample::shared_file_preset;
+use choreo_core::io::bvh::import_file;
 use choreo_core::motion::Clip;
 use glam::Vec3;
 
@@ -276,7 +277,7 @@ impl<'a> StageFrame<'a> {
 }
 
 fn load_clip(path: &Path) -> anyhow::Result<Clip> {
-    let (clip, _report) = import_file(path, &ImportOptions::for_shared_file(path))
+    let (clip, _report) = import_file(path, &shared_file_preset(path).options())
         .with_context(|| format!("importing {}", path.display()))?;
     Ok(clip)
 }

@@ -1,21 +1,27 @@
 //! BVH motion capture files: parse ([`parse`]), convert to canonical clips ([`convert`]), write.
 //!
 //! `parse.rs` yields a raw [`BvhFile`] as written (names, channel order, units); `convert.rs`
-//! maps it onto the canonical skeleton; `write.rs` exports canonical clips. Import names the file
+//! maps it onto the canonical skeleton as `options.rs` says ([`ImportOptions`], [`ImportPreset`])
+//! and `report.rs` records what it did; `write.rs` exports canonical clips. Import names the file
 //! in its errors; parse errors carry the line ("line 214: expected 69 values, found 68").
 
 mod convert;
 mod error;
+mod options;
 mod parse;
+mod report;
 mod write;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-pub use convert::{
-    CMU_ASF_METRES_PER_UNIT, ImportOptions, ImportReport, TYPICAL_HEIGHT_M, Units, UpAxis, convert,
-};
+pub use convert::convert;
 pub use error::{BvhError, BvhErrorKind, BvhImportError, ConvertError};
+pub use options::{
+    CMU_ASF_METRES_PER_UNIT, ImportOptions, ImportPreset, TYPICAL_HEIGHT_M, Units, UnknownPreset,
+    UpAxis,
+};
 pub use parse::{BvhFile, BvhJoint, Channel, parse};
+pub use report::ImportReport;
 pub use write::{ExportOptions, from_clip, to_text, write_clip, write_file, write_to};
 
 use crate::motion::{Clip, ClipMeta};
@@ -76,4 +82,25 @@ pub fn import_str(
     let (mut clip, report) = convert(&file, meta, options)?;
     clip.meta.notes = report.notes();
     Ok((clip, report))
+}
+
+/// All `.bvh` files under `dir` (any depth), sorted by path: what importing a folder imports.
+pub fn files_under(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir)? {
+            let path = entry?.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
+            {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
 }

@@ -21,7 +21,7 @@
 
 use glam::{EulerRot, Quat, Vec3};
 
-use super::convert::{Units, UpAxis};
+use super::options::{Units, UpAxis};
 use super::parse::{BvhFile, BvhJoint, Channel};
 use crate::motion::Clip;
 use crate::skeleton::{JOINT_COUNT, Joint, Skeleton};

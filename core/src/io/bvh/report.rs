@@ -1,0 +1,114 @@
+//! What import did to a file, step by step, for the user and the clip's notes.
+
+use super::options::{Units, UpAxis};
+use crate::motion::ik::IkResidual;
+use crate::skeleton::Joint;
+
+/// What import did, for the user and for the clip's `meta.notes`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportReport {
+    /// Joints in the source hierarchy.
+    pub source_joint_count: usize,
+    /// Frame rate from the header's `Frame Time` (unrounded).
+    pub header_fps: f64,
+    /// The rate the motion was taken to have (header rate snapped to a whole number when within
+    /// 0.01 %, or the override).
+    pub source_fps: f32,
+    pub fps_overridden: bool,
+    /// Frames in the file.
+    pub frames_in_file: usize,
+    pub frames_skipped: usize,
+    /// Frames of the clip at `source_fps`, before resampling.
+    pub frames_at_source_fps: usize,
+    /// Frames and rate of the returned clip.
+    pub frames_out: usize,
+    pub fps_out: f32,
+    /// The retarget map used.
+    pub retarget_map: String,
+    /// Mapped points that sat on their canonical parent and moved to a child (map point, used).
+    pub zero_length_skipped: Vec<(Joint, String)>,
+    /// Source joints with no canonical joint of their own, and the canonical joint they fold into.
+    pub folded: Vec<(String, Joint)>,
+    /// The units used, and whether they were detected.
+    pub units: Units,
+    pub units_detected: bool,
+    pub metres_per_unit: f32,
+    pub up_axis: UpAxis,
+    /// Standing height after unit conversion and after rescaling, in metres.
+    pub standing_height_before_m: f32,
+    pub standing_height_after_m: f32,
+    /// How far the canonical clip's joints are from the source's mapped points (at the source
+    /// rate, after scaling).
+    pub retarget_residual: IkResidual,
+}
+
+impl ImportReport {
+    /// One line per step, for `ClipMeta::notes`.
+    pub fn notes(&self) -> String {
+        let mut lines = Vec::new();
+        lines.push(format!(
+            "BVH: {} joints, {} frames at {:.4} fps (header); retarget map {}",
+            self.source_joint_count, self.frames_in_file, self.header_fps, self.retarget_map
+        ));
+        if self.frames_skipped > 0 {
+            lines.push(format!("skipped {} leading frame(s)", self.frames_skipped));
+        }
+        if self.fps_overridden {
+            lines.push(format!(
+                "frame rate overridden: {} fps instead of the header's {:.4}",
+                self.source_fps, self.header_fps
+            ));
+        }
+        let how = if self.units_detected {
+            "detected"
+        } else {
+            "stated"
+        };
+        lines.push(match self.units {
+            Units::Factor(_) | Units::Auto => format!(
+                "units: {} m per unit ({how}); up axis {:?}",
+                self.metres_per_unit, self.up_axis
+            ),
+            named => format!(
+                "units: {} ({how}); up axis {:?}",
+                named.label(),
+                self.up_axis
+            ),
+        });
+        for (joint, used) in &self.zero_length_skipped {
+            lines.push(format!(
+                "{joint}: its mapped joint sits on its parent, so it follows {used}"
+            ));
+        }
+        if (self.standing_height_after_m - self.standing_height_before_m).abs() > 1e-4 {
+            lines.push(format!(
+                "rescaled from a standing height of {:.3} m to {:.3} m",
+                self.standing_height_before_m, self.standing_height_after_m
+            ));
+        } else {
+            lines.push(format!(
+                "standing height {:.3} m",
+                self.standing_height_after_m
+            ));
+        }
+        if self.fps_out != self.source_fps {
+            lines.push(format!(
+                "resampled {} frames at {} fps to {} frames at {} fps",
+                self.frames_at_source_fps, self.source_fps, self.frames_out, self.fps_out
+            ));
+        }
+        lines.push(format!(
+            "retarget residual: {}",
+            self.retarget_residual.summary()
+        ));
+        if !self.folded.is_empty() {
+            let folded: Vec<String> = self
+                .folded
+                .iter()
+                .map(|(name, joint)| format!("{name}→{joint}"))
+                .collect();
+            lines.push(format!("folded: {}", folded.join(", ")));
+        }
+        lines.join("\n")
+    }
+}
