@@ -450,3 +450,50 @@ fn clips_can_be_recategorised_and_deleted() {
     assert_eq!(opened.clips().unwrap().len(), 2);
     assert!(opened.check().unwrap().is_ok());
 }
+
+#[test]
+fn a_named_preset_sets_the_import_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("choreo.sqlite");
+    let files = choreo_core::io::bvh::files_under(&mocap("cmu-modern")).unwrap();
+    let file = &files[0];
+    let name = file.file_stem().unwrap().to_str().unwrap();
+
+    let output = choreo(
+        &db,
+        &[
+            "db",
+            "import",
+            path_str(file),
+            "--category",
+            "modern",
+            "--preset",
+            "cmu-asf-units",
+        ],
+    );
+    assert_success(&output);
+    let output = choreo(&db, &["db", "show", name]);
+    assert_success(&output);
+    let text = stdout(&output);
+    assert!(text.contains("skipped 1 leading frame(s)"), "{text}");
+    assert!(text.contains("0.05644"), "ASF units stated: {text}");
+
+    let output = choreo(
+        &db,
+        &[
+            "db",
+            "import",
+            path_str(file),
+            "--category",
+            "modern",
+            "--preset",
+            "cmu-modern",
+        ],
+    );
+    assert!(!output.status.success());
+    assert!(
+        stderr(&output).contains("unknown import preset"),
+        "{}",
+        stderr(&output)
+    );
+}
