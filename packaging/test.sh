@@ -25,5 +25,12 @@ if cargo tree -p choreo_stage -e normal --locked | grep -E '^\S*[ │├└─]*
   echo "choreo_stage must not depend on egui, eframe or winit" >&2
   exit 1
 fi
+echo "== unused dependencies (cargo machete)"
+# 0.10 uses a library feature still unstable in Rust 1.95; 0.9.2 builds in about 2.5 minutes, once.
+if ! cargo machete --version >/dev/null 2>&1; then
+  cargo install --locked cargo-machete --version 0.9.2
+fi
+cargo machete
+# Module import cycles (gui, search, synth) are checked by app/tests/module_layers.rs.
 echo "== cargo test"
 cargo test --workspace --locked

@@ -284,7 +284,7 @@ impl MotionDb {
             "SELECT {SUMMARY_COLUMNS} FROM clips c JOIN categories k USING (category_id)
              ORDER BY k.sort_order, k.label, c.name, c.clip_id"
         ))?;
-        let rows = stmt.query_map([], summary_from_row)?;
+        let rows = stmt.query_map([], read_summary)?;
         Ok(rows.collect::<Result<_, _>>()?)
     }
 
@@ -297,7 +297,7 @@ impl MotionDb {
                      WHERE c.clip_id = ?1"
                 ),
                 [clip_id.0],
-                summary_from_row,
+                read_summary,
             )
             .optional()?
             .ok_or(DbError::NoSuchClip(clip_id))
@@ -351,7 +351,7 @@ impl MotionDb {
         if encoding != FRAMES_ENCODING {
             return Err(bad(StoredClipError::UnknownEncoding(encoding)));
         }
-        let skeleton = skeleton_from_blob(&bone_blob).map_err(|e| bad(e.into()))?;
+        let skeleton = decode_skeleton(&bone_blob).map_err(|e| bad(e.into()))?;
         let meta = ClipMeta {
             name: summary.name,
             category: summary.category,
@@ -407,7 +407,7 @@ impl MotionDb {
         )?;
         let rows = stmt.query_map([], |r| {
             Ok(CategorySummary {
-                category: category_from_key(r.get(0)?, r.get(1)?),
+                category: parse_category(r.get(0)?, r.get(1)?),
                 clip_count: r.get(2)?,
             })
         })?;
@@ -452,7 +452,7 @@ impl MotionDb {
                 .map_err(|e| bad(e.into()))?;
             out.push(StoredFeatures {
                 clip_id,
-                category: category_from_key(row.get(1)?, row.get(2)?),
+                category: parse_category(row.get(1)?, row.get(2)?),
                 frame_count,
                 fps: row.get(4)?,
                 columns,
@@ -588,7 +588,7 @@ impl MotionDb {
                 ));
             }
             let height_m: f32 = row.get(6)?;
-            if let Ok(skeleton) = skeleton_from_blob(bones) {
+            if let Ok(skeleton) = decode_skeleton(bones) {
                 let expected_m = skeleton.standing_height_m();
                 if (expected_m - height_m).abs() > 1e-4 {
                     report.problems.push(format!(
@@ -629,7 +629,7 @@ impl MotionDb {
 /// the same decoded frames, so only float evaluation order can differ).
 pub const FEATURE_TOLERANCE: f32 = 1e-5;
 
-fn summary_from_row(r: &Row<'_>) -> rusqlite::Result<ClipSummary> {
+fn read_summary(r: &Row<'_>) -> rusqlite::Result<ClipSummary> {
     let hash_blob: Vec<u8> = r.get(10)?;
     let mut content_hash = [0; 32];
     if hash_blob.len() == 32 {
@@ -638,7 +638,7 @@ fn summary_from_row(r: &Row<'_>) -> rusqlite::Result<ClipSummary> {
     Ok(ClipSummary {
         clip_id: ClipId(r.get(0)?),
         name: r.get(1)?,
-        category: category_from_key(r.get(2)?, r.get(3)?),
+        category: parse_category(r.get(2)?, r.get(3)?),
         source: r.get(4)?,
         licence: r.get(5)?,
         notes: r.get(6)?,
@@ -651,7 +651,7 @@ fn summary_from_row(r: &Row<'_>) -> rusqlite::Result<ClipSummary> {
 }
 
 /// The category a `categories` row describes; user keys are taken as written, not parsed.
-fn category_from_key(key: String, built_in: bool) -> Category {
+fn parse_category(key: String, built_in: bool) -> Category {
     if built_in {
         Category::parse(&key)
     } else {
@@ -690,7 +690,7 @@ fn prune_user_categories(conn: &Connection) -> rusqlite::Result<()> {
     Ok(())
 }
 
-fn skeleton_from_blob(blob: &[u8]) -> Result<Skeleton, codec::CodecError> {
+fn decode_skeleton(blob: &[u8]) -> Result<Skeleton, codec::CodecError> {
     let lengths = codec::bytes_to_f32s(blob, JOINT_COUNT)?;
     let mut bone_lengths_m = [0.0; JOINT_COUNT];
     bone_lengths_m.copy_from_slice(&lengths);

@@ -55,7 +55,7 @@ impl PostureFeatures {
     /// Features of a posture whose body size is only known from the posture itself (a sensor's
     /// skeleton): the height comes from the bone lengths measured in it.
     pub fn from_positions_measured(positions_m: &JointPositions) -> Self {
-        let height_m = Skeleton::measured_from_positions(positions_m).standing_height_m();
+        let height_m = Skeleton::measure(positions_m).standing_height_m();
         Self::from_positions(positions_m, height_m)
     }
 

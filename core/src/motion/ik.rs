@@ -166,7 +166,7 @@ fn median(values: &mut [f32]) -> Option<f32> {
 ///
 /// `hints`, when given, holds one set of world rotations per frame (see [`solve`]). Returns the
 /// clip and how closely it reproduces `positions`.
-pub fn clip_from_positions(
+pub fn solve_clip(
     meta: ClipMeta,
     fps: f32,
     positions: &[JointPositions],
@@ -448,7 +448,7 @@ mod tests {
         let positions = clip.all_joint_positions();
         let hints = world_rotations(&clip);
         let (solved, residual) =
-            clip_from_positions(ClipMeta::default(), 30.0, &positions, Some(&hints)).unwrap();
+            solve_clip(ClipMeta::default(), 30.0, &positions, Some(&hints)).unwrap();
         assert!(residual.max_m < 1e-5, "{}", residual.summary());
         for (a, b) in solved.local_rotations.iter().zip(&clip.local_rotations) {
             assert!(a.dot(*b).abs() > 0.9999, "{a} vs {b}");
@@ -467,8 +467,7 @@ mod tests {
     fn positions_alone_are_reproduced() {
         let clip = random_clip(50, 8);
         let positions = clip.all_joint_positions();
-        let (solved, residual) =
-            clip_from_positions(ClipMeta::default(), 30.0, &positions, None).unwrap();
+        let (solved, residual) = solve_clip(ClipMeta::default(), 30.0, &positions, None).unwrap();
         assert!(residual.max_m < 1e-5, "{}", residual.summary());
         // Sign continuity: neighbouring frames stay on the same hemisphere.
         for frame in 1..solved.frame_count() {
@@ -498,13 +497,13 @@ mod tests {
     #[test]
     fn bad_input_is_an_error() {
         assert_eq!(
-            clip_from_positions(ClipMeta::default(), 30.0, &[], None).unwrap_err(),
+            solve_clip(ClipMeta::default(), 30.0, &[], None).unwrap_err(),
             IkError::Empty
         );
         let mut positions = random_clip(2, 1).all_joint_positions();
         positions[1][Joint::Head.index()].y = f32::NAN;
         assert_eq!(
-            clip_from_positions(ClipMeta::default(), 30.0, &positions, None).unwrap_err(),
+            solve_clip(ClipMeta::default(), 30.0, &positions, None).unwrap_err(),
             IkError::NonFinite {
                 frame: 1,
                 joint: Joint::Head

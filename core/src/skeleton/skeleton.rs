@@ -106,7 +106,7 @@ impl Skeleton {
     }
 
     /// Bone lengths measured in one posture (distances between each joint and its parent).
-    pub fn measured_from_positions(positions_m: &[Vec3; JOINT_COUNT]) -> Self {
+    pub fn measure(positions_m: &[Vec3; JOINT_COUNT]) -> Self {
         let mut bone_lengths_m = [0.0; JOINT_COUNT];
         for joint in Joint::ALL {
             if let Some(parent) = joint.parent() {

@@ -119,14 +119,14 @@ mod tests {
     use glam::Vec2;
 
     use super::*;
-    use crate::synth::test_clips::clip_from_track;
+    use crate::synth::test_clips::clip_along_track;
     use crate::synth::{ClipRef, FloorPath, PathParams, PlacedClip, Trim};
 
     #[test]
     fn gaps_extend_overlaps_mix_and_cuts_switch() {
         let path = FloorPath::fit(&[Vec2::ZERO], &PathParams::default()).unwrap();
         let mut c = Composition::new("t", path);
-        let clip = Arc::new(clip_from_track(2.0, |_| Vec2::ZERO, |_| 0.0));
+        let clip = Arc::new(clip_along_track(2.0, |_| Vec2::ZERO, |_| 0.0));
         let r = |clip_id| ClipRef {
             clip_id: crate::db::ClipId(clip_id),
             content_hash: String::new(),

@@ -366,7 +366,7 @@ pub(crate) fn body_frames(
 mod tests {
     use super::*;
     use crate::synth::PathParams;
-    use crate::synth::test_clips::clip_from_track;
+    use crate::synth::test_clips::clip_along_track;
 
     fn composition() -> Composition {
         let path =
@@ -375,7 +375,7 @@ mod tests {
     }
 
     fn placed(clip_id: i64, seconds: f32, start_s: f32) -> PlacedClip {
-        let clip = Arc::new(clip_from_track(seconds, |_| Vec2::ZERO, |_| 0.0));
+        let clip = Arc::new(clip_along_track(seconds, |_| Vec2::ZERO, |_| 0.0));
         PlacedClip::new(
             ClipRef {
                 clip_id: ClipId(clip_id),

@@ -18,6 +18,7 @@ pub mod bake;
 pub mod blend;
 pub mod composition;
 pub mod export;
+mod floor_angle;
 pub mod foot_contact;
 pub mod formation;
 pub mod path;

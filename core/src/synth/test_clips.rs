@@ -6,7 +6,7 @@ use crate::motion::{Clip, ClipMeta};
 use crate::skeleton::{JOINT_COUNT, Skeleton};
 
 /// A clip whose root follows `track(t)` with facing `yaw(t)`, at 30 fps.
-pub fn clip_from_track(
+pub fn clip_along_track(
     seconds: f32,
     track: impl Fn(f32) -> Vec2,
     yaw: impl Fn(f32) -> f32,
@@ -39,8 +39,11 @@ pub fn shared_clip(relative: &str) -> (crate::synth::ClipRef, std::sync::Arc<Cli
         .expect("shared data folder")
         .join("mocap")
         .join(relative);
-    let (clip, _) = bvh::import_file(&path, &bvh::ImportOptions::for_shared_file(&path))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let (clip, _) = bvh::import_file(
+        &path,
+        &crate::db::sample::shared_file_preset(&path).options(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let hash = blake3::hash(relative.as_bytes()).to_hex().to_string();
     let clip_id = i64::from(u32::from_le_bytes(
         hash.as_bytes()[..4].try_into().expect("4 bytes"),

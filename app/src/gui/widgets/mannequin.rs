@@ -295,7 +295,7 @@ mod tests {
     use super::*;
 
     fn lengths(p: &JointPositions) -> Vec<f32> {
-        Skeleton::measured_from_positions(p).bone_lengths_m.to_vec()
+        Skeleton::measure(p).bone_lengths_m.to_vec()
     }
 
     #[test]

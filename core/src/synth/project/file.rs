@@ -660,7 +660,7 @@ mod tests {
         let bvh = shared.join("mocap/cmu-charleston/93_04.bvh");
         let (clip, _) = crate::io::bvh::import_file(
             &bvh,
-            &crate::io::bvh::ImportOptions::for_shared_file(&bvh),
+            &crate::db::sample::shared_file_preset(&bvh).options(),
         )
         .unwrap();
         let imported = db.import_clip(&clip).unwrap().clip_id();
