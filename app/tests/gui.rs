@@ -540,3 +540,33 @@ fn composition_exports_as_glb() {
     assert!(animation.channels().count() > 20, "joint channels");
     assert!(gltf.skins().next().is_some(), "a skinned character");
 }
+
+#[test]
+fn compose_playback_follows_the_clock_not_the_frame_rate() {
+    let mut app = harness(Kind::Desktop, SIZE);
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    app.click("Open example project");
+    app.run_until("the example's bake", |a| {
+        !a.project.doc.clips.is_empty()
+            && compose(a)
+                .baked
+                .as_ref()
+                .is_some_and(|b| b.revision == a.project.revision && b.clip.is_some())
+    });
+    // The example opens untitled: saving must not write over the installed file.
+    assert_eq!(app.harness.state().project.file, None);
+    app.click("Play");
+    // A slow machine: the app draws 4 frames a second (kittest's step) while the clock moves
+    // 0.5 s between frames. The playhead follows the clock.
+    let start_s = app.harness.ctx.input(|i| i.time);
+    let before_s = compose(app.harness.state()).playback.time_s;
+    for step in 1..=8 {
+        app.harness.input_mut().time = Some(start_s + 0.5 * f64::from(step));
+        app.harness.step();
+    }
+    let moved_s = compose(app.harness.state()).playback.time_s - before_s;
+    assert!(
+        (moved_s - 4.0).abs() < 0.02,
+        "the playhead moved {moved_s} s in 4 s of clock"
+    );
+}

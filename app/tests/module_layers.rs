@@ -110,7 +110,13 @@ fn module_graph(folder: &Folder) -> BTreeMap<String, BTreeSet<String>> {
         let Some(from) = path.first() else {
             continue;
         };
-        let text = std::fs::read_to_string(file).expect("a source file");
+        let source = std::fs::read_to_string(file).expect("a source file");
+        // Comments (doc links included) name modules without importing them.
+        let text: String = source
+            .lines()
+            .map(|line| line.split("//").next().unwrap_or_default())
+            .collect::<Vec<_>>()
+            .join("\n");
         let mut targets = heads_after(&text, folder.crate_path);
         // `super::x` from a module at depth d names `x` at depth d − 1: a child of the folder
         // when that is 0, else something inside this file's own child module.

@@ -248,15 +248,18 @@ impl ChoreoApp {
             match result {
                 Ok((path, doc)) => {
                     let recovered = path == self.autosave.path();
+                    // The installed example opens untitled, so Save asks where to keep changes
+                    // instead of writing over it.
+                    let example = self.options.example_project.as_ref() == Some(&path);
                     self.replace_project(ProjectSession::from_doc(
                         doc,
-                        (!recovered).then(|| path.clone()),
+                        (!recovered && !example).then(|| path.clone()),
                     ));
                     if recovered {
                         // Recovered work is unsaved until the user saves it somewhere.
                         self.project.saved_revision = 0;
                         self.notify(ctx, "Recovered the unsaved composition", false);
-                    } else {
+                    } else if !example {
                         self.remember_recent(&path);
                     }
                     self.screen = Screen::Tabs;

@@ -292,8 +292,8 @@ impl LibraryTab {
         clip: &Arc<Clip>,
     ) {
         let duration_s = clip.duration_s();
-        let dt = ui.input(|i| i.stable_dt).min(0.1);
-        if self.playback.advance(dt, duration_s) {
+        let clock_s = ui.input(|i| i.time);
+        if self.playback.advance(clock_s, duration_s) {
             ui.ctx()
                 .request_repaint_after(std::time::Duration::from_millis(16));
         }

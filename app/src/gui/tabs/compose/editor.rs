@@ -28,8 +28,8 @@ impl ComposeTab {
             .doc
             .duration_s()
             .max(self.baked.as_ref().map_or(0.0, |b| b.duration_s()));
-        let dt = ui.input(|i| i.stable_dt).min(0.1);
-        if self.playback.advance(dt, duration_s) {
+        let clock_s = ui.input(|i| i.time);
+        if self.playback.advance(clock_s, duration_s) {
             ui.ctx().request_repaint_after(Duration::from_millis(16));
         }
         let mut edits = Vec::new();
