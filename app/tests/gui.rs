@@ -570,3 +570,42 @@ fn compose_playback_follows_the_clock_not_the_frame_rate() {
         "the playhead moved {moved_s} s in 4 s of clock"
     );
 }
+
+#[test]
+fn a_paused_compose_tab_asks_for_no_redraws() {
+    let mut app = harness(Kind::Desktop, SIZE);
+    // As a user has it: previews play (the harness holds them still for snapshots).
+    app.harness.state_mut().state.reduce_motion = false;
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    app.click("Open example project");
+    app.run_until("the example's bake and the search results", |a| {
+        common::settled(a) && !a.project.doc.clips.is_empty() && !compose(a).results.is_empty()
+    });
+    let repaint_after_s = |app: &common::TestApp| {
+        app.harness
+            .output()
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .map_or(f64::INFINITY, |v| v.repaint_delay.as_secs_f64())
+    };
+    // The pointer over a result plays its preview (redraws at 30 fps) …
+    let preview = app
+        .harness
+        .get_by_label_contains("Preview of")
+        .rect()
+        .center();
+    app.harness.hover_at(preview);
+    app.harness.step();
+    app.harness.step();
+    assert!(repaint_after_s(&app) < 0.1, "the hovered preview plays");
+    // … and away from the results, with the dance paused, nothing asks to be drawn again.
+    app.harness.hover_at(Pos2::new(1270.0, 790.0));
+    for _ in 0..3 {
+        app.harness.step();
+    }
+    let idle_s = repaint_after_s(&app);
+    assert!(
+        idle_s > 1.0,
+        "redraw requested after {idle_s} s while nothing changes"
+    );
+}

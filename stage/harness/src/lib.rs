@@ -21,6 +21,8 @@ pub struct FrameTiming {
     pub cpu_s: f64,
     /// Until the frame's pixels are back in CPU memory (s).
     pub total_s: f64,
+    /// How soon the UI asked to be drawn again (s); +∞ when it did not ask.
+    pub repaint_after_s: f64,
 }
 
 /// An egui context with a wgpu device, a target texture and a read-back buffer.
@@ -118,6 +120,11 @@ impl OffscreenEgui {
         })
     }
 
+    /// The egui context the frames run in.
+    pub fn ctx(&self) -> &egui::Context {
+        &self.ctx
+    }
+
     /// The wgpu device, queue and egui renderer (register paint-callback resources here).
     pub fn render_state(&self) -> &RenderState {
         &self.render_state
@@ -161,6 +168,10 @@ impl OffscreenEgui {
         };
         self.time_s += 1.0 / 60.0;
         let mut output = self.ctx.run_ui(raw_input, |ui_root| ui(ui_root));
+        let repaint_after_s = output
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .map_or(f64::INFINITY, |v| v.repaint_delay.as_secs_f64());
         let jobs = self
             .ctx
             .tessellate(std::mem::take(&mut output.shapes), output.pixels_per_point);
@@ -275,6 +286,7 @@ impl OffscreenEgui {
         Ok(FrameTiming {
             cpu_s,
             total_s: started.elapsed().as_secs_f64(),
+            repaint_after_s,
         })
     }
 }

@@ -1,5 +1,6 @@
 //! `choreo bench <name>`: benchmarks that print ratios against a baseline measured in the same run.
 
+pub mod gui;
 pub mod search;
 pub mod stage;
 pub mod synth;
@@ -13,6 +14,9 @@ use super::Cli;
 /// The benchmarks.
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
+    /// The app's frame with the Compose tab playing the example, against an empty egui window,
+    /// offscreen; and what each part of the tab costs.
+    Gui(gui::GuiArgs),
     /// Posture search at the paper's scale and at 100×, against the memory read bound and faiss.
     Search(search::SearchBenchArgs),
     /// Stage frame time with skinned dancers against an empty egui window, offscreen.
@@ -24,6 +28,7 @@ pub enum BenchCommand {
 /// Runs one benchmark, writing its report to `out`.
 pub fn run(cli: &Cli, command: &BenchCommand, out: &mut dyn Write) -> anyhow::Result<()> {
     match command {
+        BenchCommand::Gui(args) => gui::run(args, out),
         BenchCommand::Search(args) => search::run(cli, args, out),
         BenchCommand::Stage(args) => stage::run(args, out),
         BenchCommand::Synth(args) => synth::run(cli, args, out),

@@ -72,13 +72,13 @@ impl From<PresetArg> for StagePreset {
 
 /// Medians of one scene in one round, in seconds.
 #[derive(Clone, Copy, Debug, Default)]
-struct SceneMedians {
-    frame_s: f64,
+pub(super) struct SceneMedians {
+    pub frame_s: f64,
     /// The 10th percentile: other work on a shared machine only ever adds time, so the fastest
     /// frames show the scene's own cost best.
-    fast_frame_s: f64,
-    cpu_s: f64,
-    prepare_s: f64,
+    pub fast_frame_s: f64,
+    pub cpu_s: f64,
+    pub prepare_s: f64,
 }
 
 /// Runs the benchmark and prints its report.
@@ -287,11 +287,11 @@ fn load_clip(path: &Path) -> anyhow::Result<Clip> {
 const TURN_FRAMES: usize = 4;
 
 /// One scene: its window and its UI.
-type Scene<'a> = (&'a mut OffscreenEgui, &'a mut dyn FnMut(&mut egui::Ui));
+pub(super) type Scene<'a> = (&'a mut OffscreenEgui, &'a mut dyn FnMut(&mut egui::Ui));
 
 /// Medians over `frames` frames of each scene after a warm-up, the scenes taking turns every
 /// [`TURN_FRAMES`] frames.
-fn measure_in_turns<const N: usize>(
+pub(super) fn measure_in_turns<const N: usize>(
     scenes: &mut [Scene<'_>; N],
     frames: usize,
 ) -> anyhow::Result<[SceneMedians; N]> {

@@ -40,7 +40,7 @@ pub struct LibraryTab {
     state: LibraryState,
     playback: Playback,
     /// Horizontal root speed per frame of the selected clip, for the plot.
-    root_speed: Option<(ClipId, Vec<[f64; 2]>)>,
+    root_speed: Option<(ClipId, Vec<egui_plot::PlotPoint>)>,
 }
 
 impl LibraryTab {
@@ -347,7 +347,7 @@ impl LibraryTab {
                 .y_axis_label("root m/s")
                 .x_axis_label("s")
                 .show(ui, |plot_ui| {
-                    plot_ui.line(Line::new("root speed", PlotPoints::from(points.clone())));
+                    plot_ui.line(Line::new("root speed", PlotPoints::Borrowed(points)));
                     plot_ui.vline(VLine::new("playhead", f64::from(self.playback.time_s)));
                 });
         }

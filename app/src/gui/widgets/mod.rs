@@ -1,6 +1,7 @@
 //! Reusable widgets; each takes plain data and reports edits instead of changing documents.
 //! Above the model and the workers, below the tabs.
 
+pub mod dance_plot;
 pub mod dancers;
 pub mod mannequin;
 pub mod path_canvas;

@@ -12,7 +12,8 @@ use glam::{Vec2, Vec3};
 use choreo_core::db::{ClipId, MotionDb};
 use choreo_core::motion::Clip;
 use choreo_core::skeleton::{Joint, JointPositions};
-use choreo_core::synth::{Baker, FloorPath, Project, export};
+use choreo_core::synth::{Bake, Baker, FloorPath, Project, export};
+use egui_plot::PlotPoint;
 
 use super::dbio::{self, DbAccess};
 
@@ -27,17 +28,14 @@ pub fn sample_curve(path: &FloorPath) -> Vec<Vec2> {
 }
 
 /// Horizontal speed of a clip's root (m/s) over time (s) from `start_s`, for plots.
-pub fn root_speed_points(clip: &Clip, start_s: f32) -> Vec<[f64; 2]> {
+pub fn root_speed_points(clip: &Clip, start_s: f32) -> Vec<PlotPoint> {
     clip.root_positions_m
         .windows(2)
         .enumerate()
         .map(|(frame, pair)| {
             let step = pair[1] - pair[0];
             let speed = Vec2::new(step.x, step.z).length() * clip.fps;
-            [
-                f64::from(start_s + frame as f32 / clip.fps),
-                f64::from(speed),
-            ]
+            PlotPoint::new(start_s + frame as f32 / clip.fps, speed)
         })
         .collect()
 }
@@ -51,13 +49,44 @@ pub struct Baked {
     pub clip: Option<Arc<Clip>>,
     /// Timeline time of the clip's first frame.
     pub start_s: f32,
-    /// Blend weight per frame: 0 inside a clip, rising to 1 across a blend into the next.
-    pub blend_weights: Vec<f32>,
     /// The path the dance follows, sampled for drawing.
     pub path_curve_m: Vec<Vec2>,
+    /// Root speed (m/s) over timeline time (s), for the plot (made once per bake, not per frame).
+    pub root_speed_points: Vec<PlotPoint>,
+    /// Blend weight over timeline time (s): 0 inside a clip, rising to 1 across a blend into the
+    /// next.
+    pub blend_weight_points: Vec<PlotPoint>,
 }
 
 impl Baked {
+    /// A bake of `revision` showing `clip` from timeline time `start_s`, with each frame's blend
+    /// weight.
+    pub fn new(
+        revision: u64,
+        clip: Option<Arc<Clip>>,
+        start_s: f32,
+        blend_weights: &[f32],
+        path_curve_m: Vec<Vec2>,
+    ) -> Self {
+        let fps = clip.as_ref().map_or(30.0, |c| c.fps);
+        let root_speed_points = clip
+            .as_ref()
+            .map_or_else(Vec::new, |clip| root_speed_points(clip, start_s));
+        let blend_weight_points = blend_weights
+            .iter()
+            .enumerate()
+            .map(|(frame, w)| PlotPoint::new(start_s + frame as f32 / fps, *w))
+            .collect();
+        Self {
+            revision,
+            clip,
+            start_s,
+            path_curve_m,
+            root_speed_points,
+            blend_weight_points,
+        }
+    }
+
     /// End of the dance on the timeline.
     pub fn duration_s(&self) -> f32 {
         self.clip
@@ -89,23 +118,22 @@ impl Baked {
             .unwrap_or(Vec2::Y);
         Some((Vec2::new(root.x, root.z), facing))
     }
+}
 
-    /// Root speed (m/s) over timeline time (s), for the plot.
-    pub fn root_speed_points(&self) -> Vec<[f64; 2]> {
-        self.clip
-            .as_ref()
-            .map_or_else(Vec::new, |clip| root_speed_points(clip, self.start_s))
-    }
-
-    /// Blend weight over timeline time (s), for the plot.
-    pub fn blend_weight_points(&self) -> Vec<[f64; 2]> {
-        let fps = self.clip.as_ref().map_or(30.0, |c| c.fps);
-        self.blend_weights
-            .iter()
-            .enumerate()
-            .map(|(frame, w)| [f64::from(self.start_s + frame as f32 / fps), f64::from(*w)])
-            .collect()
-    }
+/// What the UI shows of `bake`.
+pub fn baked_of(revision: u64, bake: &Bake, path_curve_m: Vec<Vec2>) -> Baked {
+    let blend_weights: Vec<f32> = bake
+        .mixes
+        .iter()
+        .map(|m| if m.is_blend() { m.weight } else { 0.0 })
+        .collect();
+    Baked::new(
+        revision,
+        Some(Arc::new(bake.clip.clone())),
+        bake.start_s(),
+        &blend_weights,
+        path_curve_m,
+    )
 }
 
 /// Background baking: requests go to one worker thread that keeps a `Baker` (incremental) and the
@@ -180,13 +208,7 @@ impl BakeState {
         let path = project.floor_path().context("building the floor path")?;
         let path_curve_m = sample_curve(&path);
         if project.clips.is_empty() {
-            return Ok(Baked {
-                revision,
-                clip: None,
-                start_s: 0.0,
-                blend_weights: Vec::new(),
-                path_curve_m,
-            });
+            return Ok(Baked::new(revision, None, 0.0, &[], path_curve_m));
         }
         for placed in &project.clips {
             let clip_id = placed.source.clip_ref.clip_id;
@@ -202,17 +224,7 @@ impl BakeState {
             .baker
             .bake(&composition)
             .context("composing the dance")?;
-        Ok(Baked {
-            revision,
-            clip: Some(Arc::new(bake.clip.clone())),
-            start_s: bake.start_s(),
-            blend_weights: bake
-                .mixes
-                .iter()
-                .map(|m| if m.is_blend() { m.weight } else { 0.0 })
-                .collect(),
-            path_curve_m,
-        })
+        Ok(baked_of(revision, bake, path_curve_m))
     }
 }
 

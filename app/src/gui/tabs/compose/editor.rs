@@ -3,17 +3,15 @@
 
 use std::time::Duration;
 
-use egui_plot::{Corner, Legend, Line, Plot, PlotPoints, VLine};
-
 use super::ComposeTab;
 use crate::gui::model::{AppAction, Edit, EditCommand, ProjectSession};
 use crate::gui::tabs::TabContext;
+use crate::gui::widgets::dance_plot::dance_plot_ui;
 use crate::gui::widgets::dancers::{DancersView, dancers_panel_height, dancers_ui};
 use crate::gui::widgets::path_canvas::{PathView, path_canvas_ui};
 use crate::gui::widgets::stage::{self, StageDancer, TINTS};
 use crate::gui::widgets::timeline::{TimelineBlock, TimelineView, timeline_ui};
 use crate::gui::widgets::transport::transport_ui;
-use crate::gui::workers::bake::Baked;
 
 /// Heights of the editor's fixed rows, in points.
 const TIMELINE_H: f32 = 150.0;
@@ -63,7 +61,7 @@ impl ComposeTab {
         self.tools_ui(ui, ctx, &mut edits);
         self.timing_ui(ui, project, &mut edits);
         if let Some(baked) = &self.baked {
-            self.plot_ui(ui, baked);
+            dance_plot_ui(ui, baked, self.playback.time_s, PLOT_H);
         }
         // Delete removes the selected clip, Space plays and pauses, when no text field has focus.
         let unfocused = ui.ctx().memory(|m| m.focused().is_none());
@@ -241,29 +239,5 @@ impl ComposeTab {
         if self.selected.is_some_and(|i| i >= blocks.len()) {
             self.selected = None;
         }
-    }
-
-    /// Root speed and blend weight over the timeline, with the playhead.
-    fn plot_ui(&self, ui: &mut egui::Ui, baked: &Baked) {
-        Plot::new("blend weights")
-            .height(PLOT_H)
-            .allow_scroll(false)
-            .allow_zoom(false)
-            .allow_drag(false)
-            .include_y(0.0)
-            .include_y(1.0)
-            .y_axis_label("m/s · weight")
-            .legend(Legend::default().position(Corner::RightTop))
-            .show(ui, |plot_ui| {
-                plot_ui.line(Line::new(
-                    "root speed m/s",
-                    PlotPoints::from(baked.root_speed_points()),
-                ));
-                plot_ui.line(Line::new(
-                    "blend weight",
-                    PlotPoints::from(baked.blend_weight_points()),
-                ));
-                plot_ui.vline(VLine::new("playhead", f64::from(self.playback.time_s)));
-            });
     }
 }

@@ -68,6 +68,8 @@ pub struct ComposeTab {
     search_sent: u64,
     search_answered: u64,
     pub results: Vec<DanceMatch>,
+    /// The result row under the pointer last frame: the one whose preview plays.
+    hovered_result: Option<usize>,
     search_error: Option<String>,
     baker: Option<BakeWorker>,
     /// The revision last sent to the baker.
@@ -93,6 +95,7 @@ impl ComposeTab {
             search_sent: 0,
             search_answered: 0,
             results: Vec::new(),
+            hovered_result: None,
             search_error: None,
             baker: None,
             bake_requested: None,

@@ -43,23 +43,26 @@ impl ComposeTab {
         if let Some(err) = &self.search_error {
             ui.colored_label(ui.visuals().error_fg_color, err);
         }
-        let time_s = if ctx.reduce_motion {
-            0.0
-        } else {
-            ui.input(|i| i.time)
-        };
-        let mut any_animated = false;
+        // Only the result under the pointer plays its match; the others hold its first frame,
+        // so the tab draws nothing new while nobody looks (no repaints while nothing changes).
+        let playing = self.hovered_result.filter(|_| !ctx.reduce_motion);
+        let time_s = ui.input(|i| i.time);
+        let mut hovered = None;
         egui::ScrollArea::vertical()
             .auto_shrink([false, false])
             .show(ui, |ui| {
                 for (rank, hit) in self.results.iter().enumerate() {
-                    ui.horizontal(|ui| {
+                    let row = ui.horizontal(|ui| {
                         let size = egui::vec2(56.0, 72.0);
                         match ctx.services.clip(hit.clip_id) {
                             Some(clip) => {
                                 // Loop the matched window, 2 s around the best frame.
                                 let window = hit.window_frames.max(1);
-                                let offset = ((time_s * f64::from(clip.fps)) as usize) % window;
+                                let offset = if playing == Some(rank) {
+                                    ((time_s * f64::from(clip.fps)) as usize) % window
+                                } else {
+                                    0
+                                };
                                 let frame = (hit.start_frame + offset)
                                     .min(clip.frame_count().saturating_sub(1));
                                 stick_figure_ui(
@@ -69,7 +72,6 @@ impl ComposeTab {
                                     size,
                                     &format!("Preview of {}", hit.name),
                                 );
-                                any_animated = !ctx.reduce_motion;
                             }
                             None => {
                                 ui.allocate_exact_size(size, egui::Sense::hover());
@@ -110,13 +112,19 @@ impl ComposeTab {
                             }
                         });
                     });
+                    if row.response.contains_pointer() {
+                        hovered = Some(rank);
+                    }
                     ui.separator();
                 }
                 if self.results.is_empty() && !self.search_pending() {
                     ui.weak("Pose the mannequin to find dances that contain the posture.");
                 }
             });
-        if any_animated {
+        if hovered != self.hovered_result {
+            self.hovered_result = hovered;
+            ui.ctx().request_repaint();
+        } else if playing.is_some() {
             ui.ctx().request_repaint_after(Duration::from_millis(33));
         }
     }
