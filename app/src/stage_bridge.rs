@@ -5,7 +5,7 @@
 use egui_wgpu::{CallbackResources, CallbackTrait, ScreenDescriptor};
 
 use choreo_stage::{
-    CharacterId, DancerPose, EguiPass, FloorGrid, OrbitCamera, StageOptions, StagePreset,
+    CharacterId, DancerPose, EguiPass, FloorGrid, Markers, OrbitCamera, StageOptions, StagePreset,
     StageRenderer, StageScene, ViewId,
 };
 
@@ -77,7 +77,7 @@ pub fn stage_ui(
     dancers: Vec<DancerPose>,
 ) -> egui::Response {
     let size = ui.available_size();
-    stage_sized_ui(ui, view, dancers, size)
+    stage_sized_ui(ui, view, dancers, Markers::default(), size)
 }
 
 /// The stage in a `size` (points) rectangle showing `dancers`. Drag to orbit; right- or
@@ -86,6 +86,7 @@ pub fn stage_sized_ui(
     ui: &mut egui::Ui,
     view: &mut StageView,
     dancers: Vec<DancerPose>,
+    markers: Markers,
     size: egui::Vec2,
 ) -> egui::Response {
     let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
@@ -120,6 +121,7 @@ pub fn stage_sized_ui(
         preset: view.preset,
         grid: view.grid,
         dancers,
+        markers,
         viewport_px: [
             (rect.width() * pixels_per_point).round() as u32,
             (rect.height() * pixels_per_point).round() as u32,

@@ -4,10 +4,12 @@
 //! `choreo_stage_harness`'s offscreen egui, whose pass can have depth, checks the direct path into
 //! it gives the same image.
 
-use choreo_app::stage_bridge::{StageView, add_character, register_stage, stage_ui};
+use choreo_app::stage_bridge::{StageView, add_character, register_stage, stage_sized_ui};
 use choreo_core::character::gltf_character;
 use choreo_core::skeleton::{Joint, Skeleton};
-use choreo_stage::{CharacterId, DancerPose, EguiPass, OrbitCamera, StagePreset};
+use choreo_stage::{
+    CharacterId, DancerPose, EguiPass, MarkerVertex, Markers, OrbitCamera, StagePreset,
+};
 use choreo_stage_harness::OffscreenEgui;
 use egui_kittest::Harness;
 use glam::{Quat, Vec3};
@@ -16,6 +18,7 @@ use glam::{Quat, Vec3};
 struct StageApp {
     view: StageView,
     dancers: Vec<DancerPose>,
+    markers: Markers,
     stage_rect: egui::Rect,
 }
 
@@ -68,6 +71,7 @@ impl StageApp {
                 ..StageView::default()
             },
             dancers: vec![mannequin, robot],
+            markers: Markers::default(),
             stage_rect: egui::Rect::NOTHING,
         }
     }
@@ -76,7 +80,15 @@ impl StageApp {
 impl StageApp {
     fn show(&mut self, ui: &mut egui::Ui) {
         egui::CentralPanel::default().show(ui, |ui| {
-            self.stage_rect = stage_ui(ui, &mut self.view, self.dancers.clone()).rect;
+            let size = ui.available_size();
+            self.stage_rect = stage_sized_ui(
+                ui,
+                &mut self.view,
+                self.dancers.clone(),
+                self.markers.clone(),
+                size,
+            )
+            .rect;
         });
     }
 }
@@ -145,8 +157,14 @@ fn render_with_kittest(preset: StagePreset) -> (Harness<'static, StageApp>, Rend
 
 /// The same scene through `choreo_stage_harness`'s offscreen egui, whose pass can have depth.
 fn render_offscreen(depth_format: Option<wgpu::TextureFormat>) -> Rendered {
+    render_offscreen_with(depth_format, Markers::default())
+}
+
+/// [`render_offscreen`] with `markers` among the dancers.
+fn render_offscreen_with(depth_format: Option<wgpu::TextureFormat>, markers: Markers) -> Rendered {
     let mut offscreen = OffscreenEgui::new([800, 500], depth_format).expect("wgpu device");
     let mut app = StageApp::from_render_state(offscreen.render_state(), offscreen.egui_pass());
+    app.markers = markers;
     let mut rgba = Vec::new();
     // Two frames, as kittest's `run` settles layout before rendering.
     for _ in 0..2 {
@@ -242,6 +260,74 @@ fn drawing_into_eguis_depth_pass_matches_the_offscreen_path() {
         assert!(
             (a - b).abs().max_element() < tolerance,
             "{probe}: offscreen {a}, direct {b}"
+        );
+    }
+}
+
+/// A green square of points in front of the dancers, points hidden behind the mannequin, and a
+/// band of magenta lines across the floor.
+fn test_markers() -> Markers {
+    let height = standing_root_height_m(&Skeleton::default());
+    let green = [0.1, 0.9, 0.2];
+    let mut points = Vec::new();
+    for i in 0..20 {
+        for j in 0..20 {
+            let (u, v) = (i as f32 * 0.01 - 0.1, j as f32 * 0.01 - 0.1);
+            points.push(MarkerVertex {
+                position_m: Vec3::new(u, height + 0.3 + v, 0.5),
+                color: green,
+            });
+            // Behind the mannequin's chest: the depth test must hide these.
+            points.push(MarkerVertex {
+                position_m: Vec3::new(-0.9 + u, height + 0.3 + v, -0.6),
+                color: green,
+            });
+        }
+    }
+    let lines = (0..40)
+        .flat_map(|k| {
+            let z_m = 2.3 + k as f32 * 0.01;
+            let magenta = [0.9, 0.1, 0.9];
+            [
+                MarkerVertex {
+                    position_m: Vec3::new(-1.5, 0.01, z_m),
+                    color: magenta,
+                },
+                MarkerVertex {
+                    position_m: Vec3::new(1.5, 0.01, z_m),
+                    color: magenta,
+                },
+            ]
+        })
+        .collect::<Vec<_>>();
+    Markers {
+        points: points.into(),
+        point_size_m: 0.012,
+        lines: lines.into(),
+    }
+}
+
+#[test]
+fn marker_points_and_lines_sit_among_the_dancers() {
+    let height = standing_root_height_m(&Skeleton::default());
+    for depth_format in [None, Some(wgpu::TextureFormat::Depth32Float)] {
+        let rendered = render_offscreen_with(depth_format, test_markers());
+        let square = rendered.colour_at(Vec3::new(0.0, height + 0.3, 0.5));
+        assert!(
+            square.y > 1.6 * square.x && square.y > 1.6 * square.z,
+            "{depth_format:?}: green points: {square}"
+        );
+        let band = rendered.colour_at(Vec3::new(0.0, 0.01, 2.5));
+        assert!(
+            band.x > 1.5 * band.y && band.z > 1.5 * band.y,
+            "{depth_format:?}: magenta lines: {band}"
+        );
+        // The points behind the mannequin stay hidden, and the dancers and floor are as without
+        // markers.
+        let [mannequin, ..] = probes().map(|p| rendered.colour_at(p));
+        assert!(
+            mannequin.x > 1.6 * mannequin.y,
+            "{depth_format:?}: the mannequin hides the points behind it: {mannequin}"
         );
     }
 }

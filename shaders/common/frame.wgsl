@@ -37,6 +37,8 @@ struct FrameUniform {
     // x: brightness of the sun's disc in the sky (0 indoors); y: 1 to encode sRGB in the shader
     // (non-sRGB target), else 0; z, w: floor cells along x and z.
     params: vec4<f32>,
+    // x: width of marker points (m); y, z, w: unused.
+    markers: vec4<f32>,
     spots: array<SpotLight, 4>,
 };
 

@@ -36,6 +36,8 @@ pub struct FrameUniform {
     pub floor_rect: [f32; 4],
     pub grid: [f32; 4],
     pub params: [f32; 4],
+    /// x: width of marker points (m); y, z, w: unused.
+    pub markers: [f32; 4],
     pub spots: [SpotLight; MAX_SPOT_LIGHTS],
 }
 
@@ -93,9 +95,44 @@ impl SceneryVertex {
     };
 }
 
+/// A marker point or line end (`MarkerIn` of `markers.wgsl`), in world space.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMarker {
+    pub position: [f32; 3],
+    /// Linear RGB, 8 bits each, alpha unused.
+    pub color_rgba8: [u8; 4],
+}
+
+impl GpuMarker {
+    /// Points: one instance per point, its six corners made in the shader.
+    pub const POINT_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+        array_stride: size_of::<Self>() as wgpu::BufferAddress,
+        step_mode: wgpu::VertexStepMode::Instance,
+        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Unorm8x4],
+    };
+    /// Lines: one vertex per line end.
+    pub const LINE_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+        array_stride: size_of::<Self>() as wgpu::BufferAddress,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Unorm8x4],
+    };
+
+    /// A marker's GPU vertex.
+    pub fn new(vertex: &crate::MarkerVertex) -> Self {
+        let channel = |c: f32| (c.clamp(0.0, 1.0) * 255.0).round() as u8;
+        let [r, g, b] = vertex.color;
+        Self {
+            position: vertex.position_m.to_array(),
+            color_rgba8: [channel(r), channel(g), channel(b), 255],
+        }
+    }
+}
+
 // WGSL layout: 16-byte aligned structs, `mat4x4` 64 bytes, `array<SpotLight, 4>` stride 48.
 const _: () = assert!(size_of::<SpotLight>() == 48);
-const _: () = assert!(size_of::<FrameUniform>() == 3 * 64 + 11 * 16 + 4 * 48);
+const _: () = assert!(size_of::<FrameUniform>() == 3 * 64 + 12 * 16 + 4 * 48);
 const _: () = assert!(size_of::<DancerInstance>() == 32);
 const _: () = assert!(size_of::<SkinnedVertex>() == 60);
 const _: () = assert!(size_of::<SceneryVertex>() == 40);
+const _: () = assert!(size_of::<GpuMarker>() == 16);

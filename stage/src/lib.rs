@@ -23,6 +23,7 @@ pub mod scenery;
 pub mod shaders;
 
 use choreo_core::motion::Clip;
+use choreo_core::motion::mirror::{mirror_point, mirror_rotation, mirror_skeleton};
 use choreo_core::skeleton::{JOINT_COUNT, Joint, Skeleton};
 use glam::{Quat, Vec3};
 
@@ -93,14 +94,13 @@ impl DancerPose {
     /// reflected (a rotation's y and z components change sign) and the root's x flips.
     #[must_use]
     pub fn mirrored_across_x(&self) -> Self {
-        let reflect = |q: Quat| Quat::from_xyzw(q.x, -q.y, -q.z, q.w);
         let mut mirrored = self.clone();
         for joint in Joint::ALL {
-            let source = joint.mirrored().index();
-            mirrored.local_rotations[joint.index()] = reflect(self.local_rotations[source]);
-            mirrored.skeleton.bone_lengths_m[joint.index()] = self.skeleton.bone_lengths_m[source];
+            mirrored.local_rotations[joint.index()] =
+                mirror_rotation(self.local_rotations[joint.mirrored().index()]);
         }
-        mirrored.root_m.x = -self.root_m.x;
+        mirrored.skeleton = mirror_skeleton(&self.skeleton);
+        mirrored.root_m = mirror_point(self.root_m);
         mirrored
     }
 }
@@ -120,8 +120,37 @@ pub struct StageScene {
     pub preset: StagePreset,
     pub grid: FloorGrid,
     pub dancers: Vec<DancerPose>,
+    /// Points and lines drawn among the dancers (capture views: depth point clouds, sensor
+    /// frusta); empty on the composition stages.
+    pub markers: Markers,
     /// Size of the view in physical pixels.
     pub viewport_px: [u32; 2],
+}
+
+/// A coloured point or line end in the world (metres), linear RGB.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MarkerVertex {
+    pub position_m: Vec3,
+    pub color: [f32; 3],
+}
+
+/// Unlit points and lines drawn with depth among the scene: point clouds back-projected from
+/// depth images, sensor frusta, skeletons. Plain data, shared (`Arc`) so a big cloud is not
+/// copied per frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Markers {
+    /// Points, each drawn as a square `point_size_m` wide facing the camera.
+    pub points: std::sync::Arc<[MarkerVertex]>,
+    pub point_size_m: f32,
+    /// Line segments, two vertices each, one pixel wide.
+    pub lines: std::sync::Arc<[MarkerVertex]>,
+}
+
+impl Markers {
+    /// Whether there is nothing to draw.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty() && self.lines.len() < 2
+    }
 }
 
 /// Renderer-wide settings.

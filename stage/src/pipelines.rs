@@ -1,6 +1,6 @@
 //! Bind group layouts and render pipelines of the stage, one per shader entry point and winding.
 
-use super::gpu_types::{FrameUniform, SceneryVertex, SkinnedVertex};
+use super::gpu_types::{FrameUniform, GpuMarker, SceneryVertex, SkinnedVertex};
 use super::shaders;
 
 /// Colour format of the offscreen stage image (linear shading, sRGB storage).
@@ -68,6 +68,9 @@ pub(super) struct Pipelines {
     pub glass: wgpu::RenderPipeline,
     pub skinned: Wound,
     pub shadow: wgpu::RenderPipeline,
+    /// Marker points (instanced squares) and lines.
+    pub marker_points: wgpu::RenderPipeline,
+    pub marker_lines: wgpu::RenderPipeline,
 }
 
 fn uniform_entry(
@@ -178,6 +181,7 @@ struct PipelineSpec<'a> {
     cull: Option<wgpu::Face>,
     winding: Winding,
     samples: u32,
+    topology: wgpu::PrimitiveTopology,
 }
 
 fn pipeline(device: &wgpu::Device, spec: &PipelineSpec<'_>) -> wgpu::RenderPipeline {
@@ -199,7 +203,7 @@ fn pipeline(device: &wgpu::Device, spec: &PipelineSpec<'_>) -> wgpu::RenderPipel
             buffers: spec.buffers,
         },
         primitive: wgpu::PrimitiveState {
-            topology: wgpu::PrimitiveTopology::TriangleList,
+            topology: spec.topology,
             cull_mode: spec.cull,
             front_face: spec.winding.front_face(),
             ..wgpu::PrimitiveState::default()
@@ -266,6 +270,7 @@ impl Pipelines {
             cull: Some(wgpu::Face::Back),
             winding: Winding::Direct,
             samples: pass.samples,
+            topology: wgpu::PrimitiveTopology::TriangleList,
         };
         let wound = |spec: PipelineSpec<'_>| Wound {
             direct: pipeline(device, &spec),
@@ -355,6 +360,32 @@ impl Pipelines {
                 cull: Some(wgpu::Face::Front),
                 winding: Winding::Direct,
                 samples: 1,
+                topology: wgpu::PrimitiveTopology::TriangleList,
+            },
+        );
+        let markers_module = shaders::module(device, "markers.wgsl")?;
+        let point_buffers = [Some(GpuMarker::POINT_LAYOUT)];
+        let line_buffers = [Some(GpuMarker::LINE_LAYOUT)];
+        let marker_points = pipeline(
+            device,
+            &PipelineSpec {
+                buffers: &point_buffers,
+                cull: None,
+                ..base(
+                    "stage marker points",
+                    &markers_module,
+                    "vs_point",
+                    "fs_main",
+                )
+            },
+        );
+        let marker_lines = pipeline(
+            device,
+            &PipelineSpec {
+                buffers: &line_buffers,
+                cull: None,
+                topology: wgpu::PrimitiveTopology::LineList,
+                ..base("stage marker lines", &markers_module, "vs_line", "fs_main")
             },
         );
         Ok(Self {
@@ -365,6 +396,8 @@ impl Pipelines {
             glass,
             skinned,
             shadow,
+            marker_points,
+            marker_lines,
         })
     }
 }
@@ -400,6 +433,7 @@ pub(super) fn composite_pipeline(
             cull: None,
             winding: Winding::Direct,
             samples,
+            topology: wgpu::PrimitiveTopology::TriangleList,
         },
     ))
 }

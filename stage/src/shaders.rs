@@ -30,6 +30,7 @@ pub const SOURCES: &[(&str, &str)] = &[
         include_str!("../../shaders/composite.wgsl"),
     ),
     ("floor.wgsl", include_str!("../../shaders/floor.wgsl")),
+    ("markers.wgsl", include_str!("../../shaders/markers.wgsl")),
     ("scenery.wgsl", include_str!("../../shaders/scenery.wgsl")),
     ("skinned.wgsl", include_str!("../../shaders/skinned.wgsl")),
     ("sky.wgsl", include_str!("../../shaders/sky.wgsl")),

@@ -242,6 +242,7 @@ impl StageRenderer {
         resources
             .dancers
             .upload(device, queue, &self.layouts.dancers, &self.posed);
+        resources.markers.upload(device, queue, &scene.markers);
 
         let look = &scenery.look;
         let aspect = size_px[0] as f32 / size_px[1] as f32;
@@ -253,6 +254,7 @@ impl StageRenderer {
             grid: scene.grid,
             light_projection_from_world,
             encoding: self.encoding,
+            marker_point_width_m: scene.markers.point_size_m,
         };
         queue.write_buffer(
             &resources.frame,

@@ -8,7 +8,8 @@ use super::StageRenderer;
 use super::meshes::{GpuCharacter, GpuScenery};
 use super::posing::DrawBatch;
 use super::uniforms::floor_cells;
-use super::view::{OffscreenTarget, ViewResources};
+use super::view::{MarkerBuffers, OffscreenTarget, ViewResources};
+use crate::gpu_types::GpuMarker;
 use crate::pipelines::{Pipelines, Winding};
 
 /// Whether the scene first resets depth inside its viewport (in egui's shared pass).
@@ -81,7 +82,7 @@ impl StageRenderer {
     }
 
     /// The 3D scene of one view, front to back so hidden pixels fail the depth test before
-    /// shading: (the reflection and the mirror glass,) dancers, floor, set, sky. The view's
+    /// shading: (the reflection and the mirror glass,) dancers, markers, floor, set, sky. The view's
     /// pixel (0, 0) is the target's `origin_px`; `scissor_px` is the pass's scissor, restored
     /// after the reflection.
     pub(super) fn record_scene(
@@ -119,6 +120,7 @@ impl StageRenderer {
         }
         pass.set_pipeline(pipelines.skinned.get(Winding::Direct));
         draw_dancers(pass, &self.characters, &view.batches);
+        draw_markers(pass, pipelines, &view.markers);
         draw_set(pass, pipelines, scenery, Winding::Direct);
         pass.set_pipeline(&pipelines.sky);
         pass.draw(0..3, 0..1);
@@ -137,6 +139,24 @@ fn draw_set(
     pass.draw(0..6 * cells_x * cells_z, 0..1);
     pass.set_pipeline(pipelines.scenery.get(winding));
     scenery.opaque.draw(pass, 0..1);
+}
+
+/// Marker points (six corners each, instanced), then lines.
+fn draw_markers(pass: &mut wgpu::RenderPass<'_>, pipelines: &Pipelines, markers: &MarkerBuffers) {
+    let Some(buffer) = markers.buffer() else {
+        return;
+    };
+    if markers.points > 0 {
+        pass.set_pipeline(&pipelines.marker_points);
+        pass.set_vertex_buffer(0, buffer.slice(..));
+        pass.draw(0..6, 0..markers.points);
+    }
+    if markers.line_vertices > 0 {
+        let stride = size_of::<GpuMarker>() as u64;
+        pass.set_pipeline(&pipelines.marker_lines);
+        pass.set_vertex_buffer(0, buffer.slice(u64::from(markers.points) * stride..));
+        pass.draw(0..markers.line_vertices, 0..1);
+    }
 }
 
 fn draw_dancers(

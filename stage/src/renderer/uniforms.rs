@@ -21,6 +21,8 @@ pub(super) struct FrameInputs<'a> {
     pub grid: FloorGrid,
     pub light_projection_from_world: Mat4,
     pub encoding: Encoding,
+    /// Width of marker points (m).
+    pub marker_point_width_m: f32,
 }
 
 impl FrameInputs<'_> {
@@ -33,6 +35,7 @@ impl FrameInputs<'_> {
             grid,
             light_projection_from_world,
             encoding,
+            marker_point_width_m,
         } = self;
         let reflection = mirror_z_m.map_or(Mat4::IDENTITY, |z| {
             Mat4::from_translation(Vec3::new(0.0, 0.0, 2.0 * z))
@@ -81,6 +84,7 @@ impl FrameInputs<'_> {
                 cells_x as f32,
                 cells_z as f32,
             ],
+            markers: [*marker_point_width_m, 0.0, 0.0, 0.0],
             spots,
         }
     }

@@ -4,9 +4,9 @@
 
 use super::posing::{DancerBuffers, DrawBatch};
 use super::{Output, StageRenderer};
-use crate::StagePreset;
-use crate::gpu_types::FrameUniform;
+use crate::gpu_types::{FrameUniform, GpuMarker};
 use crate::pipelines::{DEPTH_FORMAT, STAGE_COLOR_FORMAT};
+use crate::{Markers, StagePreset};
 
 /// Largest shadow map edge, in texels (fitted around the dancers, so 1024 gives about 5 mm).
 const MAX_SHADOW_MAP_PX: u32 = 1024;
@@ -40,7 +40,62 @@ pub(super) struct ViewResources {
     /// exists, the eye is in front of it and the glass is on screen).
     pub mirror_box_px: Option<[u32; 4]>,
     pub batches: Vec<DrawBatch>,
+    pub markers: MarkerBuffers,
     pub last_frame: u64,
+}
+
+/// A view's marker points and lines, in one vertex buffer (points first) grown as needed.
+pub(super) struct MarkerBuffers {
+    buffer: Option<wgpu::Buffer>,
+    pub points: u32,
+    pub line_vertices: u32,
+}
+
+impl MarkerBuffers {
+    pub fn empty() -> Self {
+        Self {
+            buffer: None,
+            points: 0,
+            line_vertices: 0,
+        }
+    }
+
+    /// Writes this frame's markers.
+    pub fn upload(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, markers: &Markers) {
+        let line_vertices = markers.lines.len() & !1;
+        let vertices: Vec<GpuMarker> = markers
+            .points
+            .iter()
+            .chain(&markers.lines[..line_vertices])
+            .map(GpuMarker::new)
+            .collect();
+        self.points = markers.points.len() as u32;
+        self.line_vertices = line_vertices as u32;
+        if vertices.is_empty() {
+            return;
+        }
+        let bytes: &[u8] = bytemuck::cast_slice(&vertices);
+        let fits = self
+            .buffer
+            .as_ref()
+            .is_some_and(|b| b.size() >= bytes.len() as u64);
+        if !fits {
+            self.buffer = Some(device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("stage markers"),
+                size: (bytes.len() as u64).next_power_of_two(),
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }));
+        }
+        if let Some(buffer) = &self.buffer {
+            queue.write_buffer(buffer, 0, bytes);
+        }
+    }
+
+    /// The points' vertices, then the lines', when there are any.
+    pub fn buffer(&self) -> Option<&wgpu::Buffer> {
+        self.buffer.as_ref()
+    }
 }
 
 impl StageRenderer {
@@ -164,6 +219,7 @@ impl StageRenderer {
             preset: StagePreset::default(),
             mirror_box_px: None,
             batches: Vec::new(),
+            markers: MarkerBuffers::empty(),
             last_frame: 0,
         }
     }

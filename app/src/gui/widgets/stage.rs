@@ -5,14 +5,13 @@ use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use glam::Vec3;
 
 use choreo_core::motion::Clip;
+use choreo_core::motion::mirror::mirror_joints;
 use choreo_core::skeleton::Joint;
-
-use choreo_core::synth::formation::mirror_joints;
+use choreo_stage::{CharacterId, DancerPose, Markers, StagePreset};
 
 use super::path_canvas::STAGE_HALF_EXTENT_M;
 use crate::gui::workers::services::StageBackend;
 use crate::stage_bridge::{self, StageView};
-use choreo_stage::{CharacterId, DancerPose, StagePreset};
 
 /// Colours given to dancers in order (linear RGB tints).
 pub const TINTS: [[f32; 3]; 8] = [
@@ -105,7 +104,7 @@ pub fn stage_ui(
                 .enumerate()
                 .map(|(i, dancer)| dancer.pose(TINTS[i % TINTS.len()]))
                 .collect();
-            stage_bridge::stage_sized_ui(ui, view, poses, size)
+            stage_bridge::stage_sized_ui(ui, view, poses, Markers::default(), size)
         }
         StageBackend::Flat => flat_stage_ui(ui, dancers, size),
     };
