@@ -591,7 +591,9 @@ fn a_paused_compose_tab_asks_for_no_redraws() {
     // The pointer over a result plays its preview (redraws at 30 fps) …
     let preview = app
         .harness
-        .get_by_label_contains("Preview of")
+        .query_all_by_label_contains("Preview of")
+        .next()
+        .expect("a result preview")
         .rect()
         .center();
     app.harness.hover_at(preview);

@@ -37,6 +37,10 @@ pub struct SearchBenchArgs {
     /// Python interpreter with faiss-cpu and numpy (`pip install faiss-cpu`).
     #[arg(long, default_value = "python3")]
     pub python: String,
+    /// Bench the database as it is: each clip once, unchanged, not replicated up to the paper's
+    /// 661,862 frames (a real, diverse archive: no near-copies flatter the pruning).
+    #[arg(long)]
+    pub no_pad: bool,
 }
 
 /// A small deterministic generator for the perturbations (SplitMix64).
@@ -82,13 +86,25 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
     )?;
 
     // Paper scale: the real clips again and again, each copy turned to another facing and
-    // jittered by up to 0.2 % of the body height per value, until 661,862 frames.
+    // jittered by up to 0.2 % of the body height per value, until 661,862 frames. With
+    // `--no-pad`, the clips once, as stored.
     let started = Instant::now();
     let mut builder = FeatureTableBuilder::default();
     let mut jitter = Jitter(7);
     let mut total = 0usize;
     let mut replica = 0i64;
-    'fill: loop {
+    if args.no_pad {
+        for clip in &base {
+            replica += 1;
+            builder.push(
+                ClipId(replica),
+                clip.category.clone(),
+                clip.fps,
+                &clip.columns,
+            )?;
+        }
+    }
+    'fill: while !args.no_pad {
         for clip in &base {
             let frames = (clip.frame_count as usize).min(PAPER_FRAMES - total);
             if frames == 0 {
@@ -111,8 +127,13 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
     let windows = cache.window_table(&table, options.posture_taper(), &options.weights)?;
     writeln!(
         out,
-        "\npaper scale: {} frames in {} clips, built in {:.1} s; window table {:.1} MB of 16-bit \
-         codes and {:.1} MB of block bounds",
+        "\n{}: {} frames in {} clips, built in {:.1} s; window table {:.1} MB of 16-bit codes and \
+         {:.1} MB of block bounds",
+        if args.no_pad {
+            "the database as it is"
+        } else {
+            "paper scale"
+        },
         table.frame_count(),
         table.clips().len(),
         started.elapsed().as_secs_f64(),
@@ -177,8 +198,16 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         }
     }
 
-    if args.skip_large {
-        writeln!(out, "\n100×: skipped")?;
+    if args.skip_large || args.no_pad {
+        writeln!(
+            out,
+            "\n100×: skipped{}",
+            if args.no_pad {
+                " (it replicates the table; --no-pad benches the database as it is)"
+            } else {
+                ""
+            }
+        )?;
     } else {
         large_table(&table, &queries, args, out)?;
     }

@@ -148,9 +148,16 @@ pub fn path_canvas_ui(
         Gesture::Drawing(points) => Some(points.as_slice()),
         _ => None,
     };
+    // The raw samples as one mesh of small squares: hundreds of anti-aliased circles cost a
+    // software rasteriser far more for the same dots.
+    let mut dots = egui::Mesh::default();
     for p in drawing.unwrap_or(view.drawn_points_m) {
-        painter.circle_filled(mapping.to_screen(*p), 1.8, raw_colour);
+        dots.add_colored_rect(
+            Rect::from_center_size(mapping.to_screen(*p), Vec2::splat(3.2)),
+            raw_colour,
+        );
     }
+    painter.add(Shape::mesh(dots));
     if drawing.is_none() {
         let polygon: Vec<Pos2> = view
             .control_points_m
