@@ -5,6 +5,7 @@ pub mod bench;
 pub mod compose;
 pub mod db;
 pub mod search;
+pub mod sensors;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -49,6 +50,9 @@ pub enum Command {
     /// Benchmarks (build with --release): each prints ratios against a baseline of the same run.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// Depth sensors: list the Kinect v2s connected (needs --features kinect2).
+    #[command(subcommand)]
+    Sensors(sensors::SensorsCommand),
 }
 
 impl Cli {
@@ -65,6 +69,7 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Some(Command::Compose(args)) => compose::run(cli, args, out),
         Some(Command::Search(args)) => search::run(cli, args, out),
         Some(Command::Bench(command)) => bench::run(cli, command, out),
+        Some(Command::Sensors(command)) => sensors::run(cli, command, out),
         None => session_summary(cli, out),
     }
 }
