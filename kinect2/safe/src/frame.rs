@@ -135,21 +135,6 @@ fn bad_frame(
     }
 }
 
-/// The f32 values of a float frame.
-fn floats<'a>(
-    serial: &str,
-    stream: &'static str,
-    frame: &'a RawFrame<'a>,
-) -> Result<impl Iterator<Item = f32> + 'a, Error> {
-    if frame.format != ffi::FORMAT_FLOAT || frame.bytes_per_pixel != 4 {
-        return Err(bad_frame(serial, stream, frame, "expected f32 pixels"));
-    }
-    Ok(frame
-        .data
-        .chunks_exact(4)
-        .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]])))
-}
-
 /// Saturating f32 → u16, with the non-measurements (NaN, infinite, non-positive) as 0.
 fn to_u16(value: f32) -> u16 {
     if value.is_finite() && value > 0.0 {
@@ -160,20 +145,38 @@ fn to_u16(value: f32) -> u16 {
     }
 }
 
+/// The pixels of a float frame (depth in mm, IR amplitude) as u16.
+fn float_pixels(
+    serial: &str,
+    stream: &'static str,
+    frame: &RawFrame<'_>,
+) -> Result<Vec<u16>, Error> {
+    if frame.format != ffi::FORMAT_FLOAT || frame.bytes_per_pixel != 4 {
+        return Err(bad_frame(serial, stream, frame, "expected f32 pixels"));
+    }
+    Ok(frame
+        .data
+        .chunks_exact(4)
+        .map(|b| to_u16(f32::from_ne_bytes([b[0], b[1], b[2], b[3]])))
+        .collect())
+}
+
 fn convert_depth(serial: &str, frame: &RawFrame<'_>) -> Result<DepthFrame, Error> {
+    let depth_mm = float_pixels(serial, "depth", frame)?;
     Ok(DepthFrame {
         width_px: frame.width_px,
         height_px: frame.height_px,
-        depth_mm: floats(serial, "depth", frame)?.map(to_u16).collect(),
+        depth_mm,
         stamp: stamp(frame),
     })
 }
 
 fn convert_ir(serial: &str, frame: &RawFrame<'_>) -> Result<IrFrame, Error> {
+    let amplitude = float_pixels(serial, "ir", frame)?;
     Ok(IrFrame {
         width_px: frame.width_px,
         height_px: frame.height_px,
-        amplitude: floats(serial, "ir", frame)?.map(to_u16).collect(),
+        amplitude,
         stamp: stamp(frame),
     })
 }

@@ -56,31 +56,33 @@ pub struct Kinect2Source {
 impl Kinect2Source {
     /// Opens the Kinect `serial` of `context`.
     pub fn open(context: &Freenect2, serial: &str, options: &OpenOptions) -> Result<Self, Error> {
-        let device = context.open(serial, options)?;
-        Ok(Self {
+        Ok(Self::with_device(
+            context,
+            context.open(serial, options)?,
+            options,
+        ))
+    }
+
+    /// A source for every Kinect connected, in scan order.
+    pub fn open_all(context: &Freenect2, options: &OpenOptions) -> Result<Vec<Self>, Error> {
+        let devices = context.open_all(options)?;
+        Ok(devices
+            .into_iter()
+            .map(|device| Self::with_device(context, device, options))
+            .collect())
+    }
+
+    fn with_device(context: &Freenect2, device: Device, options: &OpenOptions) -> Self {
+        Self {
             context: context.clone(),
-            serial: serial.to_owned(),
+            serial: device.serial().to_owned(),
             options: *options,
             calibration: *device.calibration(),
             pipeline: device.pipeline(),
             device: Some(device),
             clock: ClockAlignment::default(),
             epoch: Instant::now(),
-        })
-    }
-
-    /// A source for every Kinect connected, in scan order.
-    pub fn open_all(context: &Freenect2, options: &OpenOptions) -> Result<Vec<Self>, Error> {
-        let serials = context.devices()?;
-        if serials.is_empty() {
-            return Err(Error::NoDevice {
-                detail: String::new(),
-            });
         }
-        serials
-            .iter()
-            .map(|serial| Self::open(context, serial, options))
-            .collect()
     }
 
     pub fn serial(&self) -> &str {

@@ -128,7 +128,6 @@ static void strip_line(char *line) {
 
 /* Splits "key=value"; returns 0 for blank and comment lines. */
 static int split_key_value(char *line, char **key, char **value) {
-  strip_line(line);
   if (line[0] == '\0' || line[0] == '#') {
     return 0;
   }
@@ -195,120 +194,142 @@ static int parse_pipelines(const char *text, uint32_t *mask) {
   return 0;
 }
 
-static int32_t read_device(const char *dir, playback_device *device, char *error,
-                           size_t error_len) {
-  char path[MAX_PATH];
-  snprintf(path, sizeof path, "%s/%s/device.txt", dir, device->serial);
+/* A setting handler's answer for a line it cannot read; read_settings names the line. */
+#define SETTING_BAD (-1)
+
+typedef int32_t (*setting_handler)(void *target, const char *path, const char *key,
+                                   const char *value, char *error, size_t error_len);
+
+/* Reads the `key=value` file at `path`, handing each setting to `handle`, and stops at the
+ * first status other than OK. */
+static int32_t read_settings(const char *path, setting_handler handle, void *target, char *error,
+                             size_t error_len) {
   FILE *file = fopen(path, "r");
   if (file == NULL) {
     return fail_into(error, error_len, CHOREO_FN2_FAILED, "%s: %s", path, strerror(errno));
   }
-  device->unplug_at_frame = UINT32_MAX;
-  int have_ir = 0;
-  int have_color = 0;
   char line[MAX_LINE];
+  char original[MAX_LINE];
   int line_number = 0;
   int32_t status = CHOREO_FN2_OK;
   while (status == CHOREO_FN2_OK && fgets(line, sizeof line, file) != NULL) {
     ++line_number;
+    strip_line(line);
+    strcpy(original, line);
     char *key = NULL;
     char *value = NULL;
     int kind = split_key_value(line, &key, &value);
     if (kind == 0) {
       continue;
     }
-    int bad = kind < 0;
-    if (!bad && strcmp(key, "ir") == 0) {
-      bad = parse_floats(value, &device->ir.fx, 9) != 0;
-      have_ir = 1;
-    } else if (!bad && strcmp(key, "color") == 0) {
-      float values[26];
-      bad = parse_floats(value, values, 26) != 0;
-      if (!bad) {
-        device->color.fx = values[0];
-        device->color.fy = values[1];
-        device->color.cx = values[2];
-        device->color.cy = values[3];
-        device->color.shift_d = values[4];
-        device->color.shift_m = values[5];
-        memcpy(device->color.mx, values + 6, sizeof device->color.mx);
-        memcpy(device->color.my, values + 16, sizeof device->color.my);
-      }
-      have_color = 1;
-    } else if (!bad && strcmp(key, "unplug_at_frame") == 0) {
-      bad = parse_u32(value, &device->unplug_at_frame) != 0;
-    } else if (!bad && strcmp(key, "unplugged_scans") == 0) {
-      bad = parse_u32(value, &device->unplugged_scans) != 0;
-    } else {
-      bad = 1;
-    }
-    if (bad) {
+    status = kind < 0 ? SETTING_BAD : handle(target, path, key, value, error, error_len);
+    if (status == SETTING_BAD) {
       status = fail_into(error, error_len, CHOREO_FN2_FAILED, "%s line %d: cannot read `%s`",
-                         path, line_number, line);
+                         path, line_number, original);
     }
   }
   fclose(file);
-  if (status == CHOREO_FN2_OK && (!have_ir || !have_color)) {
+  return status;
+}
+
+typedef struct device_reading {
+  playback_device *device;
+  int have_ir;
+  int have_color;
+} device_reading;
+
+static int32_t device_setting(void *target, const char *path, const char *key, const char *value,
+                              char *error, size_t error_len) {
+  (void)path;
+  (void)error;
+  (void)error_len;
+  device_reading *reading = target;
+  playback_device *device = reading->device;
+  if (strcmp(key, "ir") == 0) {
+    reading->have_ir = 1;
+    return parse_floats(value, &device->ir.fx, 9) == 0 ? CHOREO_FN2_OK : SETTING_BAD;
+  }
+  if (strcmp(key, "color") == 0) {
+    float values[26];
+    if (parse_floats(value, values, 26) != 0) {
+      return SETTING_BAD;
+    }
+    device->color.fx = values[0];
+    device->color.fy = values[1];
+    device->color.cx = values[2];
+    device->color.cy = values[3];
+    device->color.shift_d = values[4];
+    device->color.shift_m = values[5];
+    memcpy(device->color.mx, values + 6, sizeof device->color.mx);
+    memcpy(device->color.my, values + 16, sizeof device->color.my);
+    reading->have_color = 1;
+    return CHOREO_FN2_OK;
+  }
+  if (strcmp(key, "unplug_at_frame") == 0) {
+    return parse_u32(value, &device->unplug_at_frame) == 0 ? CHOREO_FN2_OK : SETTING_BAD;
+  }
+  if (strcmp(key, "unplugged_scans") == 0) {
+    return parse_u32(value, &device->unplugged_scans) == 0 ? CHOREO_FN2_OK : SETTING_BAD;
+  }
+  return SETTING_BAD;
+}
+
+static int32_t read_device(const char *dir, playback_device *device, char *error,
+                           size_t error_len) {
+  char path[MAX_PATH];
+  snprintf(path, sizeof path, "%s/%s/device.txt", dir, device->serial);
+  device->unplug_at_frame = UINT32_MAX;
+  device_reading reading = {device, 0, 0};
+  int32_t status = read_settings(path, device_setting, &reading, error, error_len);
+  if (status == CHOREO_FN2_OK && (!reading.have_ir || !reading.have_color)) {
     status = fail_into(error, error_len, CHOREO_FN2_FAILED, "%s: needs both ir= and color=",
                        path);
   }
   return status;
 }
 
+static int32_t playback_setting(void *target, const char *path, const char *key,
+                                const char *value, char *error, size_t error_len) {
+  choreo_fn2_context *ctx = target;
+  if (strcmp(key, "device") == 0) {
+    if (ctx->device_count == MAX_DEVICES || strlen(value) == 0 || strlen(value) >= MAX_SERIAL ||
+        strchr(value, '/') != NULL) {
+      return SETTING_BAD;
+    }
+    playback_device *device = &ctx->devices[ctx->device_count++];
+    memset(device, 0, sizeof *device);
+    strcpy(device->serial, value);
+    return read_device(ctx->dir, device, error, error_len);
+  }
+  if (strcmp(key, "pipelines") == 0) {
+    return parse_pipelines(value, &ctx->pipelines) == 0 ? CHOREO_FN2_OK : SETTING_BAD;
+  }
+  if (strcmp(key, "fail") == 0) {
+    if (strcmp(value, "library_missing") == 0) {
+      return fail_into(error, error_len, CHOREO_FN2_LIBRARY_MISSING,
+                       "simulated by %s: libfreenect2 is not installed", path);
+    }
+    static const struct {
+      const char *name;
+      enum fail_mode mode;
+    } modes[] = {{"permission", FAIL_PERMISSION},
+                 {"usb_bandwidth", FAIL_USB_BANDWIDTH},
+                 {"usb_controller", FAIL_USB_CONTROLLER}};
+    for (size_t i = 0; i < sizeof modes / sizeof modes[0]; ++i) {
+      if (strcmp(value, modes[i].name) == 0) {
+        ctx->fail = modes[i].mode;
+        return CHOREO_FN2_OK;
+      }
+    }
+  }
+  return SETTING_BAD;
+}
+
 static int32_t read_playback(choreo_fn2_context *ctx, char *error, size_t error_len) {
   char path[MAX_PATH];
   snprintf(path, sizeof path, "%s/playback.txt", ctx->dir);
-  FILE *file = fopen(path, "r");
-  if (file == NULL) {
-    return fail_into(error, error_len, CHOREO_FN2_FAILED, "%s: %s", path, strerror(errno));
-  }
   ctx->pipelines = 1u << CHOREO_FN2_PIPELINE_CPU;
-  char line[MAX_LINE];
-  int line_number = 0;
-  int32_t status = CHOREO_FN2_OK;
-  while (status == CHOREO_FN2_OK && fgets(line, sizeof line, file) != NULL) {
-    ++line_number;
-    char *key = NULL;
-    char *value = NULL;
-    int kind = split_key_value(line, &key, &value);
-    if (kind == 0) {
-      continue;
-    }
-    int bad = kind < 0;
-    if (!bad && strcmp(key, "device") == 0) {
-      bad = ctx->device_count == MAX_DEVICES || strlen(value) == 0 ||
-            strlen(value) >= MAX_SERIAL || strchr(value, '/') != NULL;
-      if (!bad) {
-        playback_device *device = &ctx->devices[ctx->device_count++];
-        memset(device, 0, sizeof *device);
-        strcpy(device->serial, value);
-        status = read_device(ctx->dir, device, error, error_len);
-      }
-    } else if (!bad && strcmp(key, "pipelines") == 0) {
-      bad = parse_pipelines(value, &ctx->pipelines) != 0;
-    } else if (!bad && strcmp(key, "fail") == 0) {
-      if (strcmp(value, "library_missing") == 0) {
-        status = fail_into(error, error_len, CHOREO_FN2_LIBRARY_MISSING,
-                           "simulated by %s: libfreenect2 is not installed", path);
-      } else if (strcmp(value, "permission") == 0) {
-        ctx->fail = FAIL_PERMISSION;
-      } else if (strcmp(value, "usb_bandwidth") == 0) {
-        ctx->fail = FAIL_USB_BANDWIDTH;
-      } else if (strcmp(value, "usb_controller") == 0) {
-        ctx->fail = FAIL_USB_CONTROLLER;
-      } else {
-        bad = 1;
-      }
-    } else {
-      bad = 1;
-    }
-    if (bad) {
-      status = fail_into(error, error_len, CHOREO_FN2_FAILED, "%s line %d: cannot read `%s`",
-                         path, line_number, line);
-    }
-  }
-  fclose(file);
-  return status;
+  return read_settings(path, playback_setting, ctx, error, error_len);
 }
 
 uint32_t choreo_fn2_abi_version(void) { return CHOREO_FN2_ABI_VERSION; }
