@@ -2,9 +2,11 @@
 //! without a subcommand `choreo [--db PATH] [--kiosk]` opens the desktop app.
 
 pub mod bench;
+pub mod capture;
 pub mod compose;
 pub mod db;
 pub mod search;
+pub mod take;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -46,6 +48,12 @@ pub enum Command {
     Compose(compose::ComposeArgs),
     /// Find the dance windows that hold a posture (a pose file or a clip's frame) or a motion.
     Search(search::SearchArgs),
+    /// The capture rig and the synthetic studio: simulate a take of a clip on a rig.
+    #[command(subcommand)]
+    Capture(capture::CaptureCommand),
+    /// Recorded takes: what they hold, check and repair.
+    #[command(subcommand)]
+    Take(take::TakeCommand),
     /// Benchmarks (build with --release): each prints ratios against a baseline of the same run.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -64,6 +72,8 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Some(Command::Db(command)) => db::run(cli, command, out),
         Some(Command::Compose(args)) => compose::run(cli, args, out),
         Some(Command::Search(args)) => search::run(cli, args, out),
+        Some(Command::Capture(command)) => capture::run(cli, command, out),
+        Some(Command::Take(command)) => take::run(command, out),
         Some(Command::Bench(command)) => bench::run(cli, command, out),
         None => session_summary(cli, out),
     }

@@ -53,14 +53,17 @@ pub fn mannequin(skeleton: &Skeleton) -> Result<SkinnedCharacter, CharacterError
 
 /// One capsule of the mannequin: from `start` to `end` with radii tapering from `radius_start` to
 /// `radius_end`; the cross-section is scaled by `section` along (`width_hint`, axis × width).
-struct Part {
-    start: Vec3,
-    end: Vec3,
-    radius_start: f32,
-    radius_end: f32,
+/// Positions are in model space (the rest pose); the capture studio poses the same parts to render
+/// a body with volume.
+#[derive(Clone, Debug)]
+pub(crate) struct Part {
+    pub(crate) start: Vec3,
+    pub(crate) end: Vec3,
+    pub(crate) radius_start: f32,
+    pub(crate) radius_end: f32,
     width_hint: Vec3,
-    section: (f32, f32),
-    owner: Joint,
+    pub(crate) section: (f32, f32),
+    pub(crate) owner: Joint,
     /// Blend towards this joint near `start` (half weight at `start`).
     blend_start: Option<Joint>,
     /// Blend towards this joint near `end` (half weight at `end`).
@@ -113,10 +116,29 @@ impl Part {
     fn color(self, color: Vec3) -> Self {
         Self { color, ..self }
     }
+
+    /// The part's unit axis (start → end; +Y for a ball) and the unit width and depth directions
+    /// of its cross-section, all in model space.
+    pub(crate) fn axes(&self) -> (Vec3, Vec3, Vec3) {
+        let axis = (self.end - self.start).try_normalize().unwrap_or(Vec3::Y);
+        let width = (self.width_hint - axis * self.width_hint.dot(axis))
+            .try_normalize()
+            .unwrap_or_else(|| axis.any_orthonormal_vector());
+        (axis, width, axis.cross(width))
+    }
 }
 
 /// The mannequin's mesh in the skeleton's rest pose.
 pub fn mannequin_mesh(skeleton: &Skeleton) -> SkinnedMesh {
+    let mut mesh = SkinnedMesh::default();
+    for part in &mannequin_parts(skeleton) {
+        mesh.append(&capsule(part));
+    }
+    mesh
+}
+
+/// The mannequin's capsules in the skeleton's rest pose (model space).
+pub(crate) fn mannequin_parts(skeleton: &Skeleton) -> Vec<Part> {
     use Joint::*;
     let p = skeleton.rest_positions_m();
     let at = |j: Joint| p[j.index()];
@@ -229,12 +251,7 @@ pub fn mannequin_mesh(skeleton: &Skeleton) -> SkinnedMesh {
             Part::ball(ankle, at(ankle), r(0.042)),
         ]);
     }
-
-    let mut mesh = SkinnedMesh::default();
-    for part in &parts {
-        mesh.append(&capsule(part));
-    }
-    mesh
+    parts
 }
 
 #[derive(Clone, Copy)]
@@ -281,13 +298,8 @@ impl Side {
 
 /// A closed capsule mesh: a pole, rings over both hemispherical caps, a pole; smooth normals.
 fn capsule(part: &Part) -> SkinnedMesh {
-    let axis_vector = part.end - part.start;
-    let length = axis_vector.length();
-    let axis = axis_vector.try_normalize().unwrap_or(Vec3::Y);
-    let width = (part.width_hint - axis * part.width_hint.dot(axis))
-        .try_normalize()
-        .unwrap_or_else(|| axis.any_orthonormal_vector());
-    let depth = axis.cross(width);
+    let length = (part.end - part.start).length();
+    let (axis, width, depth) = part.axes();
     let (sx, sy) = part.section;
     let rim = |centre: Vec3, radius: f32, theta: f32| {
         centre + radius * (theta.cos() * sx * width + theta.sin() * sy * depth)

@@ -1,8 +1,16 @@
-//! Live posture input: anything that can say "this is the person's posture right now".
+//! Sensor input, through two seams.
 //!
-//! The compose screen queries the motion database with the latest posture of a [`PostureSource`].
-//! Today the sources are the on-screen mannequin, a frame of a stored clip and a pose file; a depth
-//! sensor's skeleton tracker (Kinect v2) plugs in through the same trait.
+//! Postures: anything that can say "this is the person's posture right now". The compose screen
+//! queries the motion database with the latest posture of a [`PostureSource`]. Today the sources
+//! are the on-screen mannequin, a frame of a stored clip and a pose file; a depth sensor's skeleton
+//! tracker (Kinect v2) plugs in through the same trait.
+//!
+//! Frames: a [`FrameSource`] delivers raw per-sensor depth and colour images (`frames`), which the
+//! capture pipeline tracks; take replay is one, live sensors another.
+
+mod frames;
+
+pub use frames::{Channel, FrameImage, FrameSource, FrameSourceError, SensorFrame, StreamInfo};
 
 use crate::skeleton::JointPositions;
 

@@ -1,0 +1,208 @@
+//! `choreo capture …` and `choreo take …` as real processes on real clips: a simulated take of a
+//! database clip, and a recording of a shared BVH file killed mid-take that still replays.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use choreo_core::capture::take::{CheckDepth, TakeReplay, check_take};
+
+fn sample_db() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/choreo.sqlite")
+}
+
+fn choreo(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .arg("--db")
+        .arg(sample_db())
+        .args(args)
+        .env_remove("CHOREO_DB")
+        .output()
+        .expect("the choreo binary runs")
+}
+
+fn text(output: &Output) -> String {
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    )
+}
+
+fn path_str(path: &Path) -> &str {
+    path.to_str().expect("UTF-8 temp path")
+}
+
+fn replayed_frames(take: &Path) -> usize {
+    let mut replay = TakeReplay::open(take).expect("the take opens");
+    let mut frames = 0;
+    while replay.next_take_frame().expect("frames replay").is_some() {
+        frames += 1;
+    }
+    frames
+}
+
+#[test]
+fn simulate_a_database_clip_then_inspect_and_check_the_take() {
+    let dir = tempfile::tempdir().unwrap();
+    let take = dir.path().join("take");
+    let output = choreo(&[
+        "capture",
+        "simulate",
+        "--clip",
+        "93_04",
+        "--rig",
+        "kinect1",
+        "--seconds",
+        "0.2",
+        "--realism",
+        "full,-low_light",
+        "--costume",
+        "skirt",
+        "--out",
+        path_str(&take),
+    ]);
+    assert!(output.status.success(), "{}", text(&output));
+    let report = text(&output);
+    assert!(
+        report.contains("depth 512×424") && report.contains("frames/s per core"),
+        "{report}"
+    );
+    assert!(
+        report.contains("realism ideal,depth_noise,flying_pixels"),
+        "{report}"
+    );
+
+    let output = choreo(&["take", "info", path_str(&take)]);
+    assert!(output.status.success(), "{}", text(&output));
+    let info = text(&output);
+    for expected in [
+        "clip 93_04",
+        "costume skirt",
+        "rig kinect1",
+        "kinect   depth",
+        "kinect   colour",
+        "truth.json",
+    ] {
+        assert!(info.contains(expected), "{expected:?} in {info}");
+    }
+    let output = choreo(&["take", "check", path_str(&take)]);
+    assert!(
+        output.status.success() && text(&output).contains("all 2 streams whole"),
+        "{}",
+        text(&output)
+    );
+    assert_eq!(replayed_frames(&take), 12);
+
+    // Bad input is named, not panicked on.
+    let output = choreo(&[
+        "capture",
+        "simulate",
+        "--clip",
+        "93_04",
+        "--rig",
+        "hex7",
+        "--out",
+        path_str(&take),
+    ]);
+    assert!(
+        !output.status.success()
+            && text(&output).contains("\"hex7\" is neither a rig preset (hex6, budget4, kinect1)"),
+        "{}",
+        text(&output)
+    );
+    let output = choreo(&[
+        "capture",
+        "simulate",
+        "--clip",
+        "93_04",
+        "--rig",
+        "kinect1",
+        "--out",
+        path_str(&take),
+    ]);
+    assert!(
+        !output.status.success() && text(&output).contains("already exists"),
+        "{}",
+        text(&output)
+    );
+    let output = choreo(&["take", "info", path_str(dir.path())]);
+    assert!(
+        !output.status.success() && text(&output).contains("take.toml"),
+        "{}",
+        text(&output)
+    );
+}
+
+#[test]
+fn a_killed_recording_opens_replays_and_repairs() {
+    let clip = choreo_core::shared_data::locate()
+        .expect("shared data folder")
+        .join("mocap/cmu-charleston/93_05.bvh");
+    let dir = tempfile::tempdir().unwrap();
+    let take = dir.path().join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .args([
+            "capture",
+            "simulate",
+            "--clip",
+            path_str(&clip),
+            "--rig",
+            "hex6",
+            "--seconds",
+            "60",
+            "--out",
+            path_str(&take),
+        ])
+        .env_remove("CHOREO_DB")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("the recorder starts");
+    // Kill it once every stream has a few frames: mid-take, most likely mid-write.
+    let streams = take.join("streams");
+    let size = |name: &str| std::fs::metadata(streams.join(name)).map_or(0, |m| m.len());
+    let started = Instant::now();
+    loop {
+        let tofs = (1..=6).all(|i| size(&format!("tof{i}.depth.frames")) > 20_000);
+        if tofs && size("rgb6.colour.frames") > 2_000_000 {
+            break;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(300),
+            "the recorder made no progress"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the recorder ended before it was killed"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().expect("SIGKILL the recorder");
+    child.wait().unwrap();
+
+    let frames = replayed_frames(&take);
+    let check = check_take(&take, CheckDepth::Decode).unwrap();
+    assert!(
+        check.replays(),
+        "{:?}",
+        check.streams.iter().map(|s| &s.damage).collect::<Vec<_>>()
+    );
+    let whole: u64 = check.streams.iter().map(|s| s.frames).sum();
+    assert_eq!(frames as u64, whole);
+    assert!(
+        check.streams.iter().all(|s| s.frames >= 1),
+        "every stream recorded a frame"
+    );
+    assert!(check.streams[0].info.sensor == "tof1" && check.meta.source.clip == "93_05");
+
+    let output = choreo(&["take", "check", path_str(&take), "--repair"]);
+    assert!(output.status.success(), "{}", text(&output));
+    assert!(check_take(&take, CheckDepth::Decode).unwrap().is_clean());
+    assert_eq!(
+        replayed_frames(&take),
+        frames,
+        "repair keeps every whole frame"
+    );
+}

@@ -1,0 +1,32 @@
+//! The acquisition half's data: the capture rig, the synthetic studio and recorded takes.
+//!
+//! - [`rig`]: the sensors, their intrinsics and poses on the stage (a TOML file, presets after the
+//!   paper's studio).
+//! - [`studio`]: renders what each sensor of a rig would see of a dancer performing a clip — depth
+//!   and colour with the sensors' noise, edges, holes, timing and calibration errors — with the
+//!   ground truth kept apart.
+//! - [`take`]: a recording on disk: crash-safe, checksummed per-sensor streams that replay
+//!   through [`crate::sensors::FrameSource`].
+//!
+//! Tracking, unification and fusion (paper eqs. 1–8) build on these in a later wave.
+
+pub mod rig;
+pub mod studio;
+pub mod take;
+
+use std::io::Write as _;
+use std::path::Path;
+
+/// Writes a small file so a crash leaves either the old or the new content: a synced temporary
+/// file beside it, renamed into place.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(parent) if !parent.as_os_str().is_empty() => parent,
+        _ => Path::new("."),
+    };
+    let mut file = tempfile::NamedTempFile::new_in(dir)?;
+    file.write_all(bytes)?;
+    file.as_file().sync_all()?;
+    file.persist(path).map_err(|e| e.error)?;
+    Ok(())
+}
