@@ -611,3 +611,78 @@ fn a_paused_compose_tab_asks_for_no_redraws() {
         "redraw requested after {idle_s} s while nothing changes"
     );
 }
+
+#[test]
+fn capture_tab_records_a_simulated_take_and_replays_it() {
+    use choreo_app::gui::tabs::capture::CaptureTab;
+    let mut app = harness(Kind::Desktop, SIZE);
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    let ctx = app.harness.ctx.clone();
+    app.harness
+        .state_mut()
+        .perform(&ctx, AppAction::ShowTab(CaptureTab::NAME));
+    app.harness
+        .state_mut()
+        .tab_mut::<CaptureTab>()
+        .expect("the Capture tab")
+        .settings
+        .take_s = 0.5;
+    app.harness.run_ok();
+    assert_eq!(
+        app.harness
+            .state()
+            .tab::<CaptureTab>()
+            .unwrap()
+            .rig
+            .sensors
+            .len(),
+        12,
+        "the hexagonal studio: an RGB camera above a ToF sensor at six positions"
+    );
+    app.click("Record take");
+    app.run_until("the take to record and replay", |a| {
+        let capture = a.tab::<CaptureTab>().unwrap();
+        !capture.is_recording()
+            && capture
+                .replayed_frames()
+                .is_some_and(|f| f.frames.iter().all(Option::is_some))
+    });
+    let capture = app.harness.state().tab::<CaptureTab>().unwrap();
+    let take = capture.replayed_take().unwrap().to_path_buf();
+    assert!(
+        take.starts_with(app.dir.path().join("data").join("takes")),
+        "{take:?}"
+    );
+    let frames = capture.replayed_frames().unwrap();
+    // Six RGB-D positions: a colour and a depth stream each, every one with a frame.
+    assert_eq!(frames.streams.len(), 12);
+    assert_eq!(
+        frames
+            .streams
+            .iter()
+            .filter(|s| s.channel == choreo_core::sensors::Channel::Depth)
+            .count(),
+        6
+    );
+    let depth_returns: usize = frames
+        .frames
+        .iter()
+        .flatten()
+        .filter_map(|f| match &f.image {
+            choreo_core::sensors::FrameImage::Depth(d) => {
+                Some(d.iter().filter(|&&v| v > 0).count())
+            }
+            choreo_core::sensors::FrameImage::Colour(_) => None,
+        })
+        .sum();
+    assert!(depth_returns > 10_000, "{depth_returns} depth returns");
+    // The take is listed, and each sensor's images are shown.
+    assert!(app.harness.query_by_label_contains("hex6").is_some());
+    assert!(
+        app.harness
+            .query_all_by_label_contains(" depth image")
+            .count()
+            >= 6
+    );
+    app.snapshot("capture");
+}

@@ -10,6 +10,7 @@
 //!
 //! Tracking, unification and fusion (paper eqs. 1–8) build on these in a later wave.
 
+pub mod geometry;
 pub mod rig;
 pub mod studio;
 pub mod take;

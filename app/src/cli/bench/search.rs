@@ -104,7 +104,10 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
             )?;
         }
     }
-    'fill: while !args.no_pad {
+    'fill: loop {
+        if args.no_pad {
+            break;
+        }
         for clip in &base {
             let frames = (clip.frame_count as usize).min(PAPER_FRAMES - total);
             if frames == 0 {

@@ -102,6 +102,8 @@ enum DialogPurpose {
     ExportClip(ClipId),
     ExportDance,
     Character(usize),
+    OpenRig,
+    SaveRig(Box<choreo_core::capture::rig::Rig>),
 }
 
 /// The Choreo desktop app.
@@ -272,6 +274,7 @@ impl eframe::App for ChoreoApp {
                     project: &self.project,
                     actions: &mut actions,
                     import: &mut self.state.import,
+                    data_dir: &self.options.data_dir,
                     kiosk: self.kiosk.is_some(),
                     export_allowed: self
                         .kiosk

@@ -9,6 +9,7 @@ use choreo_core::synth::{CharacterChoice, Dancer};
 use super::kiosk::PinPurpose;
 use super::{ChoreoApp, DialogPurpose, Screen, Theme, apply_theme};
 use crate::gui::model::{AppAction, Edit, EditCommand, ImportPick, ProjectSession};
+use crate::gui::tabs::capture::CaptureTab;
 use crate::gui::tabs::compose::ComposeTab;
 use crate::gui::workers::jobs::Job;
 use crate::gui::workers::project_io;
@@ -67,6 +68,22 @@ impl ChoreoApp {
                 self.start_dialog(ctx, DialogPurpose::Character(dancer), |d| {
                     d.add_filter("glTF character", &["glb", "gltf"])
                         .pick_file()
+                        .map(|p| vec![p])
+                });
+            }
+            AppAction::OpenRigDialog if !kiosk => {
+                self.start_dialog(ctx, DialogPurpose::OpenRig, |d| {
+                    d.add_filter("Choreo rig", &["toml"])
+                        .pick_file()
+                        .map(|p| vec![p])
+                });
+            }
+            AppAction::SaveRigDialog { rig } if !kiosk => {
+                let name = format!("{}.toml", rig.name);
+                self.start_dialog(ctx, DialogPurpose::SaveRig(rig), move |d| {
+                    d.add_filter("Choreo rig", &["toml"])
+                        .set_file_name(name)
+                        .save_file()
                         .map(|p| vec![p])
                 });
             }
@@ -173,7 +190,9 @@ impl ChoreoApp {
             AppAction::OpenDialog
             | AppAction::SaveAsDialog
             | AppAction::ImportDialog(_)
-            | AppAction::LoadCharacterDialog { .. } => {
+            | AppAction::LoadCharacterDialog { .. }
+            | AppAction::OpenRigDialog
+            | AppAction::SaveRigDialog { .. } => {
                 self.notify(ctx, "File dialogs are not available on this kiosk", true);
             }
         }
@@ -296,6 +315,25 @@ impl ChoreoApp {
                 dancer,
                 path: first,
             },
+            DialogPurpose::OpenRig => {
+                match choreo_core::capture::rig::Rig::load(&first) {
+                    Ok(rig) => {
+                        if let Some(capture) = self.tab_mut::<CaptureTab>() {
+                            capture.set_rig(rig);
+                        }
+                    }
+                    Err(err) => self.notify(ctx, err.to_string(), true),
+                }
+                return;
+            }
+            DialogPurpose::SaveRig(rig) => {
+                let path = first.with_extension("toml");
+                match rig.save(&path) {
+                    Ok(()) => self.notify(ctx, format!("Saved {}", path.display()), false),
+                    Err(err) => self.notify(ctx, err.to_string(), true),
+                }
+                return;
+            }
         };
         self.perform(ctx, action);
     }

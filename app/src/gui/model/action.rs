@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use choreo_core::capture::rig::Rig;
 use choreo_core::db::ClipId;
 use choreo_core::synth::SourceClip;
 
@@ -48,6 +49,12 @@ pub enum AppAction {
     /// Adds a whole database clip at the end of the composition.
     AddToComposition {
         source: SourceClip,
+    },
+    /// Pick a rig file (TOML) for the Capture tab.
+    OpenRigDialog,
+    /// Save this rig to a file the user picks.
+    SaveRigDialog {
+        rig: Box<Rig>,
     },
     /// Writes the kiosk's operator settings to its config file.
     SaveKioskConfig,

@@ -2,6 +2,7 @@
 //! app draws, persists and polls them from (in the spirit of egui's demo `Demo`/`View`), so a new
 //! tab is one file and one entry there. Above widgets and workers, below the app.
 
+pub mod capture;
 pub mod compose;
 pub mod library;
 
@@ -18,6 +19,8 @@ pub struct TabContext<'a> {
     pub actions: &'a mut Vec<AppAction>,
     /// How imports are made (the Library tab edits it).
     pub import: &'a mut ImportSettings,
+    /// The app's data folder (takes are recorded under it).
+    pub data_dir: &'a std::path::Path,
     /// Kiosk mode: no file dialogs, big targets.
     pub kiosk: bool,
     /// Kiosk mode: the operator allows exports to the USB folder.
@@ -72,6 +75,7 @@ pub fn all_tabs(storage: Option<&dyn eframe::Storage>) -> Vec<Box<dyn Tab>> {
     vec![
         Box::new(library::LibraryTab::new(storage)),
         Box::new(compose::ComposeTab::new(storage)),
+        Box::new(capture::CaptureTab::new(storage)),
     ]
 }
 

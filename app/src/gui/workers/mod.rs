@@ -4,6 +4,7 @@
 
 pub mod autosave;
 pub mod bake;
+pub mod capture;
 pub mod characters;
 pub mod dbio;
 pub mod jobs;

@@ -1,0 +1,168 @@
+//! The Capture tab (the design card's "separate tab drives the capture rig"): the rig on the
+//! stage with every sensor's frustum, editable and saved to a rig file ([`rig`]); recording
+//! simulated takes of database clips with a progress bar, and the takes in the data folder
+//! ([`takes`]); replay of a take's depth and colour images side by side, with the back-projected
+//! point cloud on the stage ([`replay`]).
+
+mod replay;
+mod rig;
+mod takes;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use choreo_core::capture::rig::Rig;
+
+use super::{Tab, TabContext};
+use crate::gui::widgets::transport::Playback;
+use crate::gui::workers::capture::{ReplayFrames, ReplayWorker, TakeListing};
+use crate::gui::workers::jobs::{Job, Progress};
+use crate::stage_bridge::StageView;
+
+/// Capture settings kept between runs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CaptureSettings {
+    /// The rig preset the tab starts from.
+    pub rig_preset: String,
+    /// Seconds of a recorded take.
+    pub take_s: f64,
+    /// Full sensor realism (else ideal sensors).
+    pub full_realism: bool,
+    /// Camera of the rig view.
+    pub stage: StageView,
+}
+
+impl Default for CaptureSettings {
+    fn default() -> Self {
+        Self {
+            rig_preset: String::from("hex6"),
+            take_s: 2.0,
+            full_realism: true,
+            stage: StageView::default(),
+        }
+    }
+}
+
+/// A recording in progress.
+struct Recording {
+    progress: Progress,
+    job: Job<anyhow::Result<PathBuf>>,
+}
+
+/// The take being replayed.
+struct Replaying {
+    dir: PathBuf,
+    worker: ReplayWorker,
+    /// The newest frames that arrived, and the time last asked for.
+    frames: Option<Arc<ReplayFrames>>,
+    asked_s: Option<f64>,
+    textures: replay::Textures,
+    cloud: replay::CloudCache,
+}
+
+/// The Capture tab.
+pub struct CaptureTab {
+    pub settings: CaptureSettings,
+    /// The rig being edited (and recorded with).
+    pub rig: Rig,
+    /// The database clip recorded.
+    record_clip: Option<choreo_core::db::ClipId>,
+    recording: Option<Recording>,
+    /// The takes in the data folder (refreshed after a recording and on request).
+    takes: Option<Vec<TakeListing>>,
+    replaying: Option<Replaying>,
+    pub playback: Playback,
+    /// The last error of a recording or replay.
+    error: Option<String>,
+}
+
+impl CaptureTab {
+    /// The tab's name.
+    pub const NAME: &str = "Capture";
+
+    /// The tab with the settings saved in `storage`.
+    pub fn new(storage: Option<&dyn eframe::Storage>) -> Self {
+        let settings: CaptureSettings = super::load_settings(storage, Self::NAME);
+        let rig = Rig::preset(&settings.rig_preset)
+            .or_else(|| Rig::preset("hex6"))
+            .unwrap_or_else(|| Rig {
+                name: String::from("empty"),
+                sensors: Vec::new(),
+                front: 0,
+            });
+        Self {
+            settings,
+            rig,
+            record_clip: None,
+            recording: None,
+            takes: None,
+            replaying: None,
+            playback: Playback::default(),
+            error: None,
+        }
+    }
+
+    /// Replaces the rig (a loaded rig file).
+    pub fn set_rig(&mut self, rig: Rig) {
+        self.rig = rig;
+    }
+
+    /// Whether a recording runs.
+    pub fn is_recording(&self) -> bool {
+        self.recording.is_some()
+    }
+
+    /// The take shown, if any.
+    pub fn replayed_take(&self) -> Option<&Path> {
+        self.replaying.as_ref().map(|r| r.dir.as_path())
+    }
+
+    /// The frames shown, if any arrived.
+    pub fn replayed_frames(&self) -> Option<&ReplayFrames> {
+        self.replaying.as_ref().and_then(|r| r.frames.as_deref())
+    }
+
+    /// The takes folder of the data folder.
+    fn takes_dir(data_dir: &Path) -> PathBuf {
+        data_dir.join(crate::gui::workers::capture::TAKES_DIR)
+    }
+}
+
+impl Tab for CaptureTab {
+    fn name(&self) -> &'static str {
+        Self::NAME
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
+        let egui_ctx = ui.ctx().clone();
+        self.poll(&egui_ctx);
+        egui::Panel::left("capture controls")
+            .resizable(true)
+            .default_size(380.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.rig_ui(ui, ctx);
+                    ui.separator();
+                    self.record_ui(ui, ctx);
+                    ui.separator();
+                    self.takes_ui(ui, ctx);
+                });
+            });
+        egui::CentralPanel::default().show(ui, |ui| self.view_ui(ui, ctx));
+    }
+
+    fn busy(&self, _project: &crate::gui::model::ProjectSession) -> bool {
+        self.recording.is_some()
+            || self.replaying.as_ref().is_some_and(|r| {
+                r.asked_s
+                    .is_some_and(|t| r.frames.as_ref().is_none_or(|f| f.time_s != t))
+            })
+    }
+
+    fn save(&self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, &super::settings_key(Self::NAME), &self.settings);
+    }
+}
