@@ -89,6 +89,16 @@ pub fn load_rig(name_or_path: &str) -> anyhow::Result<Rig> {
     Ok(Rig::preset_or_file(name_or_path)?)
 }
 
+/// "NAME: N sensors, front reference SENSOR".
+pub fn describe_rig(rig: &Rig) -> String {
+    format!(
+        "{}: {} sensors, front reference {}",
+        rig.name,
+        rig.sensors.len(),
+        rig.sensors.get(rig.front).map_or("?", |s| s.name.as_str())
+    )
+}
+
 /// The clip named on the command line: a BVH file, else a database clip.
 fn load_clip(cli: &Cli, args: &SimulateArgs) -> anyhow::Result<Clip> {
     let path = Path::new(&args.clip);
@@ -211,13 +221,7 @@ fn report_speed(
 
 fn show_rig(args: &RigArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let rig = load_rig(&args.rig)?;
-    writeln!(
-        out,
-        "Rig {}: {} sensors, front reference {}",
-        rig.name,
-        rig.sensors.len(),
-        rig.sensors.get(rig.front).map_or("?", |s| s.name.as_str())
-    )?;
+    writeln!(out, "Rig {}", describe_rig(&rig))?;
     for sensor in &rig.sensors {
         let p = sensor.world_from_sensor.translation_m;
         let channels: Vec<String> = sensor

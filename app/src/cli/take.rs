@@ -63,14 +63,7 @@ fn info(take: &Path, out: &mut dyn Write) -> anyhow::Result<()> {
     } else {
         writeln!(out, "  source: {}", source.kind)?;
     }
-    let rig = &check.rig;
-    writeln!(
-        out,
-        "  rig {}: {} sensors, front reference {}",
-        rig.name,
-        rig.sensors.len(),
-        rig.sensors.get(rig.front).map_or("?", |s| s.name.as_str())
-    )?;
+    writeln!(out, "  rig {}", super::capture::describe_rig(&check.rig))?;
     let total_bytes: u64 = check.streams.iter().map(|s| s.file_bytes).sum();
     let total_frames: u64 = check.streams.iter().map(|s| s.frames).sum();
     writeln!(

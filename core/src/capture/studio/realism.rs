@@ -148,7 +148,7 @@ pub fn axial_sigma_mm(z_m: f32, theta_rad: f32) -> f32 {
     // Beyond ~85° the model diverges; such pixels are dropped as grazing anyway.
     let theta = theta_rad.clamp(0.0, 85_f32.to_radians());
     let grazing = theta * theta / ((FRAC_PI_2 - theta) * (FRAC_PI_2 - theta));
-    1.5 - 0.5 * z_m + 0.3 * z_m * z_m + 0.1 * z_m.powf(1.5) * grazing
+    1.5 - 0.5 * z_m + 0.3 * z_m * z_m + 0.1 * z_m * z_m.sqrt() * grazing
 }
 
 /// Lateral noise in metres (Fankhauser et al.: about 1.6 mm, nearly constant with depth).

@@ -222,9 +222,11 @@ pub(crate) fn render_depth(
                 * realism::axial_sigma_mm(z_m, sample.theta_rad)
                 * rng.sample::<f32, _>(StandardNormal);
         }
-        let missing = realism.missing_returns
-            && rng.random::<f32>()
-                < realism::missing_return_ratio(sample.infrared_ratio, sample.theta_rad);
+        // Most pixels cannot go missing: draw a number only for those that can.
+        let missing = realism.missing_returns && {
+            let ratio = realism::missing_return_ratio(sample.infrared_ratio, sample.theta_rad);
+            ratio > 0.0 && rng.random::<f32>() < ratio
+        };
         let (column, row) = (index as u32 % width, index as u32 / width);
         let jammed = realism.interference && interference(column, row, rng);
         depth_mm.push(if missing || jammed || !(near_m..=far_m).contains(&z_m) {
