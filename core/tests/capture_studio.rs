@@ -191,7 +191,7 @@ fn missing_returns_and_interference_make_holes() {
     // tof1 faces tof4 across the hexagon.
     let (_, jammed) = studio("hex6", Realism::parse("ideal,interference").unwrap(), 0.1);
     let share = zeros(&jammed, "tof1");
-    assert!(share > 0.05, "interference holes {share}");
+    assert!(share > 0.02, "interference holes {share}");
 }
 
 #[test]

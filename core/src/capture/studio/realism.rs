@@ -179,12 +179,14 @@ pub fn missing_return_ratio(infrared_ratio: f32, theta_rad: f32) -> f32 {
 
 /// Interference: within this share of the image width around a facing emitter returns go missing,
 /// at most with [`INTERFERENCE_PEAK_RATIO`] at the centre.
-pub const INTERFERENCE_RADIUS_RATIO: f32 = 0.3;
-pub const INTERFERENCE_PEAK_RATIO: f32 = 0.6;
+pub const INTERFERENCE_RADIUS_RATIO: f32 = 0.2;
+pub const INTERFERENCE_PEAK_RATIO: f32 = 0.5;
 /// Interference holes anywhere in the image, per facing emitter.
-pub const INTERFERENCE_SCATTER_RATIO: f32 = 0.01;
-/// An emitter "faces" a sensor when the sensor lies within this angle of its optical axis.
-pub const INTERFERENCE_CONE_DEG: f32 = 40.0;
+pub const INTERFERENCE_SCATTER_RATIO: f32 = 0.005;
+/// An emitter "faces" a sensor when the sensor lies within this angle of its optical axis. Around
+/// a circle of sensors aimed at its centre, one 120° away sees another 30° off its axis: within 25°
+/// only the sensor straight across interferes, as in the paper's hexagon.
+pub const INTERFERENCE_CONE_DEG: f32 = 25.0;
 
 /// Colour read noise in 8-bit steps at `rate_hz` (exposure half the frame period): 1.5 at 30 fps,
 /// growing as the square root of the gain.
