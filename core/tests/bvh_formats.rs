@@ -1,11 +1,12 @@
 //! BVH variants real tools write: other units, Z up, other skeletons and names, and options.
 
 use choreo_core::io::bvh::{
-    self, BvhFile, BvhJoint, Channel, ConvertError, ExportOptions, ImportOptions, ImportStrError,
-    Units, UpAxis,
+    self, AutoMapError, BvhFile, BvhJoint, Channel, ConvertError, ExportOptions, ImportOptions,
+    ImportStrError, Units, UpAxis,
 };
 use choreo_core::motion::Clip;
 use choreo_core::shared_data;
+use choreo_core::skeleton::Joint;
 use glam::Vec3;
 
 /// A real canonical clip: the first Charleston take, as imported.
@@ -248,15 +249,41 @@ fn options_and_skeletons_that_cannot_work_are_errors() {
         import(&height).unwrap_err(),
         ImportStrError::Convert(ConvertError::BadTargetHeight(_))
     ));
+    // An unknown name is mapped by its place in the hierarchy and its shape.
     let mut unknown = file.clone();
     unknown.joints[6].name = "Paw".to_owned();
+    let (_, report) =
+        bvh::import_str(&bvh::to_text(&unknown), "x", "m", &ImportOptions::default()).unwrap();
+    assert_eq!(report.retarget_map, bvh::AUTO_MAP_NAME);
+    assert_eq!(report.mapped_points[Joint::WristLeft.index()], "Paw");
+    assert_eq!(report.mapped_points[Joint::ElbowLeft.index()], "LeftElbow");
+    // Without legs there are no hips to map.
+    let mut legless = file.clone();
+    legless.joints.truncate(13);
+    let stride = file.channel_count();
+    let kept = legless.channel_count();
+    legless.motion = file
+        .motion
+        .chunks(stride)
+        .flat_map(|frame| frame[..kept].to_vec())
+        .collect();
     let err =
-        bvh::import_str(&bvh::to_text(&unknown), "x", "m", &ImportOptions::default()).unwrap_err();
+        bvh::import_str(&bvh::to_text(&legless), "x", "m", &ImportOptions::default()).unwrap_err();
     assert_eq!(
         err,
         ImportStrError::Convert(ConvertError::NoRetargetMap {
             preset: "mocapbank".to_owned(),
-            missing: vec!["LeftWrist".to_owned()],
+            missing: [
+                "LeftHip",
+                "LeftKnee",
+                "LeftAnkle",
+                "RightHip",
+                "RightKnee",
+                "RightAnkle"
+            ]
+            .map(str::to_owned)
+            .to_vec(),
+            reason: AutoMapError::NoHips,
         })
     );
 }

@@ -17,6 +17,7 @@ use super::{
     SkinnedMesh,
 };
 use crate::skeleton::Joint;
+use crate::skeleton::names::canonical_joint_for_name;
 
 /// Loads a skinned character from a `.glb` or `.gltf` file.
 pub fn load(path: &Path) -> Result<SkinnedCharacter, CharacterError> {
@@ -35,86 +36,6 @@ pub fn load(path: &Path) -> Result<SkinnedCharacter, CharacterError> {
         }
         other => other,
     })
-}
-
-/// The canonical joint that a character joint with this name stands for.
-///
-/// Knows the project's own names (the mannequin's export), Quaternius/RobotExpressive
-/// (`UpperArmL`, `LowerLeg.R`), Mixamo (`mixamorig:LeftForeArm`) and common Blender rigs
-/// (`thigh.L`). Clavicles, fingers, toes-ends and helper bones are left unmapped on purpose: they
-/// keep their rest pose relative to their parent.
-pub fn canonical_joint_for_name(name: &str) -> Option<Joint> {
-    use Joint::*;
-    if let Some(joint) = Joint::from_name(name) {
-        return Some(joint);
-    }
-    let key = normalized_name(name);
-    let sided = |stem: &str| -> Option<bool> {
-        // `Some(true)` for the left side; accepts `stemL`, `stemLeft`, `leftStem`, `lStem`.
-        for (prefix_or_suffix, left) in
-            [("left", true), ("right", false), ("l", true), ("r", false)]
-        {
-            if key == format!("{stem}{prefix_or_suffix}")
-                || key == format!("{prefix_or_suffix}{stem}")
-            {
-                return Some(left);
-            }
-        }
-        None
-    };
-    let spine = match key.as_str() {
-        "hips" | "hip" | "pelvis" => Some(SpineBase),
-        "abdomen" | "spine" | "spine01" | "waist" => Some(SpineMid),
-        "torso" | "chest" | "spine2" | "spine02" | "upperchest" => Some(SpineShoulder),
-        "neck" | "neck01" => Some(Neck),
-        "head" => Some(Head),
-        _ => None,
-    };
-    if spine.is_some() {
-        return spine;
-    }
-    let limbs: [(&[&str], Joint, Joint); 7] = [
-        // Not "shoulder": RobotExpressive's `ShoulderL` is a clavicle (`ShoulderLeft` matched above).
-        (&["upperarm", "arm"], ShoulderLeft, ShoulderRight),
-        (&["lowerarm", "forearm", "elbow"], ElbowLeft, ElbowRight),
-        (&["hand", "wrist"], WristLeft, WristRight),
-        (&["upperleg", "upleg", "thigh"], HipLeft, HipRight),
-        (
-            &["lowerleg", "leg", "shin", "calf", "knee"],
-            KneeLeft,
-            KneeRight,
-        ),
-        (&["foot", "ankle"], AnkleLeft, AnkleRight),
-        (&["toebase", "toe", "toes", "ball"], FootLeft, FootRight),
-    ];
-    for (stems, left, right) in limbs {
-        for stem in stems {
-            if let Some(is_left) = sided(stem) {
-                return Some(if is_left { left } else { right });
-            }
-        }
-    }
-    None
-}
-
-/// Lower-case letters and digits only, without an exporter's `_1`-style duplicate suffix or a
-/// `mixamorig` prefix.
-fn normalized_name(name: &str) -> String {
-    let trimmed = match name.rsplit_once('_') {
-        Some((stem, digits))
-            if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) =>
-        {
-            stem
-        }
-        _ => name,
-    };
-    let key: String = trimmed
-        .chars()
-        .filter(char::is_ascii_alphanumeric)
-        .map(|c| c.to_ascii_lowercase())
-        .collect();
-    key.strip_prefix("mixamorig")
-        .map_or(key.clone(), str::to_owned)
 }
 
 /// A node of the default scene with its global rest transform.
@@ -422,24 +343,6 @@ mod tests {
     fn robot() -> SkinnedCharacter {
         let dir = crate::shared_data::locate().expect("shared data folder");
         load(&dir.join("characters/RobotExpressive.glb")).unwrap()
-    }
-
-    #[test]
-    fn names_map_across_conventions() {
-        for (name, joint) in [
-            ("Hips", Some(Joint::SpineBase)),
-            ("Torso_1", Some(Joint::SpineShoulder)),
-            ("UpperArmL", Some(Joint::ShoulderLeft)),
-            ("LowerArm.R", Some(Joint::ElbowRight)),
-            ("mixamorig:LeftForeArm", Some(Joint::ElbowLeft)),
-            ("mixamorig:RightUpLeg", Some(Joint::HipRight)),
-            ("FootL", Some(Joint::AnkleLeft)),
-            ("ShoulderL", None),
-            ("Middle1L", None),
-            ("HandRight", Some(Joint::HandRight)),
-        ] {
-            assert_eq!(canonical_joint_for_name(name), joint, "{name}");
-        }
     }
 
     #[test]

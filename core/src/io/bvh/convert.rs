@@ -22,10 +22,12 @@ use std::collections::HashMap;
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
 
+use super::automap::{AutoMap, auto_map};
 use super::error::ConvertError;
 use super::options::{ImportOptions, TYPICAL_HEIGHT_M, Units, UpAxis};
 use super::parse::BvhFile;
-use super::report::ImportReport;
+use super::pose::{frame_pose, rest_pose, source_pose};
+use super::report::{BoneStretch, ImportReport};
 use crate::motion::ik::{self, RotationHints};
 use crate::motion::{Clip, ClipMeta, resample};
 use crate::skeleton::retarget::{RetargetMap, SourcePoint, name_key};
@@ -139,10 +141,15 @@ fn resolve_point(
     })
 }
 
-/// The map to use: the stated one, or the first preset whose names all occur in the file.
-fn choose_map(file: &BvhFile, stated: Option<&RetargetMap>) -> Result<RetargetMap, ConvertError> {
+/// The map to use: the stated one, else the first preset whose names all occur in the file, else
+/// the automatic map ([`auto_map`], measured in `frame`) with its confidence.
+fn choose_map(
+    file: &BvhFile,
+    stated: Option<&RetargetMap>,
+    frame: usize,
+) -> Result<(RetargetMap, Option<AutoMap>), ConvertError> {
     if let Some(map) = stated {
-        return Ok(map.clone());
+        return Ok((map.clone(), None));
     }
     let names = name_index(file);
     let mut closest: Option<(String, Vec<String>)> = None;
@@ -155,7 +162,7 @@ fn choose_map(file: &BvhFile, stated: Option<&RetargetMap>) -> Result<RetargetMa
             .collect();
         missing.dedup();
         if missing.is_empty() {
-            return Ok(preset);
+            return Ok((preset, None));
         }
         if closest
             .as_ref()
@@ -164,39 +171,17 @@ fn choose_map(file: &BvhFile, stated: Option<&RetargetMap>) -> Result<RetargetMa
             closest = Some((preset.name, missing));
         }
     }
-    let (preset, missing) = closest.unwrap_or_default();
-    Err(ConvertError::NoRetargetMap { preset, missing })
-}
-
-/// Source FK of one frame: world positions and rotations of every source joint, file units.
-fn source_pose(file: &BvhFile, values: &[f32], positions: &mut [Vec3], rotations: &mut [Quat]) {
-    for (j, joint) in file.joints.iter().enumerate() {
-        let mut translation = joint.offset;
-        let mut local = Quat::IDENTITY;
-        for (k, channel) in joint.channels.iter().enumerate() {
-            let value = values.get(joint.first_channel + k).copied().unwrap_or(0.0);
-            if channel.is_rotation() {
-                local *= Quat::from_axis_angle(channel.axis(), value.to_radians());
-            } else {
-                translation += channel.axis() * value;
-            }
+    match auto_map(file, frame) {
+        Ok(auto) => Ok((auto.map.clone(), Some(auto))),
+        Err(reason) => {
+            let (preset, missing) = closest.unwrap_or_default();
+            Err(ConvertError::NoRetargetMap {
+                preset,
+                missing,
+                reason,
+            })
         }
-        let (parent_position, parent_rotation) = match joint.parent {
-            Some(p) => (positions[p], rotations[p]),
-            None => (Vec3::ZERO, Quat::IDENTITY),
-        };
-        positions[j] = parent_position + parent_rotation * translation;
-        rotations[j] = (parent_rotation * local).normalize();
     }
-}
-
-/// The rest pose (no channel values) of the source skeleton.
-fn rest_pose(file: &BvhFile) -> (Vec<Vec3>, Vec<Quat>) {
-    let mut positions = vec![Vec3::ZERO; file.joints.len()];
-    let mut rotations = vec![Quat::IDENTITY; file.joints.len()];
-    let zeros = vec![0.0; file.channel_count()];
-    source_pose(file, &zeros, &mut positions, &mut rotations);
-    (positions, rotations)
 }
 
 /// Converts a parsed BVH file to a canonical clip.
@@ -232,14 +217,14 @@ pub fn convert(
     }
 
     // Retarget map, resolved, with zero-length canonical bones moved on to a child.
-    let map = choose_map(file, options.retarget.as_ref())?;
+    let (map, auto) = choose_map(file, options.retarget.as_ref(), skip)?;
     let names = name_index(file);
     let mut points: Vec<Point> = map
         .points
         .iter()
         .map(|p| resolve_point(p, &names, file, &map.name))
         .collect::<Result<_, _>>()?;
-    let (rest_positions, rest_rotations) = rest_pose(file);
+    let (rest_positions, rest_rotations) = rest_pose(file, skip);
     let size = rest_positions
         .iter()
         .map(|p| p.distance(rest_positions[0]))
@@ -295,16 +280,25 @@ pub fn convert(
     // Up axis and the rotation that makes the file Y-up.
     let rest_point =
         |joint: Joint| points[joint.index()].position(&rest_positions, &rest_rotations, file);
+    // A pose stands when its head is above its feet mostly along Y or Z. Rest poses that do not
+    // (Unity exports with every bone along X) leave the decision to the first kept frame.
+    let standing_axis = |positions: &[Vec3], rotations: &[Quat]| {
+        let at = |joint: Joint| points[joint.index()].position(positions, rotations, file);
+        let up = at(Joint::Head) - 0.5 * (at(Joint::AnkleLeft) + at(Joint::AnkleRight));
+        (up.y.abs().max(up.z.abs()) > 0.7 * up.length()).then_some(if up.z.abs() > up.y.abs() {
+            UpAxis::Z
+        } else {
+            UpAxis::Y
+        })
+    };
+    let rest_axis = standing_axis(&rest_positions, &rest_rotations);
     let up_axis = match options.up_axis {
-        UpAxis::Auto => {
-            let feet = 0.5 * (rest_point(Joint::AnkleLeft) + rest_point(Joint::AnkleRight));
-            let up = rest_point(Joint::Head) - feet;
-            if up.z.abs() > up.y.abs() {
-                UpAxis::Z
-            } else {
-                UpAxis::Y
-            }
-        }
+        UpAxis::Auto => rest_axis
+            .or_else(|| {
+                let (positions, rotations) = frame_pose(file, skip);
+                standing_axis(&positions, &rotations)
+            })
+            .unwrap_or(UpAxis::Y),
         stated => stated,
     };
     let y_up_from_file = match up_axis {
@@ -403,6 +397,20 @@ pub fn convert(
     let (clip, retarget_residual) = ik::solve_clip(meta, source_fps, &positions, Some(&hints))?;
     let standing_height_after_m = clip.skeleton.standing_height_m();
     let frames_at_source_fps = clip.frame_count();
+    // Bones of the body: below the joint the root follows (its own translation is the root path).
+    let pelvis = anchors[Joint::ROOT.index()];
+    let body_bones =
+        (0..file.joints.len()).filter(|&j| j != pelvis && is_ancestor_or_self(file, pelvis, j));
+    let bone_stretch = BoneStretch::measure(file, body_bones, skip..file.frame_count, scale);
+    let mut warnings = Vec::new();
+    if !(MIN_PLAUSIBLE_HEIGHT_M..=MAX_PLAUSIBLE_HEIGHT_M).contains(&standing_height_after_m) {
+        warnings.push(height_warning(
+            standing_height_after_m,
+            (raw_height, units, units_detected),
+            bone_stretch.as_ref(),
+            rest_axis.is_some(),
+        ));
+    }
     let clip = match options.resample_to_fps {
         Some(fps) => resample::to_fps(&clip, fps)?,
         None => clip,
@@ -419,6 +427,10 @@ pub fn convert(
         frames_out: clip.frame_count(),
         fps_out: clip.fps,
         retarget_map: map.name.clone(),
+        mapped_points: Joint::ALL.map(|j| points[j.index()].describe(file)),
+        auto_map: auto,
+        bone_stretch,
+        warnings,
         zero_length_skipped,
         folded: folded_joints(file, &anchors),
         units,
@@ -430,6 +442,41 @@ pub fn convert(
         retarget_residual,
     };
     Ok((clip, report))
+}
+
+/// Standing heights outside this range get a warning naming the likely cause, in metres.
+pub const MIN_PLAUSIBLE_HEIGHT_M: f32 = 1.2;
+pub const MAX_PLAUSIBLE_HEIGHT_M: f32 = 2.2;
+
+/// Why a dancer came out at an implausible height, most likely cause first: units that another
+/// standard unit would fix, bones that the position channels stretch, a rest pose that does not
+/// stand (so the map may have picked the wrong points), else an unusual body.
+fn height_warning(
+    height_m: f32,
+    (raw_height, units, units_detected): (f32, Units, bool),
+    stretch: Option<&BoneStretch>,
+    rest_stands: bool,
+) -> String {
+    let detected = detect_units(raw_height);
+    let cause = if !units_detected && detected != units {
+        format!(
+            "units: read as {} the dancer would stand {:.2} m (--units)",
+            detected.label(),
+            raw_height * detected.metres_per_unit().unwrap_or(1.0)
+        )
+    } else if let Some(stretch) = stretch.filter(|s| s.ratio() > 0.1) {
+        format!(
+            "position channels: they stretch the bones over time ({})",
+            stretch.summary()
+        )
+    } else if !rest_stands {
+        "the rest pose does not stand, so the mapped points may be wrong (choreo db map)".to_owned()
+    } else {
+        "an unusual body or skeleton".to_owned()
+    };
+    format!(
+        "standing height {height_m:.2} m is outside 1.2–2.2 m; likely cause: {cause}; --height-m rescales"
+    )
 }
 
 /// The standard unit that makes a body of `height` file units closest to 1.7 m (in log scale).

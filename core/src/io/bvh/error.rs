@@ -55,11 +55,14 @@ pub enum BvhErrorKind {
 #[derive(Debug, PartialEq, thiserror::Error)]
 pub enum ConvertError {
     #[error(
-        "no retarget map fits the skeleton (closest: {preset}, missing source joints {missing:?})"
+        "no retarget map fits the skeleton (closest preset: {preset}, missing source joints \
+         {missing:?}) and it cannot be mapped automatically: {reason}; write a map file \
+         (docs/retarget-maps.md)"
     )]
     NoRetargetMap {
         preset: String,
         missing: Vec<String>,
+        reason: super::automap::AutoMapError,
     },
     #[error("retarget map {map}: source joint {name:?} not found")]
     MissingSourceJoint { map: String, name: String },

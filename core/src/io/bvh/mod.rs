@@ -5,15 +5,18 @@
 //! and `report.rs` records what it did; `write.rs` exports canonical clips. Import names the file
 //! in its errors; parse errors carry the line ("line 214: expected 69 values, found 68").
 
+mod automap;
 mod convert;
 mod error;
 mod options;
 mod parse;
+mod pose;
 mod report;
 mod write;
 
 use std::path::{Path, PathBuf};
 
+pub use automap::{AUTO_MAP_NAME, AutoMap, AutoMapError, CONFIDENT_RATIO, auto_map};
 pub use convert::convert;
 pub use error::{BvhError, BvhErrorKind, BvhImportError, ConvertError};
 pub use options::{
