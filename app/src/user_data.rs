@@ -105,7 +105,7 @@ fn install_once(path: &Path, bytes: &[u8]) -> anyhow::Result<PathBuf> {
 
 /// Writes `bytes` to a temporary file beside `path`, runs `check` on it, then renames it into
 /// place, so a crash or a failed check never leaves a half-written file under `path`.
-fn install(
+pub fn install(
     path: &Path,
     bytes: &[u8],
     check: impl FnOnce(&Path) -> anyhow::Result<()>,

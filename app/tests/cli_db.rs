@@ -498,3 +498,69 @@ fn a_named_preset_sets_the_import_options() {
         stderr(&output)
     );
 }
+
+#[test]
+fn a_map_is_proposed_written_edited_and_used() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("choreo.sqlite");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../core/tests/fixtures/conventions/unreal-mannequin.bvh");
+    let map = dir.path().join("mannequin.toml");
+    let output = choreo(
+        &db,
+        &["db", "map", path_str(&fixture), "--out", path_str(&map)],
+    );
+    assert_success(&output);
+    let text = stdout(&output);
+    assert!(text.contains("automatic, confidence"), "{text}");
+    assert!(text.contains("HipLeft        thigh_l"), "{text}");
+    assert!(text.contains("retarget residual: mean"), "{text}");
+    assert!(!db.exists(), "mapping writes no database");
+    let written = std::fs::read_to_string(&map).unwrap();
+    assert!(written.contains("KneeRight = \"calf_r\""), "{written}");
+
+    // An edited map is what import follows: here the toe goes to the foot's End Site.
+    std::fs::write(
+        &map,
+        written.replace("FootLeft = \"ball_l\"", "FootLeft = \"ball_l/end\""),
+    )
+    .unwrap();
+    let output = choreo(
+        &db,
+        &[
+            "db",
+            "import",
+            path_str(&fixture),
+            "--category",
+            "modern",
+            "--map",
+            path_str(&map),
+        ],
+    );
+    assert_success(&output);
+    let output = choreo(&db, &["db", "show", "unreal-mannequin"]);
+    let text = stdout(&output);
+    assert!(text.contains("retarget map mannequin"), "{text}");
+    assert!(!text.contains("automatic mapping"), "{text}");
+
+    // A bad map is refused naming the file and the field, and nothing is imported.
+    std::fs::write(&map, written.replace("HandLeft =", "Paw =")).unwrap();
+    let fresh = dir.path().join("fresh.sqlite");
+    let output = choreo(
+        &fresh,
+        &[
+            "db",
+            "import",
+            path_str(&fixture),
+            "--category",
+            "modern",
+            "--map",
+            path_str(&map),
+        ],
+    );
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(message.contains("mannequin.toml"), "{message}");
+    assert!(message.contains("joints.Paw"), "{message}");
+    assert!(!fresh.exists(), "nothing written: {message}");
+}

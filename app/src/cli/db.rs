@@ -3,6 +3,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
+use std::sync::{Mutex, PoisonError};
 use std::time::Instant;
 
 use anyhow::{Context as _, bail};
@@ -10,6 +11,9 @@ use choreo_core::db::sample::{self, SAMPLE_CREATED_UNIX_S};
 use choreo_core::db::{ClipSummary, ImportFileError, MotionDb, OpenMode};
 use choreo_core::io::bvh::{self, ImportOptions, ImportPreset, Units};
 use choreo_core::motion::{Category, Clip};
+use choreo_core::skeleton::Joint;
+use choreo_core::skeleton::map_file;
+use choreo_core::skeleton::retarget::{RetargetMap, SourcePoint};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -20,6 +24,9 @@ use super::Cli;
 pub enum DbCommand {
     /// Import BVH files, or folders of them, into the database (created if missing).
     Import(ImportArgs),
+    /// Show how a BVH file's joints map onto the canonical skeleton (with each joint's confidence
+    /// and retarget residual), and optionally write it as an editable map file.
+    Map(MapArgs),
     /// List the clips in a table.
     List {
         /// Only clips of this category (ballet, modern, kpop, latin, korean-traditional, other,
@@ -70,6 +77,28 @@ pub struct ImportArgs {
     /// Category of the imported clips (built-in or a new user category).
     #[arg(long)]
     pub category: String,
+    #[command(flatten)]
+    pub conversion: ConversionArgs,
+    /// Terms of use to record with the clips.
+    #[arg(long, default_value = "")]
+    pub licence: String,
+}
+
+/// Options of `choreo db map`.
+#[derive(Debug, Args)]
+pub struct MapArgs {
+    /// The BVH file to map.
+    pub file: PathBuf,
+    /// Write the mapping as a map file (docs/retarget-maps.md) for `choreo db import --map`.
+    #[arg(long, value_name = "MAP.toml")]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub conversion: ConversionArgs,
+}
+
+/// How BVH files become clips: shared by `db import` and `db map`.
+#[derive(Debug, Args)]
+pub struct ConversionArgs {
     /// The true frame rate, when the file's Frame Time is wrong.
     #[arg(long, value_name = "FPS")]
     pub fps: Option<f32>,
@@ -91,14 +120,30 @@ pub struct ImportArgs {
     /// (`mocap/cmu-modern`, `mocap/cmu-salsa`, …), then apply the options above.
     #[arg(long)]
     pub shared_presets: bool,
-    /// Terms of use to record with the clips.
-    #[arg(long, default_value = "")]
-    pub licence: String,
+    /// Map the joints as this map file says (written by `choreo db map --out`; see
+    /// docs/retarget-maps.md) instead of a preset or the automatic mapping.
+    #[arg(long, value_name = "MAP.toml")]
+    pub map: Option<PathBuf>,
 }
 
-impl ImportArgs {
-    /// The BVH import options for one file.
-    fn options_for(&self, path: &Path) -> ImportOptions {
+impl ConversionArgs {
+    /// The map file, read once for all files.
+    fn retarget_map(&self) -> anyhow::Result<Option<RetargetMap>> {
+        let Some(path) = &self.map else {
+            return Ok(None);
+        };
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading the map file {}", path.display()))?;
+        let name = path
+            .file_stem()
+            .map_or_else(|| "map".to_owned(), |s| s.to_string_lossy().into_owned());
+        let map = map_file::parse_map_file(&text, &name)
+            .with_context(|| format!("reading the map file {}", path.display()))?;
+        Ok(Some(map))
+    }
+
+    /// The BVH import options for one file, with the map file's map (if any).
+    fn options_for(&self, path: &Path, map: Option<&RetargetMap>) -> ImportOptions {
         let preset = if self.shared_presets {
             sample::shared_file_preset(path)
         } else {
@@ -116,6 +161,9 @@ impl ImportArgs {
         }
         if let Some(units) = self.units {
             options.units = units;
+        }
+        if let Some(map) = map {
+            options.retarget = Some(map.clone());
         }
         options
     }
@@ -141,6 +189,7 @@ fn parse_units(text: &str) -> Result<Units, String> {
 pub fn run(cli: &Cli, command: &DbCommand, out: &mut dyn Write) -> anyhow::Result<()> {
     match command {
         DbCommand::Import(args) => import(&cli.db_path()?, args, out),
+        DbCommand::Map(args) => map(args, out),
         DbCommand::List { category } => list(&cli.db_path()?, category.as_deref(), out),
         DbCommand::Show { clip } => show(&cli.db_path()?, clip, out),
         DbCommand::Export {
@@ -157,6 +206,8 @@ pub fn run(cli: &Cli, command: &DbCommand, out: &mut dyn Write) -> anyhow::Resul
 }
 
 fn import(db_path: &Path, args: &ImportArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    // Before the database is created, so a bad map file leaves nothing behind.
+    let retarget = args.conversion.retarget_map()?;
     let mut db = MotionDb::open_or_create(db_path)
         .with_context(|| format!("opening the motion database {}", db_path.display()))?;
     let category = Category::parse(&args.category);
@@ -165,9 +216,15 @@ fn import(db_path: &Path, args: &ImportArgs, out: &mut dyn Write) -> anyhow::Res
             .context("progress bar template")?,
     );
     let start = Instant::now();
+    let warnings: Mutex<Vec<(PathBuf, String)>> = Mutex::new(Vec::new());
     let load = |path: &Path| -> Result<Clip, ImportFileError> {
-        let (mut clip, _) = bvh::import_file(path, &args.options_for(path))?;
+        let options = args.conversion.options_for(path, retarget.as_ref());
+        let (mut clip, report) = bvh::import_file(path, &options)?;
         clip.meta.licence.clone_from(&args.licence);
+        if !report.warnings.is_empty() {
+            let mut warnings = warnings.lock().unwrap_or_else(PoisonError::into_inner);
+            warnings.extend(report.warnings.into_iter().map(|w| (path.to_path_buf(), w)));
+        }
         Ok(clip)
     };
     let report = db
@@ -206,6 +263,13 @@ fn import(db_path: &Path, args: &ImportArgs, out: &mut dyn Write) -> anyhow::Res
             file.path.display()
         )?;
     }
+    let mut warnings = warnings
+        .into_inner()
+        .unwrap_or_else(PoisonError::into_inner);
+    warnings.sort();
+    for (path, warning) in &warnings {
+        writeln!(out, "warning   {}: {warning}", path.display())?;
+    }
     for skipped in &report.skipped {
         writeln!(
             out,
@@ -229,6 +293,83 @@ fn import(db_path: &Path, args: &ImportArgs, out: &mut dyn Write) -> anyhow::Res
             "{} could not be imported",
             plural(report.skipped.len(), "file")
         );
+    }
+    Ok(())
+}
+
+/// `choreo db map`: the mapping import would use, per joint with its confidence and residual.
+fn map(args: &MapArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let stated = args.conversion.retarget_map()?;
+    let options = args.conversion.options_for(&args.file, stated.as_ref());
+    let (_, report) = bvh::import_file(&args.file, &options)
+        .with_context(|| format!("mapping {}", args.file.display()))?;
+    let how = match &report.auto_map {
+        Some(auto) => {
+            let (weakest, confidence) = auto.weakest();
+            let verdict = if confidence >= bvh::CONFIDENT_RATIO {
+                "confident"
+            } else {
+                "not confident: check it, edit the map file and import with --map"
+            };
+            format!("automatic, confidence {confidence:.1} (least sure: {weakest}); {verdict}")
+        }
+        None => format!("map {}", report.retarget_map),
+    };
+    writeln!(out, "{}: {how}", args.file.display())?;
+    writeln!(
+        out,
+        "  {:<14} {:<36} {:>10}  {:>9}  {:>8}",
+        "JOINT", "SOURCE POINT", "CONFIDENCE", "MEAN (mm)", "MAX (mm)"
+    )?;
+    let residual = &report.retarget_residual;
+    for joint in Joint::ALL {
+        let confidence = report
+            .auto_map
+            .as_ref()
+            .map_or(1.0, |auto| auto.confidence_ratio[joint.index()]);
+        writeln!(
+            out,
+            "  {:<14} {:<36} {:>10.1}  {:>9.1}  {:>8.1}",
+            joint.name(),
+            report.mapped_points[joint.index()],
+            confidence,
+            residual.per_joint_mean_m[joint.index()] * 1e3,
+            residual.per_joint_max_m[joint.index()] * 1e3
+        )?;
+    }
+    writeln!(out, "retarget residual: {}", residual.summary())?;
+    writeln!(
+        out,
+        "standing height: {:.2} m",
+        report.standing_height_after_m
+    )?;
+    if let Some(stretch) = &report.bone_stretch {
+        writeln!(out, "bones stretch over time: most {}", stretch.summary())?;
+    }
+    for warning in &report.warnings {
+        writeln!(out, "warning: {warning}")?;
+    }
+    if let Some(path) = &args.out {
+        let name = path.file_stem().map_or_else(
+            || report.retarget_map.clone(),
+            |s| s.to_string_lossy().into_owned(),
+        );
+        let map = RetargetMap {
+            name,
+            points: report.mapped_points.clone().map(|p| SourcePoint::parse(&p)),
+        };
+        let header = format!(
+            "Choreo retarget map for {}: canonical joint = source point\n\
+             (\"Joint\", \"Joint/end\" or \"A+B\"; docs/retarget-maps.md).\n\
+             Use it with: choreo db import --map {} …",
+            args.file.display(),
+            path.display()
+        );
+        let confidence = report.auto_map.as_ref().map(|auto| &auto.confidence_ratio);
+        let text = map_file::write_map_file(&map, &header, confidence);
+        crate::user_data::install(path, text.as_bytes(), |_| Ok(()))
+            .with_context(|| format!("writing the map file {}", path.display()))?;
+        writeln!(out, "wrote {}", path.display())?;
     }
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! The canonical 21-joint skeleton: joints, hierarchy, bone lengths and rest pose.
 
 mod joint;
+pub mod map_file;
 pub mod names;
 pub mod retarget;
 #[expect(

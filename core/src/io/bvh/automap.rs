@@ -613,7 +613,8 @@ pub fn auto_map(file: &BvhFile, frame: usize) -> Result<AutoMap, AutoMapError> {
 fn hand_tip(source: &Source<'_>, wrist: usize) -> Option<(SourcePoint, f32)> {
     let kids = &source.children[wrist];
     let lower = |c: usize| source.file.joints[c].name.to_ascii_lowercase();
-    for (word, confidence) in [("middle", 1.0), ("index", 1.0), ("finger", 0.9)] {
+    // `mid` also finds Poser's `lMid1`.
+    for (word, confidence) in [("mid", 1.0), ("index", 1.0), ("finger", 0.9)] {
         if let Some(&c) = kids.iter().find(|&&c| lower(c).contains(word)) {
             return Some((SourcePoint::Joint(source.name(c)), confidence));
         }
