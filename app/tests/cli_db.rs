@@ -525,19 +525,21 @@ fn a_map_is_proposed_written_edited_and_used() {
         written.replace("FootLeft = \"ball_l\"", "FootLeft = \"ball_l/end\""),
     )
     .unwrap();
-    let output = choreo(
-        &db,
-        &[
-            "db",
-            "import",
-            path_str(&fixture),
-            "--category",
-            "modern",
-            "--map",
-            path_str(&map),
-        ],
-    );
-    assert_success(&output);
+    let import = |db: &Path| {
+        choreo(
+            db,
+            &[
+                "db",
+                "import",
+                path_str(&fixture),
+                "--category",
+                "modern",
+                "--map",
+                path_str(&map),
+            ],
+        )
+    };
+    assert_success(&import(&db));
     let output = choreo(&db, &["db", "show", "unreal-mannequin"]);
     let text = stdout(&output);
     assert!(text.contains("retarget map mannequin"), "{text}");
@@ -546,18 +548,7 @@ fn a_map_is_proposed_written_edited_and_used() {
     // A bad map is refused naming the file and the field, and nothing is imported.
     std::fs::write(&map, written.replace("HandLeft =", "Paw =")).unwrap();
     let fresh = dir.path().join("fresh.sqlite");
-    let output = choreo(
-        &fresh,
-        &[
-            "db",
-            "import",
-            path_str(&fixture),
-            "--category",
-            "modern",
-            "--map",
-            path_str(&map),
-        ],
-    );
+    let output = import(&fresh);
     assert!(!output.status.success());
     let message = stderr(&output);
     assert!(message.contains("mannequin.toml"), "{message}");

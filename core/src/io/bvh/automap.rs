@@ -518,84 +518,48 @@ pub fn auto_map(file: &BvhFile, frame: usize) -> Result<AutoMap, AutoMapError> {
         ),
         arm_left.side_confidence_ratio.max(0.6),
     );
-    for (limb, [shoulder, elbow, wrist, hand]) in [
+    use Joint::*;
+    for (limb, arm, canonical) in [
         (
             &arm_left,
-            [
-                Joint::ShoulderLeft,
-                Joint::ElbowLeft,
-                Joint::WristLeft,
-                Joint::HandLeft,
-            ],
+            true,
+            [ShoulderLeft, ElbowLeft, WristLeft, HandLeft],
         ),
         (
             &arm_right,
-            [
-                Joint::ShoulderRight,
-                Joint::ElbowRight,
-                Joint::WristRight,
-                Joint::HandRight,
-            ],
+            true,
+            [ShoulderRight, ElbowRight, WristRight, HandRight],
         ),
-    ] {
-        let confidence = limb.confidence_ratio.min(limb.side_confidence_ratio);
-        let short = || AutoMapError::ShortLimb {
-            limb: "arm",
-            start: source.name(key(limb, 0)),
-            joints: 3,
-        };
-        let wrist_joint = limb.slots[3].ok_or_else(short)?;
-        set(
-            shoulder,
-            joint(limb.slots[1].ok_or_else(short)?),
-            confidence,
-        );
-        set(elbow, joint(limb.slots[2].ok_or_else(short)?), confidence);
-        set(wrist, joint(wrist_joint), confidence);
-        let (tip, tip_confidence) = hand_tip(&source, wrist_joint).ok_or_else(short)?;
-        set(hand, tip, confidence.min(tip_confidence));
-    }
-    for (limb, [hip, knee, ankle, foot]) in [
-        (
-            &leg_left,
-            [
-                Joint::HipLeft,
-                Joint::KneeLeft,
-                Joint::AnkleLeft,
-                Joint::FootLeft,
-            ],
-        ),
+        (&leg_left, false, [HipLeft, KneeLeft, AnkleLeft, FootLeft]),
         (
             &leg_right,
-            [
-                Joint::HipRight,
-                Joint::KneeRight,
-                Joint::AnkleRight,
-                Joint::FootRight,
-            ],
+            false,
+            [HipRight, KneeRight, AnkleRight, FootRight],
         ),
     ] {
         let confidence = limb.confidence_ratio.min(limb.side_confidence_ratio);
         let short = || AutoMapError::ShortLimb {
-            limb: "leg",
+            limb: if arm { "arm" } else { "leg" },
             start: source.name(key(limb, 0)),
             joints: 3,
         };
-        let ankle_joint = limb.slots[2].ok_or_else(short)?;
-        set(hip, joint(limb.slots[0].ok_or_else(short)?), confidence);
-        set(knee, joint(limb.slots[1].ok_or_else(short)?), confidence);
-        set(ankle, joint(ankle_joint), confidence);
-        let toe = match limb.slots[3] {
-            Some(toe) => (joint(toe), confidence),
-            None if source.file.joints[ankle_joint].end_site.is_some() => {
-                (SourcePoint::EndSite(source.name(ankle_joint)), confidence)
-            }
-            None => match source.children[ankle_joint].first() {
-                Some(&child) => (joint(child), confidence.min(0.6)),
-                None => return Err(short()),
-            },
+        // Arms skip their clavicle slot.
+        let first = usize::from(arm);
+        for (k, &target) in canonical[..3].iter().enumerate() {
+            set(
+                target,
+                joint(limb.slots[first + k].ok_or_else(short)?),
+                confidence,
+            );
+        }
+        let last = limb.slots[first + 2].ok_or_else(short)?;
+        let tip = if arm {
+            hand_tip(&source, last)
+        } else {
+            toe_point(&source, limb.slots[3], last)
         };
-        set(foot, toe.0, toe.1);
+        let (tip, tip_confidence) = tip.ok_or_else(short)?;
+        set(canonical[3], tip, confidence.min(tip_confidence));
     }
     let points = points.map(|p| p.unwrap_or_else(|| SourcePoint::Joint(String::new())));
     Ok(AutoMap {
@@ -605,6 +569,20 @@ pub fn auto_map(file: &BvhFile, frame: usize) -> Result<AutoMap, AutoMapError> {
         },
         confidence_ratio,
     })
+}
+
+/// The point a canonical foot follows beyond the ankle: the toe joint, else the ankle's End Site,
+/// else its first child.
+fn toe_point(source: &Source<'_>, toe: Option<usize>, ankle: usize) -> Option<(SourcePoint, f32)> {
+    if let Some(toe) = toe {
+        return Some((SourcePoint::Joint(source.name(toe)), 1.0));
+    }
+    if source.file.joints[ankle].end_site.is_some() {
+        return Some((SourcePoint::EndSite(source.name(ankle)), 1.0));
+    }
+    source.children[ankle]
+        .first()
+        .map(|&c| (SourcePoint::Joint(source.name(c)), 0.6))
 }
 
 /// The point a canonical hand follows beyond the wrist joint: the middle finger's base, else the
