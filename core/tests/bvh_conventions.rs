@@ -576,6 +576,19 @@ fn every_convention_maps_like_the_cgspeed_preset_renamed() {
             "{name}: {}",
             auto_clip.meta.notes
         );
+        // Exported (metres, Y up: what Blender reads at its defaults, see `write.rs`), the dancer
+        // keeps its height.
+        let exported = bvh::write_clip(&auto_clip);
+        let (again, _) =
+            bvh::import_str(&exported, "again", "memory", &ImportOptions::default()).unwrap();
+        let (height, again_height) = (
+            auto_clip.skeleton.standing_height_m(),
+            again.skeleton.standing_height_m(),
+        );
+        assert!(
+            (height - again_height).abs() < 1e-3,
+            "{name}: {height} → {again_height} m"
+        );
         // A swapped map puts the hands and feet tens of centimetres away: what the comparison
         // above would catch.
         let mut swapped = expected_map(convention);
@@ -685,4 +698,32 @@ fn an_implausible_height_is_warned_about_with_its_cause() {
     let (clip, report) = bvh::import_str(&text, "cm", "memory", &rescaled).unwrap();
     assert!((clip.skeleton.standing_height_m() - 1.7).abs() < 1e-3);
     assert!(report.warnings.is_empty(), "{:?}", report.warnings);
+}
+
+#[test]
+fn names_that_contradict_the_pose_make_the_mapping_unsure() {
+    // Left and right swapped in every name: the names still win (a mirrored capture is named
+    // for the dancer), but the pose disagrees, so the mapping is flagged for a look.
+    let text = std::fs::read_to_string(fixture_path("mixamo"))
+        .unwrap()
+        .replace("Left", "Tfel")
+        .replace("Right", "Left")
+        .replace("Tfel", "Right");
+    let (clip, report) = import(&text, None);
+    let (_, confidence) = report.auto_map.as_ref().unwrap().weakest();
+    assert!(confidence < bvh::CONFIDENT_RATIO, "{confidence}");
+    assert!(
+        report.warnings.iter().any(|w| w.contains("not confident")),
+        "{:?}",
+        report.warnings
+    );
+    assert!(
+        clip.meta
+            .notes
+            .contains("warning: the automatic joint mapping")
+    );
+    assert_eq!(
+        report.mapped_points[Joint::HipLeft.index()],
+        "mixamorig:LeftUpLeg"
+    );
 }

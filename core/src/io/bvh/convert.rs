@@ -3,12 +3,15 @@
 //!
 //! Steps, each recorded in the [`ImportReport`]:
 //! 1. Drop `skip_leading_frames` (cgspeed's prepended T-pose).
-//! 2. Pick the retarget map (stated, or the first preset whose names all occur) and resolve it;
+//! 2. Pick the retarget map (stated, else the first preset whose names all occur, else the
+//!    automatic map of [`super::automap`] with its confidence) and resolve it;
 //!    a mapped point that coincides with its canonical parent's (cgspeed's FingerBase on the
 //!    wrist) moves on to its only child, so no canonical bone has zero length.
-//! 3. Forward kinematics in the source skeleton (position channels add to the OFFSET; rotation
-//!    channels in degrees, composed in file order) gives world positions of the mapped points
-//!    and world rotations of the source joints that drive them.
+//! 3. Forward kinematics in the source skeleton ([`super::pose`]: position channels on any joint
+//!    replace its OFFSET; rotation channels in degrees, composed in file order) gives world
+//!    positions of the mapped points and world rotations of the source joints that drive them.
+//!    The up axis is read from the rest pose, or from the first kept frame when the rest pose
+//!    does not stand (Unity exports with every bone along X).
 //! 4. Z-up files are turned Y-up ((x, y, z) → (x, z, −y), so a Z-up file facing −Y faces +Z);
 //!    positions are scaled to metres (stated units, or the unit that makes the body's standing
 //!    height closest to 1.7 m), then optionally to a stated standing height.
@@ -16,13 +19,16 @@
 //!    rotation times the fixed rotation that takes the canonical rest bone onto the source's rest
 //!    bone, so twists carry over even when the source rest pose is not a T-pose.
 //! 6. Resampling to `resample_to_fps` (default 30 fps) with slerp.
+//! 7. Checks for the user: the most stretched bone where position channels animate bone lengths,
+//!    and a warning naming the likely cause when the standing height is outside 1.2–2.2 m or the
+//!    automatic mapping is unsure.
 
 use std::collections::HashMap;
 
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
 
-use super::automap::{AutoMap, auto_map};
+use super::automap::{AutoMap, CONFIDENT_RATIO, auto_map};
 use super::error::ConvertError;
 use super::options::{ImportOptions, TYPICAL_HEIGHT_M, Units, UpAxis};
 use super::parse::BvhFile;
@@ -403,6 +409,14 @@ pub fn convert(
         (0..file.joints.len()).filter(|&j| j != pelvis && is_ancestor_or_self(file, pelvis, j));
     let bone_stretch = BoneStretch::measure(file, body_bones, skip..file.frame_count, scale);
     let mut warnings = Vec::new();
+    if let Some((weakest, confidence)) = auto.as_ref().map(AutoMap::weakest)
+        && confidence < CONFIDENT_RATIO
+    {
+        warnings.push(format!(
+            "the automatic joint mapping is not confident ({confidence:.1}, least sure: \
+             {weakest}); check it and write a map file (docs/retarget-maps.md)"
+        ));
+    }
     if !(MIN_PLAUSIBLE_HEIGHT_M..=MAX_PLAUSIBLE_HEIGHT_M).contains(&standing_height_after_m) {
         warnings.push(height_warning(
             standing_height_after_m,

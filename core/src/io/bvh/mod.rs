@@ -1,8 +1,9 @@
 //! BVH motion capture files: parse ([`parse`]), convert to canonical clips ([`convert`]), write.
 //!
 //! `parse.rs` yields a raw [`BvhFile`] as written (names, channel order, units); `convert.rs`
-//! maps it onto the canonical skeleton as `options.rs` says ([`ImportOptions`], [`ImportPreset`])
-//! and `report.rs` records what it did; `write.rs` exports canonical clips. Import names the file
+//! maps it onto the canonical skeleton as `options.rs` says ([`ImportOptions`], [`ImportPreset`]),
+//! with `pose.rs`'s source forward kinematics and, for skeletons no preset knows, `automap.rs`'s
+//! map from names and shape; `report.rs` records what it did; `write.rs` exports canonical clips. Import names the file
 //! in its errors; parse errors carry the line ("line 214: expected 69 values, found 68").
 
 mod automap;

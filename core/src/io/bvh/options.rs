@@ -71,7 +71,8 @@ pub struct ImportOptions {
     pub skip_leading_frames: u32,
     /// Resample to this rate; `None` keeps the source rate.
     pub resample_to_fps: Option<f32>,
-    /// The retarget map; `None` picks the first of [`RetargetMap::presets`] that fits.
+    /// The retarget map; `None` picks the first of [`RetargetMap::presets`] that fits, else the
+    /// automatic map ([`super::auto_map`]).
     pub retarget: Option<RetargetMap>,
 }
 
