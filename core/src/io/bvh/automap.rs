@@ -288,7 +288,8 @@ impl Source<'_> {
 }
 
 /// Orders a pair of limbs (left first) from their names and the body's left direction
-/// (`left_of` takes a limb to how far it lies towards the body's left).
+/// (`left_of` takes a limb to how far it lies towards the body's left; zero for both when the
+/// pose cannot tell).
 fn sides(mut a: Limb, mut b: Limb, left_of: impl Fn(&Limb) -> f32) -> (Limb, Limb) {
     let gap = left_of(&a) - left_of(&b);
     let shape = (gap.abs() > 1e-3).then_some(if gap > 0.0 { Side::Left } else { Side::Right });
@@ -420,9 +421,16 @@ pub fn auto_map(file: &BvhFile, frame: usize) -> Result<AutoMap, AutoMapError> {
         };
         tip - source.positions[ankle]
     };
-    let forward = foot_tip(&legs.0) + foot_tip(&legs.1);
-    let forward = (forward - up * forward.dot(up)).normalize_or_zero();
-    let left = up.cross(forward);
+    let flat = |v: Vec3| v - up * v.dot(up);
+    let (foot_a, foot_b) = (flat(foot_tip(&legs.0)), flat(foot_tip(&legs.1)));
+    // Feet that point far apart (beyond about 150°: a running stride, a foot on its toes) say
+    // nothing about forward: then only names decide the sides (`left` zero makes every gap zero).
+    let feet_agree = (foot_a + foot_b).length() > 0.25 * (foot_a.length() + foot_b.length());
+    let left = if feet_agree {
+        up.cross((foot_a + foot_b).normalize_or_zero())
+    } else {
+        Vec3::ZERO
+    };
     let (leg_left, leg_right) = sides(legs.0, legs.1, |l| source.positions[key(l, 0)].dot(left));
     let (arm_left, arm_right) = sides(arms.0, arms.1, |l| source.positions[key(l, 1)].dot(left));
 
