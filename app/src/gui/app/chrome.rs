@@ -42,7 +42,7 @@ impl ChoreoApp {
             Key::Num8,
             Key::Num9,
         ];
-        let tab_keys = self.tabs.iter().zip(NUMBER_KEYS).map(|(tab, key)| {
+        let tab_keys = self.shown_tabs().zip(NUMBER_KEYS).map(|(tab, key)| {
             (
                 shortcut(Modifiers::COMMAND, key),
                 AppAction::ShowTab(tab.name()),
@@ -163,7 +163,7 @@ impl ChoreoApp {
         {
             actions.push(AppAction::ShowStart);
         }
-        for tab in &self.tabs {
+        for tab in self.shown_tabs() {
             let selected = self.screen == Screen::Tabs && self.state.tab == tab.name();
             if ui.selectable_label(selected, tab.name()).clicked() {
                 actions.push(AppAction::ShowTab(tab.name()));

@@ -198,6 +198,15 @@ impl ChoreoApp {
         self.tabs.iter_mut().find_map(|tab| tab.downcast_mut())
     }
 
+    /// The tabs this window offers: all of them, or on a kiosk those meant for visitors.
+    pub fn shown_tabs(&self) -> impl Iterator<Item = &dyn Tab> {
+        let kiosk = self.kiosk.is_some();
+        self.tabs
+            .iter()
+            .map(AsRef::as_ref)
+            .filter(move |tab| !kiosk || tab.for_kiosk())
+    }
+
     /// Whether a tab still waits for work it started for the open project.
     pub fn tabs_busy(&self) -> bool {
         self.tabs.iter().any(|tab| tab.busy(&self.project))

@@ -166,8 +166,10 @@ impl ChoreoApp {
                 }
             }
             AppAction::ShowTab(tab) => {
-                self.state.tab = tab.to_owned();
-                self.screen = Screen::Tabs;
+                if self.shown_tabs().any(|t| t.name() == tab) {
+                    self.state.tab = tab.to_owned();
+                    self.screen = Screen::Tabs;
+                }
             }
             AppAction::ShowStart => self.screen = Screen::Start,
             AppAction::ToggleTheme => {

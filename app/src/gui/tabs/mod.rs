@@ -54,6 +54,11 @@ pub trait Tab: Any {
         false
     }
 
+    /// Whether a public kiosk shows the tab (operators' tools stay off it).
+    fn for_kiosk(&self) -> bool {
+        true
+    }
+
     /// Writes the tab's settings to eframe's storage (read back by its constructor).
     fn save(&self, _storage: &mut dyn eframe::Storage) {}
 }

@@ -162,6 +162,11 @@ impl Tab for CaptureTab {
             })
     }
 
+    fn for_kiosk(&self) -> bool {
+        // The rig and takes are the operators' (and write to disk); visitors compose.
+        false
+    }
+
     fn save(&self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, &super::settings_key(Self::NAME), &self.settings);
     }
