@@ -9,7 +9,7 @@ packages=(
   # GL fallback for wgpu when Vulkan is unavailable.
   libegl1 libegl-mesa0 libgl1-mesa-dri
   # A real window under a virtual X server, and screenshots of it.
-  xvfb xauth libx11-6 libx11-xcb1 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 imagemagick
+  xvfb xauth libx11-6 libx11-xcb1 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 imagemagick xdotool
   # Building bundled C code (SQLite) and pkg-config probes.
   gcc pkg-config
 )
