@@ -464,7 +464,8 @@ pub const MAX_PLAUSIBLE_HEIGHT_M: f32 = 2.2;
 
 /// Why a dancer came out at an implausible height, most likely cause first: units that another
 /// standard unit would fix, bones that the position channels stretch, a rest pose that does not
-/// stand (so the map may have picked the wrong points), else an unusual body.
+/// stand (so the map may have picked the wrong points), detected units that no standard unit
+/// could make plausible (a unit of the file's own), else an unusual body given in explicit units.
 fn height_warning(
     height_m: f32,
     (raw_height, units, units_detected): (f32, Units, bool),
@@ -485,6 +486,14 @@ fn height_warning(
         )
     } else if !rest_stands {
         "the rest pose does not stand, so the mapped points may be wrong (choreo db map)".to_owned()
+    } else if units_detected {
+        // The nearest standard unit was already taken: the file has a length unit of its own.
+        format!(
+            "units: no standard unit gives a standing dancer (read as {}), so the file has its \
+             own length unit, such as CMU's ASF units (--preset cmu-asf-units, or --units with \
+             metres per unit)",
+            units.label()
+        )
     } else {
         "an unusual body or skeleton".to_owned()
     };
