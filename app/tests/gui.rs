@@ -649,9 +649,10 @@ fn capture_tab_records_a_simulated_take_and_replays_it() {
     });
     let capture = app.harness.state().tab::<CaptureTab>().unwrap();
     let take = capture.replayed_take().unwrap().to_path_buf();
-    assert!(
-        take.starts_with(app.dir.path().join("data").join("takes")),
-        "{take:?}"
+    assert_eq!(
+        take,
+        app.dir.path().join("data/takes/05_05-hex6-1"),
+        "the first take of the clip on the rig"
     );
     let frames = capture.replayed_frames().unwrap();
     // Six RGB-D positions: a colour and a depth stream each, every one with a frame.

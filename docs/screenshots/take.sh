@@ -29,4 +29,5 @@ shoot() { # shoot <choreo args...> -- <xdotool steps: "click X Y" | "wait S" | "
 shoot -- shot start click 640 334 wait 2 click 200 172 wait 4 shot library \
   click 145 12 wait 2 click 640 279 wait 30 shot compose \
   click 512 457 wait 2 click 512 435 wait 2 click 707 547 wait 4 shot compose-dancers
+shoot -- click 312 12 wait 2 click 58 470 wait 60 shot capture
 shoot --kiosk -- shot kiosk

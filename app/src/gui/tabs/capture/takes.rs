@@ -67,11 +67,12 @@ impl CaptureTab {
         clip_id: ClipId,
         clip_name: &str,
     ) {
-        let stamp = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
-        let out =
-            Self::takes_dir(ctx.data_dir).join(format!("{clip_name}-{}-{stamp}", self.rig.name));
+        // Numbered takes of the clip on the rig: the first free `<clip>-<rig>-<n>`.
+        let takes_dir = Self::takes_dir(ctx.data_dir);
+        let out = (1..)
+            .map(|n| takes_dir.join(format!("{clip_name}-{}-{n}", self.rig.name)))
+            .find(|dir| !dir.exists())
+            .unwrap_or_else(|| takes_dir.join(clip_name));
         let request = RecordRequest {
             db_path: ctx.services.catalog().db_path.clone(),
             clip_id,
