@@ -8,7 +8,6 @@ use anyhow::{Context as _, bail};
 use choreo_core::capture::rig::{self, Rig};
 use choreo_core::capture::studio::{Costume, Realism, Studio, StudioOptions};
 use choreo_core::capture::take::{RecordStats, record_simulated_take};
-use choreo_core::db::sample::shared_file_preset;
 use choreo_core::io::bvh::{ImportPreset, import_file};
 use choreo_core::motion::Clip;
 use clap::{Args, Subcommand};
@@ -30,9 +29,9 @@ pub struct SimulateArgs {
     /// The clip the dancer performs: a database clip name or id, or a BVH file.
     #[arg(long)]
     pub clip: String,
-    /// For a BVH file: the import preset [default: the shared data folder's, else standard].
-    #[arg(long, value_name = "NAME")]
-    pub preset: Option<ImportPreset>,
+    /// For a BVH file: the import preset (docs/import-presets.md).
+    #[arg(long, value_name = "NAME", default_value = "standard")]
+    pub preset: ImportPreset,
     /// The rig: a preset (hex6, budget4, kinect1) or a rig file.
     #[arg(long, default_value = "hex6")]
     pub rig: String,
@@ -103,8 +102,7 @@ pub fn describe_rig(rig: &Rig) -> String {
 fn load_clip(cli: &Cli, args: &SimulateArgs) -> anyhow::Result<Clip> {
     let path = Path::new(&args.clip);
     if path.is_file() {
-        let preset = args.preset.unwrap_or_else(|| shared_file_preset(path));
-        let (clip, _report) = import_file(path, &preset.options())
+        let (clip, _report) = import_file(path, &args.preset.options())
             .with_context(|| format!("importing {}", path.display()))?;
         return Ok(clip);
     }
