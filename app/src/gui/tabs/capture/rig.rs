@@ -1,15 +1,11 @@
 //! The rig panel: a preset or a rig file, and each sensor's place on the stage (floor x–z and
 //! height, aimed at the dancer), editable; rig files are opened and saved through the app.
 
-use choreo_core::capture::rig::{PRESETS, Rig, RigidTransform};
-use glam::Vec3;
+use choreo_core::capture::rig::{AIM_M, PRESETS, Rig, RigidTransform};
 
 use super::CaptureTab;
 use crate::gui::model::AppAction;
 use crate::gui::tabs::TabContext;
-
-/// Where sensors aim when moved: the middle of a standing dancer at the stage centre.
-const AIM_M: Vec3 = Vec3::new(0.0, 1.0, 0.0);
 
 impl CaptureTab {
     pub(super) fn rig_ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
