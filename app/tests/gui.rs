@@ -581,6 +581,15 @@ fn a_paused_compose_tab_asks_for_no_redraws() {
     app.run_until("the example's bake and the search results", |a| {
         common::settled(a) && !a.project.doc.clips.is_empty() && !compose(a).results.is_empty()
     });
+    // The results' previews ask for their clips only once drawn; wait for those loads too.
+    app.run_until("the results' clips", |a| {
+        compose(a).results.iter().all(|hit| {
+            matches!(
+                a.services.clip_slot(hit.clip_id),
+                Some(choreo_app::gui::workers::services::ClipSlot::Ready(_))
+            )
+        })
+    });
     let repaint_after_s = |app: &common::TestApp| {
         app.harness
             .output()
