@@ -56,6 +56,8 @@ fn simulate_a_database_clip_then_inspect_and_check_the_take() {
         "kinect1",
         "--seconds",
         "0.2",
+        "--registration",
+        "0",
         "--realism",
         "full,-low_light",
         "--costume",
@@ -130,6 +132,84 @@ fn simulate_a_database_clip_then_inspect_and_check_the_take() {
     let output = choreo(&["take", "info", path_str(dir.path())]);
     assert!(
         !output.status.success() && text(&output).contains("take.toml"),
+        "{}",
+        text(&output)
+    );
+}
+
+#[test]
+fn a_simulated_take_is_scored_against_its_truth_with_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let take = dir.path().join("take");
+    let output = choreo(&[
+        "capture",
+        "simulate",
+        "--clip",
+        "93_04",
+        "--rig",
+        "budget4",
+        "--seconds",
+        "0.5",
+        "--registration",
+        "0.4",
+        "--realism",
+        "ideal",
+        "--out",
+        path_str(&take),
+    ]);
+    assert!(output.status.success(), "{}", text(&output));
+    let report_dir = dir.path().join("report");
+    let output = choreo(&[
+        "capture",
+        "eval",
+        "--take",
+        path_str(&take),
+        "--tracker",
+        "choreo,average",
+        "--json",
+        "--out",
+        path_str(&report_dir),
+    ]);
+    assert!(output.status.success(), "{}", text(&output));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let json_end = stdout.rfind('}').expect("a JSON report");
+    let report: serde_json::Value = serde_json::from_str(&stdout[..=json_end]).expect("valid JSON");
+    assert_eq!(report["rig"], "budget4");
+    let rows = report["rows"].as_array().expect("rows");
+    // Swing and overall, for each of the two pipelines.
+    assert_eq!(rows.len(), 4, "{report}");
+    let overall = rows
+        .iter()
+        .find(|r| r["tracker"] == "choreo" && r["category"] == "overall")
+        .expect("Choreo's overall row");
+    let head = overall["joints"]["head"]["within_10cm_pct"]
+        .as_f64()
+        .unwrap();
+    assert!(head >= 90.0, "head within 10 cm: {head} %");
+    let frames = overall["joints"]["head"]["frames"].as_u64().unwrap();
+    assert!(
+        (14..=16).contains(&frames),
+        "0.5 s of clip at 30 fps: {frames}"
+    );
+    for variant in ["choreo", "average"] {
+        let png = std::fs::read(report_dir.join(format!("93_04-{variant}.png"))).expect("a plot");
+        assert!(
+            png.starts_with(b"\x89PNG") && png.len() > 10_000,
+            "{variant}: {} bytes",
+            png.len()
+        );
+    }
+    let text_report = std::fs::read_to_string(report_dir.join("report.txt")).unwrap();
+    assert!(
+        text_report.contains("paper (Table 2)") && text_report.contains("89.5"),
+        "{text_report}"
+    );
+
+    // A take without its truth cannot be scored, and says so.
+    std::fs::remove_file(take.join("truth.json")).unwrap();
+    let output = choreo(&["capture", "eval", "--take", path_str(&take)]);
+    assert!(
+        !output.status.success() && text(&output).contains("no ground truth"),
         "{}",
         text(&output)
     );

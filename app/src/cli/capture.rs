@@ -21,6 +21,9 @@ pub enum CaptureCommand {
     Simulate(SimulateArgs),
     /// Show a rig (a preset or a rig file), or write it to a rig file to edit.
     Rig(RigArgs),
+    /// Score trackers against the simulator's ground truth on takes of real clips (or one
+    /// recorded simulated take): wrists, ankles and head within 5/10/15 cm, mean error, speed.
+    Eval(super::capture_eval::EvalArgs),
 }
 
 /// Options of `choreo capture simulate`.
@@ -41,6 +44,10 @@ pub struct SimulateArgs {
     /// Where in the clip the take starts, in seconds.
     #[arg(long, default_value_t = 0.0)]
     pub start: f64,
+    /// Seconds the dancer first holds a T-pose facing the front sensor, the tracker's
+    /// registration pose (then 0.6 s to move into the clip); 0 for none.
+    #[arg(long, default_value_t = 1.0)]
+    pub registration: f64,
     /// Sensor realism: `ideal`, `full`, or either with switches after commas (`full,-low_light`,
     /// `ideal,depth_noise`); switches: depth_noise, flying_pixels, missing_returns, interference,
     /// low_light, colour_noise, motion_blur, timing, miscalibration.
@@ -73,6 +80,7 @@ pub fn run(cli: &Cli, command: &CaptureCommand, out: &mut dyn Write) -> anyhow::
     match command {
         CaptureCommand::Simulate(args) => simulate(cli, args, out),
         CaptureCommand::Rig(args) => show_rig(args, out),
+        CaptureCommand::Eval(args) => super::capture_eval::run(cli, args, out),
     }
 }
 
@@ -131,16 +139,18 @@ fn simulate(cli: &Cli, args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Resu
         costume,
         clip_start_s: args.start,
         duration_s: args.seconds,
+        registration_s: args.registration,
     };
     let studio = Studio::new(&rig, &clip, options)
         .with_context(|| format!("simulating {} on {}", clip.meta.name, rig.name))?;
     let jobs = studio.jobs().len();
     writeln!(
         out,
-        "Simulating {} ({:.1} s from {:.1} s) on {} ({} sensors, {} streams), realism {}, costume {}, seed {}",
+        "Simulating {} ({:.1} s from {:.1} s, after a {:.1} s T-pose) on {} ({} sensors, {} streams), realism {}, costume {}, seed {}",
         clip.meta.name,
         studio.options().duration_s,
         studio.options().clip_start_s,
+        studio.options().registration_s,
         rig.name,
         rig.sensors.len(),
         studio.streams().len(),
@@ -204,8 +214,8 @@ fn report_speed(
         super::bench::load_average()
             .map(|l| format!(", load {l}"))
             .unwrap_or_default(),
-        studio.options().duration_s,
-        studio.options().duration_s / wall_s.max(1e-9),
+        studio.take_duration_s(),
+        studio.take_duration_s() / wall_s.max(1e-9),
     )?;
     for (label, frames, cpu_s, streams) in kinds {
         writeln!(

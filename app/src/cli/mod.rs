@@ -3,6 +3,8 @@
 
 pub mod bench;
 pub mod capture;
+pub mod capture_eval;
+mod capture_plot;
 pub mod compose;
 pub mod db;
 pub mod search;

@@ -10,10 +10,13 @@
 //!
 //! Tracking, unification and fusion (paper eqs. 1–8) build on these in a later wave.
 
+pub mod eval;
+pub mod fusion;
 pub mod geometry;
 pub mod rig;
 pub mod studio;
 pub mod take;
+pub mod track;
 
 use std::io::Write as _;
 use std::path::Path;

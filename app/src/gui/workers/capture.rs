@@ -27,6 +27,7 @@ pub struct RecordRequest {
     pub clip_id: ClipId,
     pub rig: Rig,
     pub duration_s: f64,
+    pub registration_s: f64,
     pub realism: Realism,
     pub seed: u64,
     /// The take folder to create.
@@ -49,6 +50,7 @@ pub fn record_take(request: &RecordRequest, progress: &Progress) -> anyhow::Resu
         costume: Costume::None,
         clip_start_s: 0.0,
         duration_s: request.duration_s,
+        registration_s: request.registration_s,
     };
     let studio = Studio::new(&request.rig, &clip, options)
         .with_context(|| format!("simulating {} on {}", clip.meta.name, request.rig.name))?;

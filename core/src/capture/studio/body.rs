@@ -110,19 +110,11 @@ impl Body {
         }
     }
 
-    /// The posed parts at clip time `time_s` (clamped to the clip), with the root moved by
-    /// `root_offset_m`.
-    pub fn pose(&self, clip: &Clip, time_s: f64, root_offset_m: Vec3) -> Vec<PosedPart> {
-        let (root_m, local) = sample_clip(clip, time_s);
+    /// The posed parts with the root at `root_m` (world) and these local rotations.
+    pub fn pose(&self, clip: &Clip, root_m: Vec3, local: &[Quat; JOINT_COUNT]) -> Vec<PosedPart> {
         let mut positions_m = [Vec3::ZERO; JOINT_COUNT];
         let mut world = [Quat::IDENTITY; JOINT_COUNT];
-        fk::positions_and_rotations(
-            &clip.skeleton,
-            root_m + root_offset_m,
-            &local,
-            &mut positions_m,
-            &mut world,
-        );
+        fk::positions_and_rotations(&clip.skeleton, root_m, local, &mut positions_m, &mut world);
         let mut posed: Vec<PosedPart> = self
             .parts
             .iter()

@@ -16,6 +16,7 @@ mod body;
 pub mod realism;
 mod render;
 mod scene;
+mod source;
 
 use glam::{Quat, Vec3};
 use rand::rngs::StdRng;
@@ -25,14 +26,15 @@ use serde::{Deserialize, Serialize};
 
 pub use body::Costume;
 pub use realism::Realism;
+pub use source::StudioFrames;
 
-use self::body::Body;
+use self::body::{Body, sample_clip};
 use self::render::{CameraView, ColourSettings, DepthSettings, render_colour, render_depth};
 use self::scene::Room;
 use crate::capture::rig::{Rig, RigidTransform, SensorKind};
 use crate::motion::Clip;
 use crate::sensors::{Channel, FrameImage, SensorFrame, StreamInfo};
-use crate::skeleton::JointPositions;
+use crate::skeleton::{JOINT_COUNT, Joint, JointPositions, Skeleton};
 
 /// How to simulate a take.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,9 +44,16 @@ pub struct StudioOptions {
     pub costume: Costume,
     /// Where in the clip the take starts, in seconds.
     pub clip_start_s: f64,
-    /// How long the take runs (cut to what the clip has left).
+    /// How long the clip part of the take runs (cut to what the clip has left).
     pub duration_s: f64,
+    /// Before the clip, the dancer holds a T-pose facing the front sensor this long (the
+    /// tracker's registration pose; 0 for none), then moves into the clip's first posture over
+    /// [`REGISTRATION_BLEND_S`].
+    pub registration_s: f64,
 }
+
+/// How long the dancer takes from the registration T-pose into the clip.
+pub const REGISTRATION_BLEND_S: f64 = 0.6;
 
 impl Default for StudioOptions {
     fn default() -> Self {
@@ -54,6 +63,7 @@ impl Default for StudioOptions {
             costume: Costume::None,
             clip_start_s: 0.0,
             duration_s: 5.0,
+            registration_s: 0.0,
         }
     }
 }
@@ -63,6 +73,8 @@ impl Default for StudioOptions {
 pub enum StudioError {
     #[error("the take must last a positive number of seconds, got {0}")]
     BadDuration(f64),
+    #[error("the registration pose must last zero or more seconds, got {0}")]
+    BadRegistration(f64),
     #[error("the take starts at {start_s} s but the clip lasts {clip_s} s")]
     StartPastEnd { start_s: f64, clip_s: f64 },
 }
@@ -88,6 +100,10 @@ pub struct Truth {
     pub first_frame: usize,
     /// Clip time at the take's start.
     pub clip_start_s: f64,
+    /// Take time at which the clip starts (after the registration pose and the move into the
+    /// clip): take time t shows clip time `clip_start_s + t − lead_in_s`.
+    #[serde(default)]
+    pub lead_in_s: f64,
     pub joint_positions_m: Vec<JointPositions>,
     /// The true sensor poses and clocks (the take's rig holds the nominal ones).
     pub sensors: Vec<TruthSensor>,
@@ -130,6 +146,8 @@ pub struct Studio {
     clip: Clip,
     body: Body,
     root_offset_m: Vec3,
+    /// Root position and local rotations of the registration T-pose.
+    registration_pose: (Vec3, [Quat; JOINT_COUNT]),
     room: Room,
     options: StudioOptions,
     streams: Vec<Stream>,
@@ -151,7 +169,16 @@ impl Studio {
                 clip_s,
             });
         }
+        if !(options.registration_s.is_finite() && options.registration_s >= 0.0) {
+            return Err(StudioError::BadRegistration(options.registration_s));
+        }
         let duration_s = options.duration_s.min(clip_s - options.clip_start_s);
+        let lead_in_s = if options.registration_s > 0.0 {
+            options.registration_s + REGISTRATION_BLEND_S
+        } else {
+            0.0
+        };
+        let take_s = lead_in_s + duration_s;
         let options = StudioOptions {
             duration_s,
             ..options
@@ -268,7 +295,7 @@ impl Studio {
             let mut capture_times_s = Vec::new();
             for sequence in 0.. {
                 let nominal_s = phase_s + sequence as f64 * period_s;
-                if nominal_s >= duration_s {
+                if nominal_s >= take_s {
                     break;
                 }
                 let jitter: f64 = timing.sample(StandardNormal);
@@ -307,13 +334,16 @@ impl Studio {
             clip_fps: clip.fps,
             first_frame,
             clip_start_s: options.clip_start_s,
+            lead_in_s,
             joint_positions_m,
             sensors,
             streams: truth_streams,
         };
+        let registration_pose = registration_pose(rig, &clip.skeleton);
         Ok(Self {
             clip: clip.clone(),
             body: Body::new(clip, options.costume),
+            registration_pose,
             root_offset_m,
             room: Room::STUDIO,
             options,
@@ -340,6 +370,11 @@ impl Studio {
     }
 
     /// The ground truth, for the take's truth file.
+    /// Seconds of the whole take: the registration lead-in, then the clip part.
+    pub fn take_duration_s(&self) -> f64 {
+        self.truth.lead_in_s + self.options.duration_s
+    }
+
     pub fn truth(&self) -> &Truth {
         &self.truth
     }
@@ -350,8 +385,11 @@ impl Studio {
         let realism = self.options.realism;
         let mut rng =
             StdRng::seed_from_u64(mix(self.options.seed, job.stream as u64 + 1, job.sequence));
-        let clip_time_s = self.options.clip_start_s + job.capture_time_s;
-        let pose = |time_s: f64| self.body.pose(&self.clip, time_s, self.root_offset_m);
+        let take_time_s = job.capture_time_s;
+        let pose = |time_s: f64| {
+            let (root_m, local) = self.dancer_at(time_s);
+            self.body.pose(&self.clip, root_m, &local)
+        };
         let intrinsics = stream.camera.intrinsics;
         let image = match stream.channel {
             Channel::Depth => {
@@ -362,7 +400,7 @@ impl Studio {
                 };
                 FrameImage::Depth(render_depth(
                     &stream.camera,
-                    &pose(clip_time_s),
+                    &pose(take_time_s),
                     &self.room,
                     &settings,
                     &mut rng,
@@ -374,10 +412,10 @@ impl Studio {
                     let exposure_s = f64::from(realism::EXPOSURE_RATIO / stream.rate_hz);
                     let last = (realism::BLUR_SAMPLES - 1) as f64;
                     (0..realism::BLUR_SAMPLES)
-                        .map(|s| clip_time_s + exposure_s * (s as f64 / last - 0.5))
+                        .map(|s| take_time_s + exposure_s * (s as f64 / last - 0.5))
                         .collect()
                 } else {
-                    vec![clip_time_s]
+                    vec![take_time_s]
                 };
                 let blur_parts: Vec<_> = times.into_iter().map(pose).collect();
                 let settings = ColourSettings {
@@ -404,6 +442,47 @@ impl Studio {
             image,
         }
     }
+}
+
+impl Studio {
+    /// The dancer's root (world) and local rotations at take time `take_time_s`: the
+    /// registration T-pose, the move into the clip, then the clip.
+    fn dancer_at(&self, take_time_s: f64) -> (Vec3, [Quat; JOINT_COUNT]) {
+        let lead_in_s = self.truth.lead_in_s;
+        let clip_time_s = self.options.clip_start_s + (take_time_s - lead_in_s).max(0.0);
+        let (root_m, local) = sample_clip(&self.clip, clip_time_s);
+        let root_m = root_m + self.root_offset_m;
+        if take_time_s >= lead_in_s {
+            return (root_m, local);
+        }
+        let (t_root_m, t_local) = &self.registration_pose;
+        let x =
+            ((take_time_s - self.options.registration_s) / REGISTRATION_BLEND_S).clamp(0.0, 1.0);
+        let blend = (x * x * (3.0 - 2.0 * x)) as f32;
+        (
+            t_root_m.lerp(root_m, blend),
+            std::array::from_fn(|j| t_local[j].slerp(local[j], blend)),
+        )
+    }
+}
+
+/// The registration pose: the skeleton's rest T-pose standing at the stage centre, facing the
+/// rig's front sensor, ankles a little above the floor.
+fn registration_pose(rig: &Rig, skeleton: &Skeleton) -> (Vec3, [Quat; JOINT_COUNT]) {
+    let lowest_m = skeleton
+        .rest_positions_m()
+        .iter()
+        .map(|p| p.y)
+        .fold(0.0, f32::min);
+    let ankle_height_m = 0.08 * skeleton.standing_height_m() / 1.75;
+    let front_m = rig
+        .sensors
+        .get(rig.front)
+        .map_or(Vec3::Z, |s| s.world_from_sensor.translation_m);
+    let yaw_rad = front_m.x.atan2(front_m.z);
+    let mut local = [Quat::IDENTITY; JOINT_COUNT];
+    local[Joint::ROOT.index()] = Quat::from_rotation_y(yaw_rad);
+    (Vec3::new(0.0, ankle_height_m - lowest_m, 0.0), local)
 }
 
 /// Pixel positions in `camera`'s image of other depth sensors' emitters that face it.

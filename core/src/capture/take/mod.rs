@@ -98,8 +98,12 @@ pub struct TakeSource {
     pub clip: String,
     #[serde(default)]
     pub clip_start_s: f64,
+    /// The whole take, registration pose included.
     #[serde(default)]
     pub duration_s: f64,
+    /// Seconds of the registration T-pose at the start (simulated takes).
+    #[serde(default)]
+    pub registration_s: f64,
     /// The studio's realism switches (`Realism::label`), costume and seed.
     #[serde(default)]
     pub realism: String,

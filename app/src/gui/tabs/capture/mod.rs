@@ -27,8 +27,10 @@ use crate::stage_bridge::StageView;
 pub struct CaptureSettings {
     /// The rig preset the tab starts from.
     pub rig_preset: String,
-    /// Seconds of a recorded take.
+    /// Seconds of a recorded take's clip.
     pub take_s: f64,
+    /// Seconds of the registration T-pose before the clip (the tracker needs it).
+    pub registration_s: f64,
     /// Full sensor realism (else ideal sensors).
     pub full_realism: bool,
     /// Camera of the rig view.
@@ -40,6 +42,7 @@ impl Default for CaptureSettings {
         Self {
             rig_preset: String::from("hex6"),
             take_s: 2.0,
+            registration_s: 1.0,
             full_realism: true,
             stage: StageView::default(),
         }

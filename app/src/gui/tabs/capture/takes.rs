@@ -38,6 +38,14 @@ impl CaptureTab {
                     .speed(0.1)
                     .suffix(" s"),
             );
+            ui.add(
+                egui::DragValue::new(&mut self.settings.registration_s)
+                    .range(0.0..=5.0)
+                    .speed(0.1)
+                    .prefix("T-pose ")
+                    .suffix(" s"),
+            )
+            .on_hover_text("The dancer first holds a T-pose facing the front sensor: the tracker registers the body from it");
             ui.checkbox(&mut self.settings.full_realism, "Full sensor realism")
                 .on_hover_text(
                     "Depth noise, flying pixels, missing returns, interference, low light, colour \
@@ -78,6 +86,7 @@ impl CaptureTab {
             clip_id,
             rig: self.rig.clone(),
             duration_s: self.settings.take_s,
+            registration_s: self.settings.registration_s,
             realism: if self.settings.full_realism {
                 Realism::FULL
             } else {

@@ -1,0 +1,340 @@
+//! The accuracy harness (paper Fig. 10): trackers run over takes, joints scored against the
+//! simulator's ground truth.
+//!
+//! The harness is the only reader of a take's [`Truth`]. Trackers see depth moments only. Per
+//! joint it counts the scored frames within 5, 10 and 15 cm of the truth and the mean error;
+//! frames in which a tracker gives no skeleton count as misses. The registration lead-in (the
+//! T-pose and the move into the clip) is not scored.
+//!
+//! Variants, all over the same frames:
+//! - `choreo`: Choreo's tracker, one fit over every sensor;
+//! - `front`: the same tracker on the front sensor alone;
+//! - `fused`: one fit per sensor, fused by eq. 8 (jump rejection, confidence weights) — the
+//!   paper's structure;
+//! - `average`: one fit per sensor, naively averaged.
+
+use std::time::Instant;
+
+use super::fusion::{FusionRule, Observation, fuse};
+use super::rig::Rig;
+use super::studio::Truth;
+use super::track::{ChoreoTracker, DepthMoment, MomentSync, TrackerSettings};
+use crate::sensors::{FrameSource, FrameSourceError};
+use crate::skeleton::{JOINT_COUNT, Joint, JointPositions};
+
+/// The distances the harness counts within, metres.
+pub const THRESHOLDS_M: [f32; 3] = [0.05, 0.10, 0.15];
+
+/// The paper's figures (within 10 cm): its system, then its multi-Kinect comparison.
+pub const PAPER_WITHIN_10CM: [(&str, [f32; 3]); 2] = [
+    ("paper (Table 2)", [89.5, 82.5, 92.0]),
+    ("paper's multi-Kinect comparison", [69.3, 58.8, 74.3]),
+];
+
+/// The joints reported: (label, the joints averaged).
+pub const REPORTED: [(&str, &[Joint]); 3] = [
+    ("wrist", &[Joint::WristLeft, Joint::WristRight]),
+    ("ankle", &[Joint::AnkleLeft, Joint::AnkleRight]),
+    ("head", &[Joint::Head]),
+];
+
+/// Which tracking pipeline a result is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Variant {
+    Choreo,
+    Front,
+    Fused,
+    Average,
+}
+
+impl Variant {
+    pub const ALL: [Self; 4] = [Self::Choreo, Self::Front, Self::Fused, Self::Average];
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Choreo => "choreo",
+            Self::Front => "front",
+            Self::Fused => "fused",
+            Self::Average => "average",
+        }
+    }
+
+    pub const fn label(self) -> &'static str {
+        match self {
+            Self::Choreo => "Choreo (all sensors, one fit)",
+            Self::Front => "Choreo, front sensor only",
+            Self::Fused => "per-sensor fits + eq. 8 fusion",
+            Self::Average => "per-sensor fits, naive average",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.name() == name)
+    }
+}
+
+/// Counts for one joint.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointScore {
+    /// Scored frames, misses included.
+    pub frames: u32,
+    /// Frames within each of [`THRESHOLDS_M`].
+    pub within: [u32; 3],
+    /// Sum of errors over tracked frames, and how many those were.
+    pub error_sum_m: f64,
+    pub tracked: u32,
+}
+
+impl JointScore {
+    fn add(&mut self, error_m: Option<f32>) {
+        self.frames += 1;
+        if let Some(e) = error_m {
+            self.tracked += 1;
+            self.error_sum_m += f64::from(e);
+            for (count, limit) in self.within.iter_mut().zip(THRESHOLDS_M) {
+                *count += u32::from(e <= limit);
+            }
+        }
+    }
+
+    pub fn merge(&mut self, other: &Self) {
+        self.frames += other.frames;
+        self.tracked += other.tracked;
+        self.error_sum_m += other.error_sum_m;
+        for (a, b) in self.within.iter_mut().zip(other.within) {
+            *a += b;
+        }
+    }
+
+    /// Share of frames within threshold `i`, in percent.
+    pub fn within_pct(&self, i: usize) -> f32 {
+        if self.frames == 0 {
+            return 0.0;
+        }
+        100.0 * self.within[i] as f32 / self.frames as f32
+    }
+}
+
+/// One variant's scores.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scores {
+    pub joints: [JointScore; JOINT_COUNT],
+    /// Tracker time (wall clock on this machine), seconds.
+    pub tracker_s: f64,
+    pub moments: u32,
+}
+
+impl Default for Scores {
+    fn default() -> Self {
+        Self {
+            joints: [JointScore::default(); JOINT_COUNT],
+            tracker_s: 0.0,
+            moments: 0,
+        }
+    }
+}
+
+impl Scores {
+    pub fn merge(&mut self, other: &Self) {
+        for (a, b) in self.joints.iter_mut().zip(&other.joints) {
+            a.merge(b);
+        }
+        self.tracker_s += other.tracker_s;
+        self.moments += other.moments;
+    }
+
+    /// A reported group's counts (both wrists together, …).
+    pub fn group(&self, joints: &[Joint]) -> JointScore {
+        let mut total = JointScore::default();
+        for j in joints {
+            total.merge(&self.joints[j.index()]);
+        }
+        total
+    }
+
+    /// Mean per-joint position error over every joint and tracked frame, metres.
+    pub fn mpjpe_m(&self) -> f64 {
+        let (sum, n) = self
+            .joints
+            .iter()
+            .fold((0.0, 0u32), |(s, n), j| (s + j.error_sum_m, n + j.tracked));
+        if n == 0 { f64::NAN } else { sum / f64::from(n) }
+    }
+
+    /// Moments tracked per second of tracker time.
+    pub fn fps(&self) -> f64 {
+        f64::from(self.moments) / self.tracker_s.max(1e-9)
+    }
+}
+
+/// One variant over one take.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VariantRun {
+    pub variant: Variant,
+    pub scores: Scores,
+    /// Per scored moment: take time (s) and per-joint error (m; NaN when lost), for plots.
+    pub errors: Vec<(f64, [f32; JOINT_COUNT])>,
+}
+
+/// Why a take cannot be evaluated.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Source(#[from] FrameSourceError),
+    #[error(transparent)]
+    Sync(#[from] super::track::sync::SyncError),
+    #[error("the truth has no depth stream of the front sensor {0:?}")]
+    NoFrontTruth(String),
+}
+
+/// The truth's joints at a take time, `None` during the registration lead-in or past the end.
+pub fn truth_at(truth: &Truth, take_time_s: f64) -> Option<JointPositions> {
+    if take_time_s < truth.lead_in_s || truth.joint_positions_m.is_empty() {
+        return None;
+    }
+    let clip_time_s = truth.clip_start_s + take_time_s - truth.lead_in_s;
+    let at = clip_time_s * f64::from(truth.clip_fps) - truth.first_frame as f64;
+    let last = truth.joint_positions_m.len() - 1;
+    if at < 0.0 || at > last as f64 {
+        return None;
+    }
+    let i0 = at.floor() as usize;
+    let i1 = (i0 + 1).min(last);
+    let blend = (at - i0 as f64) as f32;
+    let (a, b) = (&truth.joint_positions_m[i0], &truth.joint_positions_m[i1]);
+    Some(std::array::from_fn(|j| a[j].lerp(b[j], blend)))
+}
+
+/// A tracking pipeline under test.
+struct Pipeline {
+    variant: Variant,
+    trackers: Vec<ChoreoTracker>,
+    previous: Option<JointPositions>,
+    run: VariantRun,
+}
+
+impl Pipeline {
+    fn new(variant: Variant, rig: &Rig, settings: &TrackerSettings) -> Self {
+        let with = |sensors: Option<Vec<usize>>| {
+            ChoreoTracker::new(
+                rig.clone(),
+                TrackerSettings {
+                    sensors,
+                    ..settings.clone()
+                },
+            )
+        };
+        let depth_sensors: Vec<usize> = (0..rig.sensors.len())
+            .filter(|&i| rig.sensors[i].depth.is_some())
+            .collect();
+        let trackers = match variant {
+            Variant::Choreo => vec![with(None)],
+            Variant::Front => vec![with(Some(vec![rig.front]))],
+            Variant::Fused | Variant::Average => depth_sensors
+                .into_iter()
+                .map(|i| with(Some(vec![i])))
+                .collect(),
+        };
+        Self {
+            variant,
+            trackers,
+            previous: None,
+            run: VariantRun {
+                variant,
+                scores: Scores::default(),
+                errors: Vec::new(),
+            },
+        }
+    }
+
+    fn track(&mut self, moment: &DepthMoment) -> Option<JointPositions> {
+        let started = Instant::now();
+        let observations: Vec<Observation> = self
+            .trackers
+            .iter_mut()
+            .filter_map(|t| t.track(moment))
+            .map(|t| Observation {
+                joints_m: t.joints_m,
+                confidence: t.confidence,
+            })
+            .collect();
+        let fused = match self.variant {
+            Variant::Choreo | Variant::Front => observations.first().map(|o| o.joints_m),
+            Variant::Fused => fuse(
+                &observations,
+                self.previous.as_ref(),
+                FusionRule::RejectJumps { jump_m: 0.25 },
+            ),
+            Variant::Average => fuse(&observations, None, FusionRule::Average),
+        };
+        self.run.scores.tracker_s += started.elapsed().as_secs_f64();
+        self.run.scores.moments += 1;
+        if fused.is_some() {
+            self.previous = fused;
+        }
+        fused
+    }
+
+    fn score(
+        &mut self,
+        take_time_s: f64,
+        tracked: Option<&JointPositions>,
+        truth: &JointPositions,
+    ) {
+        let errors: [f32; JOINT_COUNT] = std::array::from_fn(|j| {
+            tracked.map_or(f32::NAN, |t: &JointPositions| t[j].distance(truth[j]))
+        });
+        for (score, e) in self.run.scores.joints.iter_mut().zip(errors) {
+            score.add((!e.is_nan()).then_some(e));
+        }
+        self.run.errors.push((take_time_s, errors));
+    }
+}
+
+/// Runs the variants over every moment of `source` and scores them against `truth`.
+/// `progress(take_time_s)` is called after each moment.
+pub fn evaluate(
+    source: &mut dyn FrameSource,
+    rig: &Rig,
+    truth: &Truth,
+    variants: &[Variant],
+    settings: &TrackerSettings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Vec<VariantRun>, EvalError> {
+    let mut sync = MomentSync::new(rig, source.streams())?;
+    let front_name = rig.sensors[rig.front].name.clone();
+    let front_times = truth
+        .streams
+        .iter()
+        .find(|s| s.sensor == front_name && s.channel == "depth")
+        .ok_or_else(|| EvalError::NoFrontTruth(front_name.clone()))?
+        .capture_times_s
+        .clone();
+    let mut pipelines: Vec<Pipeline> = variants
+        .iter()
+        .map(|&v| Pipeline::new(v, rig, settings))
+        .collect();
+    let mut handle = |moment: DepthMoment| {
+        let take_time_s = front_times
+            .get(moment.front().sequence as usize)
+            .copied()
+            .unwrap_or(f64::NAN);
+        let truth_joints = truth_at(truth, take_time_s);
+        for pipeline in &mut pipelines {
+            let tracked = pipeline.track(&moment);
+            if let Some(truth_joints) = &truth_joints {
+                pipeline.score(take_time_s, tracked.as_ref(), truth_joints);
+            }
+        }
+        progress(take_time_s);
+    };
+    while let Some(frame) = source.next_frame()? {
+        if let Some(moment) = sync.push(frame) {
+            handle(moment);
+        }
+    }
+    if let Some(moment) = sync.finish() {
+        handle(moment);
+    }
+    Ok(pipelines.into_iter().map(|p| p.run).collect())
+}

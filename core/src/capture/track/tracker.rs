@@ -1,0 +1,323 @@
+//! Choreo's tracker: registration from a T-pose, then one model fit over every sensor per moment.
+//!
+//! **Registration** (paper: "an initial skeleton of the dancer"): the first moment that shows a
+//! person is taken as the T-pose facing the front sensor. Stature comes from the top of the point
+//! cloud and arm length from the arm span; the default skeleton is scaled to them, and those bone
+//! lengths are held fixed inside the model from then on (eq. 10).
+//!
+//! **Tracking:** the prediction is the last pose (zero velocity: a constant-velocity prediction is
+//! thrown off by mocap glitches and fast turns), the fit ([`super::fit`]) refines it against every
+//! view's points and silhouettes at once.
+//!
+//! **Recovery:** a limb whose silhouette samples fall outside the views after the fit is lost;
+//! it is restarted from alternatives — straight out toward the unexplained points, hanging, the
+//! mirrored limb — each fitted briefly, and the lowest energy wins.
+
+use glam::{Quat, Vec3};
+
+use super::body::{BodyModel, Limb, Pose};
+use super::fit::{Fit, FitSettings, fit};
+use super::sync::DepthMoment;
+use super::view::{DepthView, Volume};
+use crate::capture::rig::Rig;
+use crate::skeleton::{JOINT_COUNT, Joint, JointPositions, Skeleton};
+
+/// How the tracker runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackerSettings {
+    /// The rig sensors to use (indices); `None` for every depth sensor.
+    pub sensors: Option<Vec<usize>>,
+    /// Points kept per view after thinning.
+    pub points_per_view: usize,
+    pub fit: FitSettings,
+    /// Iterations of the registration fit.
+    pub registration_iterations: usize,
+    /// A limb is restarted when its confidence falls below this.
+    pub restart_below: f32,
+    /// Moments after registration during which bone lengths are refined.
+    pub length_moments: usize,
+    /// Bone lengths known beforehand (a dancer registered earlier in the session, or the
+    /// harness's true lengths, labelled so); registration then measures only where they stand.
+    pub known_skeleton: Option<Skeleton>,
+}
+
+impl Default for TrackerSettings {
+    fn default() -> Self {
+        Self {
+            sensors: None,
+            points_per_view: 700,
+            fit: FitSettings::default(),
+            registration_iterations: 30,
+            restart_below: 0.75,
+            length_moments: 60,
+            known_skeleton: None,
+        }
+    }
+}
+
+/// One tracked moment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tracked {
+    pub joints_m: JointPositions,
+    /// Per joint in [0, 1]: how well the views agree with it.
+    pub confidence: [f32; JOINT_COUNT],
+    /// The pose's world rotations (twist hints for positions → rotations).
+    pub world_rotations: [Quat; JOINT_COUNT],
+}
+
+/// Choreo's model-fitting tracker.
+pub struct ChoreoTracker {
+    rig: Rig,
+    settings: TrackerSettings,
+    model: Option<BodyModel>,
+    pose: Option<Pose>,
+    /// The skeleton from registration, the prior while bone lengths are refined.
+    registered: Option<Skeleton>,
+    length_moments_left: usize,
+}
+
+/// Fewest foreground points over all views that count as a person.
+const MIN_PERSON_POINTS: usize = 150;
+
+impl ChoreoTracker {
+    pub fn new(rig: Rig, settings: TrackerSettings) -> Self {
+        Self {
+            rig,
+            settings,
+            model: None,
+            pose: None,
+            registered: None,
+            length_moments_left: 0,
+        }
+    }
+
+    /// The registered body, once registered.
+    pub fn model(&self) -> Option<&BodyModel> {
+        self.model.as_ref()
+    }
+
+    /// The segmented views of a moment around `centre_m`.
+    pub fn views(&self, moment: &DepthMoment, centre_m: Vec3) -> Vec<DepthView> {
+        let volume = Volume::around(centre_m);
+        moment
+            .frames
+            .iter()
+            .filter(|f| {
+                self.settings
+                    .sensors
+                    .as_ref()
+                    .is_none_or(|chosen| chosen.contains(&f.sensor))
+            })
+            .filter_map(|frame| {
+                let sensor = self.rig.sensors.get(frame.sensor)?;
+                let intrinsics = sensor.depth?;
+                Some(DepthView::new(
+                    frame.sensor,
+                    intrinsics,
+                    &sensor.world_from_sensor,
+                    &frame.depth_mm,
+                    &volume,
+                    self.settings.points_per_view,
+                ))
+            })
+            .collect()
+    }
+
+    /// Tracks one moment: `None` until a person has been registered, or while none is seen.
+    pub fn track(&mut self, moment: &DepthMoment) -> Option<Tracked> {
+        let centre_m = self.pose.map_or(Vec3::ZERO, |p| p.root_m.with_y(0.0));
+        let views = self.views(moment, centre_m);
+        let points: usize = views.iter().map(|v| v.points_m.len()).sum();
+        if points < MIN_PERSON_POINTS {
+            return None;
+        }
+        let (mut model, fitted) = match (&self.model, self.pose) {
+            (Some(model), Some(previous)) => {
+                // Bone lengths are refined while the dancer first moves (a straight limb hides
+                // where its joints are), then held fixed.
+                let lengths = (self.length_moments_left > 0)
+                    .then_some(self.registered.as_ref())
+                    .flatten();
+                self.length_moments_left = self.length_moments_left.saturating_sub(1);
+                let fitted = fit(
+                    model,
+                    &previous,
+                    &previous,
+                    lengths,
+                    &views,
+                    &self.settings.fit,
+                );
+                let fitted = self.recover(model, fitted, &previous, &views);
+                (model.clone(), fitted)
+            }
+            _ => {
+                let (model, start) = self.register(&views)?;
+                let settings = FitSettings {
+                    iterations: self.settings.registration_iterations,
+                    ..self.settings.fit
+                };
+                let estimate = self.settings.known_skeleton.is_none();
+                let lengths = estimate.then_some(&model.skeleton);
+                let fitted = fit(&model, &start, &start, lengths, &views, &settings);
+                self.registered = Some(fitted.skeleton.clone());
+                self.length_moments_left = if estimate {
+                    self.settings.length_moments
+                } else {
+                    0
+                };
+                (model, fitted)
+            }
+        };
+        model.skeleton = fitted.skeleton.clone();
+        let joints_m = fitted.pose.positions(&model.skeleton);
+        self.pose = Some(fitted.pose);
+        self.model = Some(model);
+        Some(Tracked {
+            joints_m,
+            confidence: fitted.confidence,
+            world_rotations: fitted.pose.world,
+        })
+    }
+
+    /// The body and starting pose from a T-pose facing the front sensor.
+    fn register(&self, views: &[DepthView]) -> Option<(BodyModel, Pose)> {
+        let points: Vec<Vec3> = views
+            .iter()
+            .flat_map(|v| v.points_m.iter().copied())
+            .collect();
+        if points.len() < MIN_PERSON_POINTS {
+            return None;
+        }
+        let centroid = points.iter().sum::<Vec3>() / points.len() as f32;
+        let front_m = self
+            .rig
+            .sensors
+            .get(self.rig.front)
+            .map_or(Vec3::Z * 3.0, |s| s.world_from_sensor.translation_m);
+        let facing = (front_m - centroid).with_y(0.0).try_normalize()?;
+        let across = Vec3::Y.cross(facing);
+        let mut heights: Vec<f32> = points.iter().map(|p| p.y).collect();
+        let stature_m = percentile(&mut heights, 0.995);
+        // The span from the front view alone: other views' flying pixels spread along their
+        // lines of sight, which for the side sensors is across the arms.
+        let front_points = views
+            .iter()
+            .filter(|v| v.sensor == self.rig.front)
+            .flat_map(|v| v.points_m.iter());
+        let mut spans: Vec<f32> = front_points
+            .filter(|p| p.y > 0.7 * stature_m)
+            .map(|p| (*p - centroid).dot(across))
+            .collect();
+        let span_m = percentile(&mut spans, 0.995) - percentile(&mut spans, 0.005);
+
+        let default = Skeleton::default();
+        let mut skeleton = default.scaled(stature_m / default.standing_height_m());
+        if let Some(known) = &self.settings.known_skeleton {
+            skeleton = known.clone();
+        } else {
+            // Arms from the span: shoulders, arm bones and the hand's radius out to each fingertip.
+            let arm_joints = [Joint::ElbowLeft, Joint::WristLeft, Joint::HandLeft];
+            let arm_m: f32 = arm_joints
+                .iter()
+                .map(|j| skeleton.bone_lengths_m[j.index()])
+                .sum();
+            let shoulders_m = skeleton.bone_lengths_m[Joint::ShoulderLeft.index()];
+            let hand_radius_m = 0.05 * stature_m / 1.75;
+            let measured_arm_m = 0.5 * span_m - shoulders_m - hand_radius_m;
+            if !spans.is_empty() && measured_arm_m > 0.5 * arm_m && measured_arm_m < 1.5 * arm_m {
+                let k = measured_arm_m / arm_m;
+                for side in [
+                    [Joint::ElbowLeft, Joint::WristLeft, Joint::HandLeft],
+                    [Joint::ElbowRight, Joint::WristRight, Joint::HandRight],
+                ] {
+                    for j in side {
+                        skeleton.bone_lengths_m[j.index()] *= k;
+                    }
+                }
+            }
+        }
+        let lowest_m = skeleton
+            .rest_positions_m()
+            .iter()
+            .map(|p| p.y)
+            .fold(0.0, f32::min);
+        let ankle_height_m = 0.08 * stature_m / 1.75;
+        let yaw = Quat::from_rotation_arc(Vec3::Z, facing);
+        let mut pose = Pose::rest(Vec3::new(centroid.x, ankle_height_m - lowest_m, centroid.z));
+        pose.world = [yaw; JOINT_COUNT];
+        Some((BodyModel::new(skeleton), pose))
+    }
+
+    /// Restarts limbs the views disagree with, keeping whichever start fits best.
+    fn recover(&self, model: &BodyModel, fitted: Fit, previous: &Pose, views: &[DepthView]) -> Fit {
+        let mut best = fitted;
+        for limb in Limb::LIMBS {
+            let joints = limb.rotating_joints();
+            let worst = joints
+                .iter()
+                .map(|j| {
+                    let end = j.primary_child().unwrap_or(*j);
+                    best.confidence[end.index()]
+                })
+                .fold(1.0, f32::min);
+            if worst >= self.settings.restart_below {
+                continue;
+            }
+            let settings = FitSettings {
+                iterations: 6,
+                ..self.settings.fit
+            };
+            for start in limb_starts(&best.pose, limb) {
+                let candidate = fit(model, &start, previous, None, views, &settings);
+                if candidate.energy < best.energy {
+                    best = candidate;
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Alternative starts for a lost limb: hanging down, out sideways, forward, raised, and the
+/// bend of the other side's limb mirrored.
+fn limb_starts(pose: &Pose, limb: Limb) -> Vec<Pose> {
+    let torso = pose.world[Joint::SpineMid.index()];
+    let joints = limb.rotating_joints();
+    let set = |rotation: Quat| {
+        let mut start = *pose;
+        for j in joints {
+            start.world[j.index()] = rotation;
+        }
+        start
+    };
+    // Rest directions: arms along ±X, legs along −Y; these turn them in the torso's frame.
+    let is_left = matches!(limb, Limb::ArmLeft | Limb::LegLeft);
+    let side = if is_left { 1.0 } else { -1.0 };
+    let turns: Vec<Quat> = match limb {
+        Limb::ArmLeft | Limb::ArmRight => vec![
+            Quat::from_rotation_z(-side * 1.3),
+            Quat::IDENTITY,
+            Quat::from_rotation_y(-side * 1.4),
+            Quat::from_rotation_z(side * 1.2),
+            Quat::from_rotation_y(side * 1.4),
+        ],
+        Limb::LegLeft | Limb::LegRight => vec![
+            Quat::IDENTITY,
+            Quat::from_rotation_x(-1.2),
+            Quat::from_rotation_x(1.0),
+            Quat::from_rotation_z(side * 1.0),
+        ],
+        Limb::Torso => Vec::new(),
+    };
+    turns.into_iter().map(|turn| set(torso * turn)).collect()
+}
+
+/// The `q` quantile of `values` (reordered).
+fn percentile(values: &mut [f32], q: f32) -> f32 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let i = ((values.len() - 1) as f32 * q).round() as usize;
+    let (_, v, _) = values.select_nth_unstable_by(i, f32::total_cmp);
+    *v
+}

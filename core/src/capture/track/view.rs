@@ -1,0 +1,272 @@
+//! One depth sensor's view of the dancer, prepared for fitting: the foreground (background
+//! subtraction), its back-projected points, and a distance transform of the silhouette.
+//!
+//! Background subtraction is by volume: the stage is known, so a return is the dancer when it lies
+//! above the floor, below the ceiling and within a radius of where the dancer was. Walls, floor and
+//! the other sensors fall outside; flying pixels at the dancer's edges fall inside and are left to
+//! the fit's robust loss.
+//!
+//! The silhouette distance transform gives, for every pixel, the distance in pixels to the nearest
+//! foreground pixel (the chamfer 3-4 metric, two passes). A body point that projects outside the
+//! silhouette is in space the sensor sees as empty; its distance, scaled by depth over focal
+//! length, is a residual in metres with a smooth gradient (bilinear in the transform), which a
+//! per-pixel "see-through" depth test does not give.
+
+use glam::{Vec2, Vec3};
+
+use crate::capture::rig::{Intrinsics, RigidTransform};
+
+/// Where the dancer can be: a vertical cylinder on the floor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Volume {
+    /// The cylinder's axis on the floor (y ignored).
+    pub centre_m: Vec3,
+    pub radius_m: f32,
+    /// Returns below this height are the floor.
+    pub floor_m: f32,
+    pub ceiling_m: f32,
+}
+
+impl Volume {
+    /// The volume around a dancer at `centre_m`.
+    pub fn around(centre_m: Vec3) -> Self {
+        Self {
+            centre_m,
+            radius_m: 1.3,
+            floor_m: 0.025,
+            ceiling_m: 2.5,
+        }
+    }
+
+    #[inline]
+    pub fn contains(&self, point_m: Vec3) -> bool {
+        let dx = point_m.x - self.centre_m.x;
+        let dz = point_m.z - self.centre_m.z;
+        point_m.y > self.floor_m
+            && point_m.y < self.ceiling_m
+            && dx * dx + dz * dz < self.radius_m * self.radius_m
+    }
+}
+
+/// A depth sensor's frame, segmented.
+#[derive(Clone, Debug)]
+pub struct DepthView {
+    /// Index of the sensor in the rig.
+    pub sensor: usize,
+    pub intrinsics: Intrinsics,
+    pub camera_from_world: RigidTransform,
+    /// Foreground (dancer) pixels, row-major.
+    pub foreground: Vec<bool>,
+    /// Chamfer distance in pixels from each pixel to the nearest foreground pixel.
+    pub distance_px: Vec<f32>,
+    /// World points of the foreground (every `point_step`-th foreground pixel).
+    pub points_m: Vec<Vec3>,
+    /// How many foreground pixels the view has before thinning.
+    pub foreground_count: usize,
+}
+
+/// How far outside the silhouette, in pixels, still counts as inside.
+const SILHOUETTE_TOLERANCE_PX: f32 = 1.5;
+
+/// Distance transform value for "no foreground anywhere".
+const FAR_PX: f32 = 1.0e4;
+
+impl DepthView {
+    /// Segments `depth_mm` (0 = no return) seen by a camera at `world_from_camera`, keeping at
+    /// most about `max_points` foreground points.
+    pub fn new(
+        sensor: usize,
+        intrinsics: Intrinsics,
+        world_from_camera: &RigidTransform,
+        depth_mm: &[u16],
+        volume: &Volume,
+        max_points: usize,
+    ) -> Self {
+        let width = intrinsics.width_px as usize;
+        let height = intrinsics.height_px as usize;
+        let mut foreground = vec![false; width * height];
+        let mut all_points = Vec::new();
+        for row in 0..height {
+            for column in 0..width {
+                let i = row * width + column;
+                let Some(&depth) = depth_mm.get(i) else {
+                    continue;
+                };
+                if depth == 0 {
+                    continue;
+                }
+                let in_camera =
+                    intrinsics.ray(column as f32, row as f32) * (f32::from(depth) * 1e-3);
+                let world = world_from_camera.transform_point(in_camera);
+                if volume.contains(world) {
+                    foreground[i] = true;
+                    all_points.push(world);
+                }
+            }
+        }
+        let foreground_count = all_points.len();
+        let step = foreground_count.div_ceil(max_points.max(1)).max(1);
+        let points_m = all_points.into_iter().step_by(step).collect();
+        let distance_px = chamfer_distance(&foreground, width, height);
+        Self {
+            sensor,
+            intrinsics,
+            camera_from_world: world_from_camera.inverse(),
+            foreground,
+            distance_px,
+            points_m,
+            foreground_count,
+        }
+    }
+
+    /// The silhouette residual of a body point: its distance outside the silhouette in metres at
+    /// its depth (0 inside), and that distance's gradient in world space. `None` when the point is
+    /// behind the camera or outside the image (no evidence either way).
+    pub fn silhouette_residual(&self, point_m: Vec3) -> Option<(f32, Vec3)> {
+        let p = self.camera_from_world.transform_point(point_m);
+        if p.z < 0.1 {
+            return None;
+        }
+        let k = &self.intrinsics;
+        let (u, v) = k.project(p)?;
+        let (w, h) = (k.width_px as f32, k.height_px as f32);
+        if !(0.0..w - 1.0).contains(&u) || !(0.0..h - 1.0).contains(&v) {
+            return None;
+        }
+        let (d_px, grad_px) = self.distance_at(u, v);
+        // Within a pixel and a half of the silhouette counts as inside: holes (interference,
+        // dark cloth) and a slightly wrong calibration move its edge by about that much.
+        let d_px = d_px - SILHOUETTE_TOLERANCE_PX;
+        if d_px <= 0.0 || d_px >= FAR_PX {
+            return Some((0.0, Vec3::ZERO));
+        }
+        // metres = d_px · z / f; its gradient through the projection (z held, as it barely moves
+        // the residual compared with the image-plane motion).
+        let scale = p.z / k.fx_px;
+        let grad_camera = Vec3::new(
+            grad_px.x * k.fx_px / p.z,
+            grad_px.y * k.fy_px / p.z,
+            -(grad_px.x * k.fx_px * p.x + grad_px.y * k.fy_px * p.y) / (p.z * p.z),
+        ) * scale;
+        let grad_world = self.camera_from_world.rotation.inverse() * grad_camera;
+        Some((d_px * scale, grad_world))
+    }
+
+    /// Bilinear distance and its gradient (pixels per pixel) at sub-pixel (u, v).
+    fn distance_at(&self, u: f32, v: f32) -> (f32, Vec2) {
+        let width = self.intrinsics.width_px as usize;
+        let (c0, r0) = (u.floor() as usize, v.floor() as usize);
+        let (fu, fv) = (u - c0 as f32, v - r0 as f32);
+        let at = |c: usize, r: usize| self.distance_px[r * width + c];
+        let (d00, d10, d01, d11) = (
+            at(c0, r0),
+            at(c0 + 1, r0),
+            at(c0, r0 + 1),
+            at(c0 + 1, r0 + 1),
+        );
+        let top = d00 + (d10 - d00) * fu;
+        let bottom = d01 + (d11 - d01) * fu;
+        let value = top + (bottom - top) * fv;
+        let du = (d10 - d00) * (1.0 - fv) + (d11 - d01) * fv;
+        let dv = bottom - top;
+        (value, Vec2::new(du, dv))
+    }
+}
+
+/// Two-pass chamfer (3-4) distance to the nearest `true` pixel, in pixels.
+fn chamfer_distance(mask: &[bool], width: usize, height: usize) -> Vec<f32> {
+    const STRAIGHT: u32 = 3;
+    const DIAGONAL: u32 = 4;
+    let far = (FAR_PX as u32) * 3;
+    let mut d: Vec<u32> = mask.iter().map(|&m| if m { 0 } else { far }).collect();
+    for r in 0..height {
+        for c in 0..width {
+            let i = r * width + c;
+            let mut best = d[i];
+            if c > 0 {
+                best = best.min(d[i - 1] + STRAIGHT);
+            }
+            if r > 0 {
+                best = best.min(d[i - width] + STRAIGHT);
+                if c > 0 {
+                    best = best.min(d[i - width - 1] + DIAGONAL);
+                }
+                if c + 1 < width {
+                    best = best.min(d[i - width + 1] + DIAGONAL);
+                }
+            }
+            d[i] = best;
+        }
+    }
+    for r in (0..height).rev() {
+        for c in (0..width).rev() {
+            let i = r * width + c;
+            let mut best = d[i];
+            if c + 1 < width {
+                best = best.min(d[i + 1] + STRAIGHT);
+            }
+            if r + 1 < height {
+                best = best.min(d[i + width] + STRAIGHT);
+                if c + 1 < width {
+                    best = best.min(d[i + width + 1] + DIAGONAL);
+                }
+                if c > 0 {
+                    best = best.min(d[i + width - 1] + DIAGONAL);
+                }
+            }
+            d[i] = best;
+        }
+    }
+    d.into_iter().map(|v| v as f32 / STRAIGHT as f32).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_silhouette_residual_grows_away_from_the_dancer() {
+        // A camera 3 m in front of a 20 cm wide box standing at the stage centre.
+        let intrinsics = Intrinsics::with_horizontal_fov(80, 60, 70.0);
+        let world_from_camera =
+            RigidTransform::looking_at(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 1.0, 0.0)).unwrap();
+        let camera_from_world = world_from_camera.inverse();
+        let mut depth_mm = vec![5000u16; 80 * 60];
+        for row in 0..60 {
+            for column in 0..80 {
+                let ray =
+                    world_from_camera.transform_vector(intrinsics.ray(column as f32, row as f32));
+                // Intersect the plane z = 0.
+                let t = 3.0 / -ray.z;
+                let hit = Vec3::new(0.0, 1.0, 3.0) + ray * t;
+                if hit.x.abs() < 0.1 && hit.y > 0.5 && hit.y < 1.5 {
+                    depth_mm[row * 80 + column] =
+                        (camera_from_world.transform_point(hit).z * 1000.0) as u16;
+                }
+            }
+        }
+        let view = DepthView::new(
+            0,
+            intrinsics,
+            &world_from_camera,
+            &depth_mm,
+            &Volume::around(Vec3::ZERO),
+            10_000,
+        );
+        assert!(view.foreground_count > 20, "{}", view.foreground_count);
+        assert!(
+            view.points_m
+                .iter()
+                .all(|p| p.z.abs() < 0.02 && p.x.abs() < 0.11)
+        );
+        let (inside, _) = view.silhouette_residual(Vec3::new(0.0, 1.0, 0.0)).unwrap();
+        assert_eq!(inside, 0.0);
+        let (near, grad) = view.silhouette_residual(Vec3::new(0.3, 1.0, 0.0)).unwrap();
+        let (far, _) = view.silhouette_residual(Vec3::new(0.5, 1.0, 0.0)).unwrap();
+        // About the distance to the box's edge, in metres at its depth.
+        assert!((near - 0.2).abs() < 0.06, "{near}");
+        assert!((far - 0.4).abs() < 0.06, "{far}");
+        // Moving right (+x) increases it.
+        assert!(grad.x > 0.5, "{grad}");
+    }
+}
