@@ -9,11 +9,15 @@ use common::{Kind, harness};
 use egui::{Key, Modifiers, Pos2, vec2};
 use egui_kittest::kittest::Queryable as _;
 
-use choreo_app::gui::model::{Edit, EditCommand};
+use choreo_app::gui::model::{Edit, EditCommand, MapAction};
 use choreo_app::gui::tabs::compose::ComposeTab;
 use choreo_app::gui::tabs::library::LibraryTab;
 use choreo_app::gui::workers::characters::CharacterState;
+use choreo_app::gui::workers::mapping::{MapDraft, TrialState};
 use choreo_app::gui::{AppAction, ChoreoApp, Screen};
+use choreo_core::skeleton::Joint;
+use choreo_core::skeleton::map_file::parse_map_file;
+use choreo_core::skeleton::retarget::SourcePoint;
 use choreo_core::synth::{CharacterChoice, SourceClip};
 
 const SIZE: egui::Vec2 = egui::Vec2::new(1280.0, 800.0);
@@ -518,6 +522,270 @@ fn bvh_import_reports_per_file_and_can_be_cancelled() {
         "cancelled after {} of 51 files",
         outcomes.len()
     );
+}
+
+/// BVH text with every joint renamed `j01`, `j02`, … in file order: names that say nothing, so
+/// only the skeleton's shape maps it, too unsure to import unseen.
+fn opaque_names(text: &str) -> String {
+    let (head, motion) = text.split_once("MOTION").expect("a MOTION section");
+    let mut out = String::new();
+    let mut joints = 0;
+    for line in head.lines() {
+        let trimmed = line.trim_start();
+        let indent = &line[..line.len() - trimmed.len()];
+        match ["ROOT ", "JOINT "]
+            .into_iter()
+            .find(|k| trimmed.starts_with(k))
+        {
+            Some(keyword) => {
+                joints += 1;
+                out.push_str(&format!("{indent}{keyword}j{joints:02}\n"));
+            }
+            None => out.push_str(&format!("{line}\n")),
+        }
+    }
+    format!("{out}MOTION{motion}")
+}
+
+/// The mapping dialog's file and choices, once read.
+fn map_draft(app: &ChoreoApp) -> Option<&MapDraft> {
+    app.services.map_review().and_then(|r| r.draft())
+}
+
+/// Whether the dialog shows `file` with its choices tried.
+fn map_tried(app: &ChoreoApp, file: &str) -> bool {
+    map_draft(app)
+        .is_some_and(|d| d.subject.path.ends_with(file) && matches!(d.trial, TrialState::Done(_)))
+}
+
+/// The standing height the dialog's trial gives, in metres.
+fn trial_height_m(app: &ChoreoApp) -> f32 {
+    match &map_draft(app).expect("a file in the dialog").trial {
+        TrialState::Done(trial) => trial.standing_height_m,
+        other => panic!("no trial: {other:?}"),
+    }
+}
+
+/// Picks `point` in the dialog's combo box labelled `combo`, as a user would.
+fn choose_in_dialog(app: &mut common::TestApp, combo: &str, point: &str) {
+    // The last choice's trial first: until it ends, the preview may still change size.
+    app.settle();
+    app.click(combo);
+    // The list scrolls: bring the entry into view, then click it.
+    for scroll in [true, false] {
+        let entry = app
+            .harness
+            .get_all_by_label(point)
+            .last()
+            .unwrap_or_else(|| panic!("no entry {point:?} in {combo:?}"));
+        if scroll {
+            entry.scroll_to_me();
+        } else {
+            entry.click();
+        }
+        app.harness.run_ok();
+    }
+}
+
+#[test]
+fn an_unsure_mapping_pauses_the_import_for_the_user_to_map_the_joints() {
+    let mut app = harness(Kind::Desktop, SIZE);
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    let before = app.harness.state().services.clips().len();
+    let ctx = app.harness.ctx.clone();
+    app.harness
+        .state_mut()
+        .perform(&ctx, AppAction::ShowTab(LibraryTab::NAME));
+    // Subject 93's Charleston clips: as named (a preset maps them), and renamed to opaque names,
+    // which the automatic mapping places by shape alone. Its long clavicles fool it: the map
+    // puts the shoulders on the clavicles, so SpineShoulder sits low and the dancer comes out
+    // tall. A fourth renamed file is the first half of 93_04 (new motion).
+    let data = choreo_core::shared_data::locate().expect("the shared data");
+    let charleston = data.join("mocap/cmu-charleston");
+    let folder = app.dir.path().join("to-map");
+    std::fs::create_dir_all(&folder).expect("the import folder");
+    std::fs::copy(charleston.join("93_04.bvh"), folder.join("93_04.bvh")).expect("copy");
+    for name in ["93_04", "93_05", "93_08"] {
+        let text = std::fs::read_to_string(charleston.join(format!("{name}.bvh"))).expect("BVH");
+        std::fs::write(folder.join(format!("o-{name}.bvh")), opaque_names(&text)).expect("write");
+    }
+    let text = std::fs::read_to_string(charleston.join("93_04.bvh")).expect("BVH");
+    let (head, motion) = text.split_once("Frame Time:").expect("a frame time");
+    let half: Vec<&str> = motion.lines().take(250).collect();
+    let short =
+        format!("{head}Frame Time:{}\n", half.join("\n")).replace("Frames: 506", "Frames: 249");
+    std::fs::write(folder.join("o-93_99.bvh"), opaque_names(&short)).expect("write");
+
+    app.harness
+        .state_mut()
+        .perform(&ctx, AppAction::Import(vec![folder.clone()]));
+    app.run_until("the mapping dialog", |a| map_tried(a, "o-93_04.bvh"));
+    // The named file imported on its own (it is the sample's clip 93_04): its height is the one
+    // to match.
+    let outcomes = app.harness.state().services.last_import.clone();
+    assert_eq!(outcomes.len(), 1, "{outcomes:?}");
+    assert!(outcomes[0].result.is_ok(), "{outcomes:?}");
+    app.run_until("the clip list", |a| !a.services.is_listing());
+    let height_m = |app: &common::TestApp, name: &str| {
+        app.harness
+            .state()
+            .services
+            .clips()
+            .iter()
+            .find(|c| c.name == name)
+            .unwrap_or_else(|| panic!("no clip {name}"))
+            .standing_height_m
+    };
+    let expected_m = height_m(&app, "93_04");
+
+    // Pre-filled by the automatic mapping, with its confidence.
+    let draft = map_draft(app.harness.state()).expect("the dialog's file");
+    let spine_shoulder = draft.parts[Joint::SpineShoulder.index()].clone();
+    assert_eq!(
+        spine_shoulder,
+        [
+            Some(SourcePoint::Joint("j18".to_owned())),
+            Some(SourcePoint::Joint("j26".to_owned()))
+        ]
+    );
+    assert_eq!(
+        app.harness
+            .state()
+            .services
+            .map_review()
+            .map(|r| r.remaining()),
+        Some(3)
+    );
+    let node = app.harness.get_by_label("SpineShoulder point");
+    assert_eq!(node.value().as_deref(), Some("j18"));
+    assert!(
+        app.harness
+            .query_by_label("Map the joints of o-93_04.bvh")
+            .is_some()
+    );
+    assert!(
+        !app.harness
+            .get_all_by_label("0.5")
+            .collect::<Vec<_>>()
+            .is_empty()
+    );
+    let unmapped_m = trial_height_m(app.harness.state());
+    assert!(
+        unmapped_m - expected_m > 0.03,
+        "the proposal stands {unmapped_m} m, the named file {expected_m} m"
+    );
+    app.snapshot("map_dialog");
+
+    // SpineShoulder halfway between the upper arms, as the cgspeed preset has it: the preview
+    // follows, and the dancer stands as tall as the named file's.
+    choose_in_dialog(&mut app, "SpineShoulder point", "j19");
+    choose_in_dialog(&mut app, "SpineShoulder halfway to", "j27");
+    app.run_until("the new trial", |a| map_tried(a, "o-93_04.bvh"));
+    let mapped_m = trial_height_m(app.harness.state());
+    assert!(
+        (mapped_m - expected_m).abs() < 0.01,
+        "{mapped_m} vs {expected_m}"
+    );
+    assert!(
+        app.harness
+            .query_by_label(&format!("Standing height {mapped_m:.2} m"))
+            .is_some()
+    );
+    assert!(
+        app.harness.query_by_label("you").is_some(),
+        "the changed joint says so"
+    );
+
+    // Saving writes the map file that import --map reads (what the save dialog's pick does).
+    let map_path = app.dir.path().join("charleston-map.toml");
+    app.harness.state_mut().perform(
+        &ctx,
+        AppAction::Mapping(MapAction::SaveTo(map_path.clone())),
+    );
+    let saved = parse_map_file(
+        &std::fs::read_to_string(&map_path).expect("the map file"),
+        "x",
+    )
+    .expect("a valid map file");
+    assert_eq!(saved.name, "charleston-map");
+    assert_eq!(saved.point(Joint::SpineShoulder).to_string(), "j19+j27");
+    let chosen = map_draft(app.harness.state()).unwrap().map().unwrap();
+    assert_eq!(saved.points, chosen.points);
+
+    // Import this one; the next is pre-filled afresh and skipped; the third's map is used for
+    // the rest.
+    app.click("Import with this map");
+    app.run_until("the second file", |a| map_tried(a, "o-93_05.bvh"));
+    assert_eq!(
+        map_draft(app.harness.state()).unwrap().parts[Joint::SpineShoulder.index()],
+        spine_shoulder
+    );
+    app.click("Skip file");
+    app.run_until("the third file", |a| map_tried(a, "o-93_08.bvh"));
+    choose_in_dialog(&mut app, "SpineShoulder point", "j19");
+    choose_in_dialog(&mut app, "SpineShoulder halfway to", "j27");
+    app.run_until("the third trial", |a| map_tried(a, "o-93_08.bvh"));
+    app.click("Use for the remaining files");
+    app.run_until("the mapped imports", |a| {
+        a.services.map_review().is_none()
+            && a.services.import().is_none()
+            && !a.services.is_listing()
+    });
+
+    let outcomes = app.harness.state().services.last_import.clone();
+    let result = |file: &str| {
+        outcomes
+            .iter()
+            .find(|o| o.path.ends_with(file))
+            .unwrap_or_else(|| panic!("no outcome for {file}: {outcomes:?}"))
+            .result
+            .clone()
+    };
+    assert_eq!(outcomes.len(), 5, "{outcomes:?}");
+    for file in ["o-93_04.bvh", "o-93_08.bvh", "o-93_99.bvh"] {
+        let summary = result(file).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(summary.starts_with("imported as clip"), "{file}: {summary}");
+    }
+    assert_eq!(
+        result("o-93_05.bvh"),
+        Err("skipped: no joint map chosen".to_owned())
+    );
+    assert_eq!(app.harness.state().services.clips().len(), before + 3);
+    // The real library has them, standing as tall as the named clips of the same dancer.
+    let db = choreo_core::db::MotionDb::open(
+        &app.dir.path().join("choreo.sqlite"),
+        choreo_core::db::OpenMode::ReadOnly,
+    )
+    .expect("the library");
+    let stored = db.clips().expect("the clips");
+    // Each next to the same motion as named (93_99 is the first half of 93_04). With the arms
+    // left on the clavicles the solved skeleton differs by millimetres; the proposal's SpineShoulder
+    // was 7 cm off.
+    for (name, named) in [
+        ("o-93_04", "93_04"),
+        ("o-93_08", "93_08"),
+        ("o-93_99", "93_04"),
+    ] {
+        let height_m = |name: &str| {
+            stored
+                .iter()
+                .find(|c| c.name == name)
+                .unwrap_or_else(|| panic!("{name} is not in the library"))
+                .standing_height_m
+        };
+        let clip = stored.iter().find(|c| c.name == name).expect("the clip");
+        assert!(
+            (height_m(name) - height_m(named)).abs() < 0.015,
+            "{name}: {} m vs {} m",
+            height_m(name),
+            height_m(named)
+        );
+        assert!(
+            clip.notes.contains("SpineShoulder=j19+j27"),
+            "{name}: {}",
+            clip.notes
+        );
+    }
 }
 
 #[test]

@@ -568,6 +568,12 @@ fn every_convention_maps_like_the_cgspeed_preset_renamed() {
         let (weakest, confidence) = map.weakest();
         let floor = if name == "anonymous" { 0.2 } else { 0.6 };
         assert!(confidence >= floor, "{name}: {weakest} at {confidence}");
+        // Names that say nothing leave the map to the user to check (the app asks).
+        assert_eq!(
+            map.is_confident(),
+            name != "anonymous",
+            "{name}: {confidence}"
+        );
         assert!(
             auto_clip
                 .meta

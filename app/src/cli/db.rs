@@ -306,7 +306,7 @@ fn map(args: &MapArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let how = match &report.auto_map {
         Some(auto) => {
             let (weakest, confidence) = auto.weakest();
-            let verdict = if confidence >= bvh::CONFIDENT_RATIO {
+            let verdict = if auto.is_confident() {
                 "confident"
             } else {
                 "not confident: check it, edit the map file and import with --map"

@@ -84,12 +84,17 @@ pub fn harness_in(kind: Kind, size: egui::Vec2, dir: tempfile::TempDir) -> TestA
     TestApp { harness, dir }
 }
 
-/// Whether no background work the screen depends on is outstanding.
+/// Whether no background work the screen depends on is outstanding (a mapping dialog may be
+/// open, but not reading its file or trying a map).
 pub fn settled(app: &ChoreoApp) -> bool {
     !app.services.is_listing()
         && !app.services.is_loading_clips()
         && !app.services.characters.is_loading()
         && app.services.import().is_none()
+        && !app
+            .services
+            .map_review()
+            .is_some_and(choreo_app::gui::workers::mapping::MapReview::is_busy)
         && !app.tabs_busy()
 }
 

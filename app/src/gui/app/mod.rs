@@ -15,9 +15,10 @@ use std::time::Instant;
 use choreo_core::db::ClipId;
 use serde::{Deserialize, Serialize};
 
-use crate::gui::model::{ImportSettings, ProjectSession};
+use crate::gui::model::{AppAction, ImportSettings, ProjectSession};
 use crate::gui::tabs::compose::ComposeTab;
 use crate::gui::tabs::{self, Tab, TabContext};
+use crate::gui::widgets::map_dialog::{MapDialogView, map_dialog_ui};
 use crate::gui::workers::autosave::Autosave;
 use crate::gui::workers::dbio::DbAccess;
 use crate::gui::workers::jobs::Job;
@@ -104,6 +105,7 @@ enum DialogPurpose {
     Character(usize),
     OpenRig,
     SaveRig(Box<choreo_core::capture::rig::Rig>),
+    SaveMap,
 }
 
 /// The Choreo desktop app.
@@ -122,6 +124,8 @@ pub struct ChoreoApp {
     project_job: Option<Job<anyhow::Result<(PathBuf, choreo_core::synth::Project)>>>,
     /// Camera of the kiosk's attract loop.
     attract_view: crate::stage_bridge::StageView,
+    /// Camera of the joint-mapping dialog's preview.
+    map_view: crate::stage_bridge::StageView,
     started: Instant,
     /// Time from `new` to the end of the first and second frames (the second is the first one
     /// that follows a presented frame).
@@ -182,6 +186,7 @@ impl ChoreoApp {
             dialog: None,
             project_job: None,
             attract_view: crate::stage_bridge::StageView::default(),
+            map_view: crate::gui::widgets::map_dialog::preview_view(),
             started,
             startup_s: [None, None],
             frames: 0,
@@ -234,6 +239,24 @@ impl ChoreoApp {
             is_error,
             until_s,
         });
+    }
+
+    /// The joint-mapping dialog, while an import waits for the user to map a file's joints. It
+    /// is modal: the import waits on it, and closing it by a click outside would lose choices.
+    fn map_dialog(&mut self, ctx: &egui::Context, actions: &mut Vec<AppAction>) {
+        let Some(review) = self.services.map_review() else {
+            return;
+        };
+        let view = MapDialogView {
+            draft: review.draft(),
+            remaining: review.remaining(),
+            backend: self.services.stage_backend(),
+        };
+        let map_view = &mut self.map_view;
+        let asked = egui::Modal::new(egui::Id::unique("joint map"))
+            .show(ctx, |ui| map_dialog_ui(ui, &view, map_view))
+            .inner;
+        actions.extend(asked.into_iter().map(AppAction::Mapping));
     }
 
     fn remember_recent(&mut self, path: &Path) {
@@ -300,6 +323,8 @@ impl eframe::App for ChoreoApp {
                 }
             }
         });
+
+        self.map_dialog(&ctx, &mut actions);
 
         for action in actions {
             self.perform(&ctx, action);

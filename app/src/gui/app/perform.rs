@@ -3,12 +3,14 @@
 
 use std::path::{Path, PathBuf};
 
+use anyhow::Context as _;
+
 use choreo_core::motion::Category;
 use choreo_core::synth::{CharacterChoice, Dancer};
 
 use super::kiosk::PinPurpose;
 use super::{ChoreoApp, DialogPurpose, Screen, Theme, apply_theme};
-use crate::gui::model::{AppAction, Edit, EditCommand, ImportPick, ProjectSession};
+use crate::gui::model::{AppAction, Edit, EditCommand, ImportPick, MapAction, ProjectSession};
 use crate::gui::tabs::capture::CaptureTab;
 use crate::gui::tabs::compose::ComposeTab;
 use crate::gui::workers::jobs::Job;
@@ -64,6 +66,22 @@ impl ChoreoApp {
                 let category = Category::parse(&self.state.import.category);
                 self.services.start_import(ctx, paths, category);
             }
+            AppAction::Mapping(MapAction::SaveDialog) if !kiosk => {
+                let name = self
+                    .services
+                    .map_review()
+                    .and_then(|r| r.draft())
+                    .and_then(|d| d.subject.path.file_stem())
+                    .map_or_else(|| "map".to_owned(), |s| s.to_string_lossy().into_owned());
+                self.start_dialog(ctx, DialogPurpose::SaveMap, move |d| {
+                    d.add_filter("Choreo retarget map", &["toml"])
+                        .set_file_name(format!("{name}-map.toml"))
+                        .save_file()
+                        .map(|p| vec![p])
+                });
+            }
+            AppAction::Mapping(MapAction::SaveTo(path)) => self.save_map(ctx, &path),
+            AppAction::Mapping(action) => self.services.map_action(ctx, action),
             AppAction::LoadCharacterDialog { dancer } if !kiosk => {
                 self.start_dialog(ctx, DialogPurpose::Character(dancer), |d| {
                     d.add_filter("glTF character", &["glb", "gltf"])
@@ -200,6 +218,29 @@ impl ChoreoApp {
         }
     }
 
+    /// Writes the mapping dialog's map to `path` (`docs/retarget-maps.md`).
+    fn save_map(&mut self, ctx: &egui::Context, path: &Path) {
+        let Some(draft) = self.services.map_review().and_then(|r| r.draft()) else {
+            return;
+        };
+        let result = match draft.map_file_text(path) {
+            Ok(text) => crate::user_data::install(path, text.as_bytes(), |_| Ok(()))
+                .with_context(|| format!("writing the map file {}", path.display())),
+            Err(missing) => Err(anyhow::anyhow!(
+                "the map is not complete: {} have no point",
+                missing
+                    .iter()
+                    .map(|j| j.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )),
+        };
+        match result {
+            Ok(()) => self.notify(ctx, format!("Saved the map {}", path.display()), false),
+            Err(err) => self.notify(ctx, format!("{err:#}"), true),
+        }
+    }
+
     /// Makes `project` the open one; every tab forgets the view state of the old.
     pub(super) fn replace_project(&mut self, project: ProjectSession) {
         self.project = project;
@@ -327,6 +368,9 @@ impl ChoreoApp {
                     Err(err) => self.notify(ctx, err.to_string(), true),
                 }
                 return;
+            }
+            DialogPurpose::SaveMap => {
+                AppAction::Mapping(MapAction::SaveTo(first.with_extension("toml")))
             }
             DialogPurpose::SaveRig(rig) => {
                 let path = first.with_extension("toml");

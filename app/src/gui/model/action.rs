@@ -5,6 +5,8 @@ use std::path::PathBuf;
 
 use choreo_core::capture::rig::Rig;
 use choreo_core::db::ClipId;
+use choreo_core::skeleton::Joint;
+use choreo_core::skeleton::retarget::SourcePoint;
 use choreo_core::synth::SourceClip;
 
 use super::edit::Edit;
@@ -28,6 +30,8 @@ pub enum AppAction {
     /// Import these BVH files and folders (what the import dialog picked) with the current
     /// [`ImportSettings`].
     Import(Vec<PathBuf>),
+    /// What the joint-mapping dialog of a paused import asked for.
+    Mapping(MapAction),
     /// Pick a glTF character file for dancer `dancer`.
     LoadCharacterDialog {
         dancer: usize,
@@ -71,6 +75,36 @@ pub enum AppAction {
 pub enum ImportPick {
     Files,
     Folder,
+}
+
+/// What the joint-mapping dialog asks for: it shows one file the automatic mapping is unsure of
+/// while the import waits.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MapAction {
+    /// Sets one part of a canonical joint's source point.
+    Choose {
+        joint: Joint,
+        part: PointPart,
+        point: Option<SourcePoint>,
+    },
+    /// Import the file shown with the dialog's map.
+    Import,
+    /// Import the file shown and every file still waiting with the dialog's map.
+    UseForRemaining,
+    /// Leave the file shown out of the import.
+    Skip,
+    /// Pick a file to save the dialog's map to.
+    SaveDialog,
+    /// Write the dialog's map to this file (what the save dialog picked).
+    SaveTo(PathBuf),
+}
+
+/// The two parts of a source point: the point, and optionally a second point it is halfway to
+/// (the map syntax's `A+B`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointPart {
+    Point,
+    HalfwayTo,
 }
 
 /// How imports are made, whichever menu or tab starts them (kept between runs).

@@ -6,6 +6,6 @@ pub mod edit;
 pub mod session;
 pub mod undo;
 
-pub use action::{AppAction, ImportPick, ImportSettings, Message};
+pub use action::{AppAction, ImportPick, ImportSettings, MapAction, Message, PointPart};
 pub use edit::{Edit, EditCommand, EditPhase};
 pub use session::ProjectSession;

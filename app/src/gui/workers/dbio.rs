@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 
 use choreo_core::db::{ClipId, ClipSummary, ImportFileError, MotionDb, OpenMode};
-use choreo_core::io::bvh;
+use choreo_core::io::bvh::{self, BvhFile, BvhImportError, ImportOptions};
 use choreo_core::motion::{Category, Clip};
+use choreo_core::skeleton::retarget::RetargetMap;
 
 use super::jobs::Progress;
 
@@ -37,6 +38,78 @@ impl Catalog {
 pub struct FileOutcome {
     pub path: PathBuf,
     pub result: Result<String, String>,
+}
+
+/// Which retarget map an import uses.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MapChoice {
+    /// The first preset that fits, else the automatic map; a file the automatic map is unsure
+    /// of (or cannot map) waits for the user's map.
+    Automatic,
+    /// This map; a file it does not fit waits for the user's map.
+    Use(Box<RetargetMap>),
+}
+
+/// A file waiting for the user to map its joints, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PausedFile {
+    pub path: PathBuf,
+    pub reason: String,
+}
+
+/// What an import did: an outcome for each file done, and the files waiting for a map.
+#[derive(Clone, Debug, Default)]
+pub struct ImportResult {
+    pub outcomes: Vec<FileOutcome>,
+    pub paused: Vec<PausedFile>,
+}
+
+/// Why a file waits for a map: carried out of the database's import as the file's error.
+#[derive(Debug)]
+struct NeedsMap(String);
+
+impl std::fmt::Display for NeedsMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for NeedsMap {}
+
+/// The options the app imports with: the standard preset and `map`.
+pub fn import_options(map: &MapChoice) -> ImportOptions {
+    ImportOptions {
+        retarget: match map {
+            MapChoice::Automatic => None,
+            MapChoice::Use(map) => Some(map.as_ref().clone()),
+        },
+        ..bvh::ImportPreset::Standard.options()
+    }
+}
+
+/// Imports one parsed file, or says why it waits for the user's map: the automatic map is not
+/// confident (the rule by which import warns), or the map does not fit.
+fn load_or_pause(
+    path: &Path,
+    file: &BvhFile,
+    options: &ImportOptions,
+) -> Result<Clip, ImportFileError> {
+    let pause = |reason: String| ImportFileError::Read(Box::new(NeedsMap(reason)));
+    if let Ok((_, Some(auto))) = bvh::propose_map(file, options)
+        && !auto.is_confident()
+    {
+        let (weakest, confidence) = auto.weakest();
+        return Err(pause(format!(
+            "the automatic joint mapping is not confident ({confidence:.1}; least sure: {weakest})"
+        )));
+    }
+    match bvh::import_parsed(path, file, options) {
+        Ok((clip, _)) => Ok(clip),
+        Err(BvhImportError::Convert { error, .. }) if error.is_map_misfit() => {
+            Err(pause(error.to_string()))
+        }
+        Err(error) => Err(error.into()),
+    }
 }
 
 fn open_mode(access: DbAccess) -> OpenMode {
@@ -77,32 +150,32 @@ pub fn load_clip(
         .with_context(|| format!("loading clip {clip_id} from {}", path.display()))
 }
 
-/// Imports files and folders, reporting progress per file and stopping when cancelled. Every
-/// file gets an outcome; a database that cannot be opened fails every file with that reason.
+/// Imports files and folders with `map`, reporting progress per file and stopping when
+/// cancelled. Every file gets an outcome or waits for a map; a database that cannot be opened
+/// fails every file with that reason.
 pub fn import(
     db_path: &Path,
     paths: &[PathBuf],
     category: &Category,
+    map: &MapChoice,
     progress: &Progress,
-) -> Vec<FileOutcome> {
-    let fail_all = |reason: String| {
-        paths
+) -> ImportResult {
+    let fail_all = |reason: String| ImportResult {
+        outcomes: paths
             .iter()
             .map(|path| FileOutcome {
                 path: path.clone(),
                 result: Err(reason.clone()),
             })
-            .collect()
+            .collect(),
+        paused: Vec::new(),
     };
     let mut db = match open(db_path, DbAccess::ReadWrite) {
         Ok(db) => db,
         Err(err) => return fail_all(format!("{err:#}")),
     };
-    let load = |path: &Path| {
-        bvh::import_file(path, &bvh::ImportPreset::Standard.options())
-            .map(|(clip, _)| clip)
-            .map_err(|e| ImportFileError::Read(Box::new(e)))
-    };
+    let options = import_options(map);
+    let load = |path: &Path| load_or_pause(path, &bvh::read_file(path)?, &options);
     let mut report_progress = |p: choreo_core::db::ImportProgress| progress.set(p.done, p.total);
     let report = match db.import_files_with(
         paths,
@@ -114,26 +187,38 @@ pub fn import(
         Ok(report) => report,
         Err(err) => return fail_all(format!("{err}")),
     };
-    let mut outcomes: Vec<FileOutcome> = report
-        .imported
-        .iter()
-        .map(|f| FileOutcome {
+    let mut result = ImportResult::default();
+    for file in report.skipped {
+        match &file.error {
+            ImportFileError::Read(error) if error.is::<NeedsMap>() => {
+                result.paused.push(PausedFile {
+                    path: file.path,
+                    reason: error.to_string(),
+                });
+            }
+            error => result.outcomes.push(FileOutcome {
+                path: file.path.clone(),
+                result: Err(error.to_string()),
+            }),
+        }
+    }
+    result
+        .outcomes
+        .extend(report.imported.iter().map(|f| FileOutcome {
             path: f.path.clone(),
             result: Ok(format!("imported as clip {}", f.clip_id)),
-        })
-        .chain(report.duplicates.iter().map(|f| FileOutcome {
+        }));
+    result
+        .outcomes
+        .extend(report.duplicates.iter().map(|f| FileOutcome {
             path: f.path.clone(),
             result: Ok(format!("already in the library as clip {}", f.clip_id)),
-        }))
-        .chain(report.skipped.iter().map(|f| FileOutcome {
-            path: f.path.clone(),
-            result: Err(f.error.to_string()),
-        }))
-        .collect();
-    outcomes.sort_by(|a, b| a.path.cmp(&b.path));
-    let total = outcomes.len();
+        }));
+    result.outcomes.sort_by(|a, b| a.path.cmp(&b.path));
+    result.paused.sort_by(|a, b| a.path.cmp(&b.path));
+    let total = result.outcomes.len() + result.paused.len();
     progress.set(total, total);
-    outcomes
+    result
 }
 
 /// Writes one clip as BVH.

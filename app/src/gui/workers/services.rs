@@ -1,7 +1,7 @@
 //! The UI's access to the motion database and the engines: every database read, import, export
 //! and search runs on a worker thread; the UI asks, polls once per frame, and shows what arrived.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
@@ -12,9 +12,10 @@ use choreo_core::synth::Project;
 
 use super::bake;
 use super::characters::CharacterShelf;
-use super::dbio::{self, Catalog, DbAccess, FileOutcome};
+use super::dbio::{self, Catalog, DbAccess, FileOutcome, ImportResult, MapChoice};
 use super::jobs::{Job, Progress};
-use crate::gui::model::Message;
+use super::mapping::MapReview;
+use crate::gui::model::{MapAction, Message};
 
 /// Whether the 3D stage renderer is registered with egui's wgpu renderer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,7 +37,18 @@ pub enum ClipSlot {
 #[derive(Debug)]
 pub struct ImportRun {
     pub progress: Progress,
-    job: Job<Vec<FileOutcome>>,
+    job: Job<ImportResult>,
+    request: ImportRequest,
+}
+
+/// Files to import, and how.
+#[derive(Clone, Debug)]
+struct ImportRequest {
+    paths: Vec<PathBuf>,
+    category: Category,
+    map: MapChoice,
+    /// A follow-up of the last import (files its dialog mapped): the outcomes join its report.
+    follow_up: bool,
 }
 
 /// Database access for the UI.
@@ -49,8 +61,12 @@ pub struct Services {
     loaded: Receiver<(ClipId, Result<Clip, String>)>,
     clips: HashMap<ClipId, ClipSlot>,
     import: Option<ImportRun>,
-    /// Per-file results of the last finished import.
+    /// Imports of mapped files waiting for the one running.
+    import_queue: VecDeque<ImportRequest>,
+    /// Per-file results of the last finished import (with the files its dialog mapped since).
     pub last_import: Vec<FileOutcome>,
+    /// The files the last import paused for a joint map, and the map being chosen.
+    map_review: Option<MapReview>,
     exports: Vec<Job<anyhow::Result<Vec<PathBuf>>>>,
     /// How the last finished export ended: the files written, or why not.
     pub last_export: Option<Result<Vec<PathBuf>, String>>,
@@ -121,7 +137,9 @@ impl Services {
             loaded,
             clips: HashMap::new(),
             import: None,
+            import_queue: VecDeque::new(),
             last_import: Vec::new(),
+            map_review: None,
             exports: Vec::new(),
             last_export: None,
             stage_backend,
@@ -222,18 +240,100 @@ impl Services {
         self.import.as_ref()
     }
 
-    /// Starts importing `paths` (files or folders) with `category`.
+    /// Starts importing `paths` (files or folders) with `category`; files the automatic mapping
+    /// is unsure of wait for the mapping dialog ([`Self::map_review`]).
     pub fn start_import(&mut self, ctx: &egui::Context, paths: Vec<PathBuf>, category: Category) {
-        if self.access == DbAccess::ReadOnly || self.import.is_some() {
+        if self.access == DbAccess::ReadOnly || self.import.is_some() || self.map_review.is_some() {
+            return;
+        }
+        self.run_import(
+            ctx,
+            ImportRequest {
+                paths,
+                category,
+                map: MapChoice::Automatic,
+                follow_up: false,
+            },
+        );
+    }
+
+    fn run_import(&mut self, ctx: &egui::Context, request: ImportRequest) {
+        if self.import.is_some() {
+            self.import_queue.push_back(request);
             return;
         }
         let progress = Progress::default();
         let worker_progress = progress.clone();
         let db_path = self.catalog.db_path.clone();
+        let worker_request = request.clone();
         let job = Job::spawn("import", ctx, move || {
-            dbio::import(&db_path, &paths, &category, &worker_progress)
+            dbio::import(
+                &db_path,
+                &worker_request.paths,
+                &worker_request.category,
+                &worker_request.map,
+                &worker_progress,
+            )
         });
-        self.import = Some(ImportRun { progress, job });
+        self.import = Some(ImportRun {
+            progress,
+            job,
+            request,
+        });
+    }
+
+    /// The files an import paused for a joint map, while any is undecided.
+    pub fn map_review(&self) -> Option<&MapReview> {
+        self.map_review.as_ref()
+    }
+
+    /// Carries out what the mapping dialog asked for (saving aside: the app does that).
+    pub fn map_action(&mut self, ctx: &egui::Context, action: MapAction) {
+        let Some(review) = &mut self.map_review else {
+            return;
+        };
+        let map = review.draft().and_then(|d| d.map().ok());
+        let category = review.category.clone();
+        match action {
+            MapAction::Choose { joint, part, point } => review.choose(ctx, joint, part, point),
+            MapAction::Import | MapAction::UseForRemaining => {
+                let Some(map) = map else {
+                    return;
+                };
+                let mut paths = Vec::new();
+                if action == MapAction::UseForRemaining {
+                    paths = review.take_remaining();
+                }
+                paths.splice(0..0, review.finish(ctx));
+                self.run_import(
+                    ctx,
+                    ImportRequest {
+                        paths,
+                        category,
+                        map: MapChoice::Use(Box::new(map)),
+                        follow_up: true,
+                    },
+                );
+            }
+            MapAction::Skip => {
+                if let Some(path) = review.finish(ctx) {
+                    self.report_follow_up(vec![FileOutcome {
+                        path,
+                        result: Err("skipped: no joint map chosen".to_owned()),
+                    }]);
+                }
+            }
+            MapAction::SaveDialog | MapAction::SaveTo(_) => {}
+        }
+        if !review_open(self.map_review.as_ref()) {
+            self.map_review = None;
+        }
+    }
+
+    /// Adds outcomes to the last import's report.
+    fn report_follow_up(&mut self, outcomes: Vec<FileOutcome>) {
+        self.last_import.extend(outcomes);
+        self.last_import.sort_by(|a, b| a.path.cmp(&b.path));
     }
 
     /// Asks the running import to stop after the current file.
@@ -302,21 +402,23 @@ impl Services {
             self.clips.insert(clip_id, slot);
         }
         if let Some(run) = &mut self.import
-            && let Some(outcomes) = run.job.poll()
+            && let Some(result) = run.job.poll()
         {
             let cancelled = run.progress.is_cancelled();
-            self.import = None;
-            let imported = outcomes.iter().filter(|o| o.result.is_ok()).count();
-            let failed = outcomes.len() - imported;
-            messages.push(Message {
-                text: format!(
-                    "Import {}: {imported} file(s) imported, {failed} failed",
-                    if cancelled { "cancelled" } else { "finished" }
-                ),
-                is_error: failed > 0,
-            });
-            self.last_import = outcomes;
+            if let Some(run) = self.import.take() {
+                messages.push(self.import_finished(ctx, result, run.request, cancelled));
+            }
             self.refresh(ctx);
+            if let Some(next) = self.import_queue.pop_front() {
+                self.run_import(ctx, next);
+            }
+        }
+        if let Some(review) = &mut self.map_review {
+            let failed = review.poll(ctx);
+            self.report_follow_up(failed);
+            if !review_open(self.map_review.as_ref()) {
+                self.map_review = None;
+            }
         }
         let mut finished = Vec::new();
         self.exports.retain_mut(|job| match job.poll() {
@@ -349,6 +451,58 @@ impl Services {
         messages
     }
 
+    /// Files an import's report and queues the files it paused for the mapping dialog (or,
+    /// when cancelled, reports them not imported); the message for the status bar.
+    fn import_finished(
+        &mut self,
+        ctx: &egui::Context,
+        result: ImportResult,
+        request: ImportRequest,
+        cancelled: bool,
+    ) -> Message {
+        let ImportResult {
+            mut outcomes,
+            paused,
+        } = result;
+        let imported = outcomes.iter().filter(|o| o.result.is_ok()).count();
+        let failed = outcomes.len() - imported;
+        let waiting = if cancelled { 0 } else { paused.len() };
+        if cancelled {
+            outcomes.extend(paused.into_iter().map(|p| FileOutcome {
+                path: p.path,
+                result: Err(format!(
+                    "not imported (cancelled while waiting for a joint map: {})",
+                    p.reason
+                )),
+            }));
+        } else if !paused.is_empty() {
+            match &mut self.map_review {
+                Some(review) => review.extend(ctx, paused),
+                None => {
+                    self.map_review = Some(MapReview::new(ctx, request.category.clone(), paused));
+                }
+            }
+        }
+        if request.follow_up {
+            self.report_follow_up(outcomes);
+        } else {
+            outcomes.sort_by(|a, b| a.path.cmp(&b.path));
+            self.last_import = outcomes;
+        }
+        let waiting = if waiting > 0 {
+            format!(", {waiting} wait for a joint map")
+        } else {
+            String::new()
+        };
+        Message {
+            text: format!(
+                "Import {}: {imported} file(s) imported, {failed} failed{waiting}",
+                if cancelled { "cancelled" } else { "finished" }
+            ),
+            is_error: failed > 0,
+        }
+    }
+
     /// One line for the status bar.
     pub fn status_line(&self) -> String {
         let name = self
@@ -366,4 +520,8 @@ impl Services {
             (None, false) => format!("{name}{access}: {} clips", self.catalog.clips.len()),
         }
     }
+}
+
+fn review_open(review: Option<&MapReview>) -> bool {
+    review.is_some_and(MapReview::is_open)
 }

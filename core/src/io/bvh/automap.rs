@@ -22,7 +22,8 @@
 //!    the ankle's End Site.
 //!
 //! Each canonical joint gets a confidence in [0, 1]: 1 where a name says it and the shape agrees,
-//! less where only the shape says it or the two disagree.
+//! less where only the shape says it or the two disagree; a limb that only its shape places is
+//! below [`CONFIDENT_RATIO`], so the user sees the map before it is used.
 
 use glam::{Quat, Vec3};
 
@@ -34,6 +35,15 @@ use crate::skeleton::{JOINT_COUNT, Joint};
 
 /// Below this overall confidence a mapping should be shown to the user before it is used.
 pub const CONFIDENT_RATIO: f32 = 0.6;
+
+/// The confidence of a limb matched by shape where some of its names say a part (SMPL's
+/// `L_Wrist`, `L_Hand`: too many hands for the slots).
+const SHAPE_RATIO: f32 = 0.6;
+
+/// The confidence of a limb matched by its bone lengths alone, none of its names saying a part:
+/// below [`CONFIDENT_RATIO`], because the two longest consecutive bones can be the wrong two
+/// (renamed to opaque names, CMU subject 93's long clavicles take the upper arms' place).
+const SHAPE_ONLY_RATIO: f32 = 0.5;
 
 /// The name an automatic map has in reports.
 pub const AUTO_MAP_NAME: &str = "auto";
@@ -54,6 +64,12 @@ impl AutoMap {
             .map(|j| (j, self.confidence_ratio[j.index()]))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap_or((Joint::ROOT, 0.0))
+    }
+
+    /// Whether the map may be used without showing it to the user: its least sure joint is at
+    /// least [`CONFIDENT_RATIO`].
+    pub fn is_confident(&self) -> bool {
+        self.weakest().1 >= CONFIDENT_RATIO
     }
 }
 
@@ -267,7 +283,11 @@ impl Source<'_> {
                 let at = (first + k).checked_sub(offset);
                 *slot = at.and_then(|i| chain.get(i)).copied();
             }
-            0.6
+            if scores.iter().flatten().all(|&score| score == 0.0) {
+                SHAPE_ONLY_RATIO
+            } else {
+                SHAPE_RATIO
+            }
         };
         let mut left = 0i32;
         for &j in &full {

@@ -28,7 +28,7 @@ use std::collections::HashMap;
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
 
-use super::automap::{AutoMap, CONFIDENT_RATIO, auto_map};
+use super::automap::{AutoMap, auto_map};
 use super::error::ConvertError;
 use super::options::{ImportOptions, TYPICAL_HEIGHT_M, Units, UpAxis};
 use super::parse::BvhFile;
@@ -188,6 +188,19 @@ fn choose_map(
             })
         }
     }
+}
+
+/// The map [`convert`] would use with `options`, without converting: the stated one, else the
+/// first preset that fits, else the automatic map with its confidence (the second value).
+pub fn propose_map(
+    file: &BvhFile,
+    options: &ImportOptions,
+) -> Result<(RetargetMap, Option<AutoMap>), ConvertError> {
+    choose_map(
+        file,
+        options.retarget.as_ref(),
+        options.skip_leading_frames as usize,
+    )
 }
 
 /// Converts a parsed BVH file to a canonical clip.
@@ -409,9 +422,8 @@ pub fn convert(
         (0..file.joints.len()).filter(|&j| j != pelvis && is_ancestor_or_self(file, pelvis, j));
     let bone_stretch = BoneStretch::measure(file, body_bones, skip..file.frame_count, scale);
     let mut warnings = Vec::new();
-    if let Some((weakest, confidence)) = auto.as_ref().map(AutoMap::weakest)
-        && confidence < CONFIDENT_RATIO
-    {
+    if let Some(auto) = auto.as_ref().filter(|auto| !auto.is_confident()) {
+        let (weakest, confidence) = auto.weakest();
         warnings.push(format!(
             "the automatic joint mapping is not confident ({confidence:.1}, least sure: \
              {weakest}); check it and write a map file (docs/retarget-maps.md)"

@@ -90,6 +90,20 @@ pub enum ConvertError {
     Clip(#[from] crate::motion::ClipError),
 }
 
+impl ConvertError {
+    /// Whether the retarget map is what failed (none fits, or the one used names points the file
+    /// lacks or puts a child above its parent): another map could import the file.
+    pub fn is_map_misfit(&self) -> bool {
+        matches!(
+            self,
+            Self::NoRetargetMap { .. }
+                | Self::MissingSourceJoint { .. }
+                | Self::MissingEndSite { .. }
+                | Self::ChildAboveParent { .. }
+        )
+    }
+}
+
 /// A BVH import failure, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum BvhImportError {

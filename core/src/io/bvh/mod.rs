@@ -3,7 +3,8 @@
 //! `parse.rs` yields a raw [`BvhFile`] as written (names, channel order, units); `convert.rs`
 //! maps it onto the canonical skeleton as `options.rs` says ([`ImportOptions`], [`ImportPreset`]),
 //! with `pose.rs`'s source forward kinematics and, for skeletons no preset knows, `automap.rs`'s
-//! map from names and shape; `report.rs` records what it did; `write.rs` exports canonical clips. Import names the file
+//! map from names and shape; `report.rs` records what it did; `trial.rs` tries a map the user is
+//! choosing (the app's mapping dialog); `write.rs` exports canonical clips. Import names the file
 //! in its errors; parse errors carry the line ("line 214: expected 69 values, found 68").
 
 mod automap;
@@ -13,12 +14,13 @@ mod options;
 mod parse;
 mod pose;
 mod report;
+mod trial;
 mod write;
 
 use std::path::{Path, PathBuf};
 
 pub use automap::{AUTO_MAP_NAME, AutoMap, AutoMapError, CONFIDENT_RATIO, auto_map};
-pub use convert::convert;
+pub use convert::{convert, propose_map};
 pub use error::{BvhError, BvhErrorKind, BvhImportError, ConvertError};
 pub use options::{
     CMU_ASF_METRES_PER_UNIT, ImportOptions, ImportPreset, TYPICAL_HEIGHT_M, Units, UnknownPreset,
@@ -26,9 +28,28 @@ pub use options::{
 };
 pub use parse::{BvhFile, BvhJoint, Channel, parse};
 pub use report::ImportReport;
+pub use trial::{
+    MapProposal, MapTrial, TRIAL_FRAMES, complete_map, point_choices, propose_points, try_map,
+};
 pub use write::{ExportOptions, from_clip, to_text, write_clip, write_file, write_to};
 
 use crate::motion::{Clip, ClipMeta};
+
+/// Reads and parses a BVH file; errors name the file (and the line, for parse errors).
+pub fn read_file(path: &Path) -> Result<BvhFile, BvhImportError> {
+    let bytes = std::fs::read(path).map_err(|source| BvhImportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| BvhImportError::NotText {
+        path: path.to_path_buf(),
+        byte_offset: e.valid_up_to(),
+    })?;
+    parse(text).map_err(|error| BvhImportError::Parse {
+        path: path.to_path_buf(),
+        error,
+    })
+}
 
 /// Imports a BVH file as a canonical clip.
 ///
@@ -38,27 +59,41 @@ pub fn import_file(
     path: &Path,
     options: &ImportOptions,
 ) -> Result<(Clip, ImportReport), BvhImportError> {
-    let bytes = std::fs::read(path).map_err(|source| BvhImportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| BvhImportError::NotText {
-        path: path.to_path_buf(),
-        byte_offset: e.valid_up_to(),
-    })?;
+    import_parsed(path, &read_file(path)?, options)
+}
+
+/// Imports the already parsed `file` read from `path`, as [`import_file`] does.
+pub fn import_parsed(
+    path: &Path,
+    file: &BvhFile,
+    options: &ImportOptions,
+) -> Result<(Clip, ImportReport), BvhImportError> {
     let name = path
         .file_stem()
         .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-    import_str(text, &name, &path.display().to_string(), options).map_err(|error| match error {
-        ImportStrError::Parse(error) => BvhImportError::Parse {
+    convert_named(file, &name, &path.display().to_string(), options).map_err(|error| {
+        BvhImportError::Convert {
             path: path.to_path_buf(),
             error,
-        },
-        ImportStrError::Convert(error) => BvhImportError::Convert {
-            path: path.to_path_buf(),
-            error,
-        },
+        }
     })
+}
+
+/// Converts `file` to a clip named `name` from `source`, with the report as its notes.
+fn convert_named(
+    file: &BvhFile,
+    name: &str,
+    source: &str,
+    options: &ImportOptions,
+) -> Result<(Clip, ImportReport), ConvertError> {
+    let meta = ClipMeta {
+        name: name.to_owned(),
+        source: source.to_owned(),
+        ..ClipMeta::default()
+    };
+    let (mut clip, report) = convert(file, meta, options)?;
+    clip.meta.notes = report.notes();
+    Ok((clip, report))
 }
 
 /// Why [`import_str`] failed.
@@ -77,15 +112,7 @@ pub fn import_str(
     source: &str,
     options: &ImportOptions,
 ) -> Result<(Clip, ImportReport), ImportStrError> {
-    let file = parse(text)?;
-    let meta = ClipMeta {
-        name: name.to_owned(),
-        source: source.to_owned(),
-        ..ClipMeta::default()
-    };
-    let (mut clip, report) = convert(&file, meta, options)?;
-    clip.meta.notes = report.notes();
-    Ok((clip, report))
+    Ok(convert_named(&parse(text)?, name, source, options)?)
 }
 
 /// All `.bvh` files under `dir` (any depth), sorted by path: what importing a folder imports.

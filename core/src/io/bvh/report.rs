@@ -7,6 +7,7 @@ use super::options::{Units, UpAxis};
 use super::parse::BvhFile;
 use super::pose::local_transform;
 use crate::motion::ik::IkResidual;
+use crate::skeleton::retarget::RetargetMap;
 use crate::skeleton::{JOINT_COUNT, Joint};
 
 /// Bones whose length varies by more than 2 % of their mean over the clip count as stretching.
@@ -165,6 +166,17 @@ impl ImportReport {
                 "automatic mapping, confidence {confidence:.1} (least sure: {weakest}): {}",
                 points.join(", ")
             ));
+        }
+        let preset = RetargetMap::presets()
+            .iter()
+            .any(|p| p.name == self.retarget_map);
+        if self.auto_map.is_none() && !preset {
+            // A map of the user's own: what it said, so the import can be repeated.
+            let points: Vec<String> = Joint::ALL
+                .into_iter()
+                .map(|j| format!("{j}={}", self.mapped_points[j.index()]))
+                .collect();
+            lines.push(format!("mapping: {}", points.join(", ")));
         }
         for (joint, used) in &self.zero_length_skipped {
             lines.push(format!(
