@@ -205,6 +205,61 @@ fn a_simulated_take_is_scored_against_its_truth_with_plots() {
         "{text_report}"
     );
 
+    // The same take tracked into a clip, written as BVH and archived by category.
+    let db = dir.path().join("archive.sqlite");
+    std::fs::copy(sample_db(), &db).unwrap();
+    let bvh = dir.path().join("tracked.bvh");
+    let output = Command::new(env!("CARGO_BIN_EXE_choreo"))
+        .arg("--db")
+        .arg(&db)
+        .args([
+            "capture",
+            "track",
+            path_str(&take),
+            "--out",
+            path_str(&bvh),
+            "--archive",
+            "--category",
+            "swing",
+            "--name",
+            "tracked-93_04",
+        ])
+        .env_remove("CHOREO_DB")
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", text(&output));
+    assert!(
+        text(&output).contains("Archived as clip"),
+        "{}",
+        text(&output)
+    );
+    let (clip, _) = choreo_core::io::bvh::import_file(
+        &bvh,
+        &choreo_core::io::bvh::ImportPreset::Standard.options(),
+    )
+    .expect("the tracked BVH imports again");
+    assert_eq!(clip.fps, 30.0);
+    assert!(
+        (14..=16).contains(&clip.frame_count()),
+        "{} frames",
+        clip.frame_count()
+    );
+    let archive =
+        choreo_core::db::MotionDb::open(&db, choreo_core::db::OpenMode::ReadOnly).unwrap();
+    let stored = archive.find_clip("tracked-93_04").expect("archived");
+    assert_eq!(stored.category.label(), "Swing");
+    let truth = choreo_core::capture::take::read_truth(&take).unwrap();
+    let tracked = archive.load_clip(stored.clip_id).unwrap();
+    // The dancer registered from the T-pose stands within 10 cm of the performer's height.
+    let performer = archive.find_clip("93_04").unwrap();
+    assert!(
+        (tracked.skeleton.standing_height_m() - performer.standing_height_m).abs() < 0.1,
+        "{} m vs {} m",
+        tracked.skeleton.standing_height_m(),
+        performer.standing_height_m
+    );
+    assert_eq!(truth.clip, "93_04");
+
     // A take without its truth cannot be scored, and says so.
     std::fs::remove_file(take.join("truth.json")).unwrap();
     let output = choreo(&["capture", "eval", "--take", path_str(&take)]);

@@ -24,6 +24,9 @@ pub enum CaptureCommand {
     /// Score trackers against the simulator's ground truth on takes of real clips (or one
     /// recorded simulated take): wrists, ankles and head within 5/10/15 cm, mean error, speed.
     Eval(super::capture_eval::EvalArgs),
+    /// Track a take with Choreo's tracker into a 30 fps clip: a BVH file, the motion database
+    /// (--archive, by --category), or both.
+    Track(super::capture_track::TrackArgs),
 }
 
 /// Options of `choreo capture simulate`.
@@ -81,6 +84,7 @@ pub fn run(cli: &Cli, command: &CaptureCommand, out: &mut dyn Write) -> anyhow::
         CaptureCommand::Simulate(args) => simulate(cli, args, out),
         CaptureCommand::Rig(args) => show_rig(args, out),
         CaptureCommand::Eval(args) => super::capture_eval::run(cli, args, out),
+        CaptureCommand::Track(args) => super::capture_track::run(cli, args, out),
     }
 }
 

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod capture;
 pub mod capture_eval;
 mod capture_plot;
+pub mod capture_track;
 pub mod compose;
 pub mod db;
 pub mod search;

@@ -18,8 +18,8 @@ use std::time::Instant;
 use super::fusion::{FusionRule, Observation, fuse};
 use super::rig::Rig;
 use super::studio::Truth;
-use super::track::{ChoreoTracker, DepthMoment, MomentSync, TrackerSettings};
-use crate::sensors::{FrameSource, FrameSourceError};
+use super::track::{ChoreoTracker, DepthMoment, MomentError, TrackerSettings, for_each_moment};
+use crate::sensors::FrameSource;
 use crate::skeleton::{JOINT_COUNT, Joint, JointPositions};
 
 /// The distances the harness counts within, metres.
@@ -180,9 +180,7 @@ pub struct VariantRun {
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
     #[error(transparent)]
-    Source(#[from] FrameSourceError),
-    #[error(transparent)]
-    Sync(#[from] super::track::sync::SyncError),
+    Moments(#[from] MomentError),
     #[error("the truth has no depth stream of the front sensor {0:?}")]
     NoFrontTruth(String),
 }
@@ -301,7 +299,6 @@ pub fn evaluate(
     settings: &TrackerSettings,
     progress: &mut dyn FnMut(f64),
 ) -> Result<Vec<VariantRun>, EvalError> {
-    let mut sync = MomentSync::new(rig, source.streams())?;
     let front_name = rig.sensors[rig.front].name.clone();
     let front_times = truth
         .streams
@@ -328,13 +325,6 @@ pub fn evaluate(
         }
         progress(take_time_s);
     };
-    while let Some(frame) = source.next_frame()? {
-        if let Some(moment) = sync.push(frame) {
-            handle(moment);
-        }
-    }
-    if let Some(moment) = sync.finish() {
-        handle(moment);
-    }
+    for_each_moment(source, rig, &mut handle)?;
     Ok(pipelines.into_iter().map(|p| p.run).collect())
 }

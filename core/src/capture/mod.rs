@@ -8,8 +8,11 @@
 //! - [`take`]: a recording on disk: crash-safe, checksummed per-sensor streams that replay
 //!   through [`crate::sensors::FrameSource`].
 //!
-//! Tracking, unification and fusion (paper eqs. 1–8) build on these in a later wave.
+//! - [`track`]: Choreo's tracker (registration, one model fit over every view per moment);
+//!   [`fusion`]: eq. 8 over per-sensor skeletons; [`archive`]: a tracked take as a 30 fps clip
+//!   (eqs. 9–10); [`eval`]: the accuracy harness against the studio's truth.
 
+pub mod archive;
 pub mod eval;
 pub mod fusion;
 pub mod geometry;

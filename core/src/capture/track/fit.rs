@@ -404,3 +404,20 @@ fn confidence(model: &BodyModel, pose: &Pose, views: &[DepthView]) -> [f32; JOIN
     }
     confidence
 }
+
+/// The views' points farther than `beyond_m` from every capsule of the body at `pose`: what the
+/// fit leaves unexplained (a limb the body lost, or clutter).
+pub fn unexplained_points(
+    model: &BodyModel,
+    pose: &Pose,
+    views: &[DepthView],
+    beyond_m: f32,
+) -> Vec<Vec3> {
+    let positions_m = pose.positions(&model.skeleton);
+    views
+        .iter()
+        .flat_map(|v| v.points_m.iter())
+        .filter(|&&x| nearest_capsule(model, &positions_m, x).1 > beyond_m)
+        .copied()
+        .collect()
+}

@@ -12,5 +12,5 @@ pub mod sync;
 pub mod tracker;
 pub mod view;
 
-pub use self::sync::{DepthFrame, DepthMoment, MomentSync};
+pub use self::sync::{DepthFrame, DepthMoment, MomentError, MomentSync, for_each_moment};
 pub use self::tracker::{ChoreoTracker, Tracked, TrackerSettings};

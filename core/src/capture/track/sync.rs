@@ -6,7 +6,7 @@
 //! (or the source ends), so late arrivals from other sensors are not missed.
 
 use crate::capture::rig::Rig;
-use crate::sensors::{Channel, FrameImage, SensorFrame, StreamInfo};
+use crate::sensors::{Channel, FrameImage, FrameSource, FrameSourceError, SensorFrame, StreamInfo};
 
 /// One depth frame of a moment.
 #[derive(Clone, Debug)]
@@ -144,4 +144,31 @@ impl MomentSync {
             skew_s: skew_ns as f64 * 1e-9,
         }
     }
+}
+
+/// Why a source's moments could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum MomentError {
+    #[error(transparent)]
+    Source(#[from] FrameSourceError),
+    #[error(transparent)]
+    Sync(#[from] SyncError),
+}
+
+/// Reads `source` to its end, calling `each` with every moment of `rig`'s depth sensors.
+pub fn for_each_moment(
+    source: &mut dyn FrameSource,
+    rig: &Rig,
+    each: &mut dyn FnMut(DepthMoment),
+) -> Result<(), MomentError> {
+    let mut sync = MomentSync::new(rig, source.streams())?;
+    while let Some(frame) = source.next_frame()? {
+        if let Some(moment) = sync.push(frame) {
+            each(moment);
+        }
+    }
+    if let Some(moment) = sync.finish() {
+        each(moment);
+    }
+    Ok(())
 }

@@ -9,14 +9,14 @@
 //! thrown off by mocap glitches and fast turns), the fit ([`super::fit`]) refines it against every
 //! view's points and silhouettes at once.
 //!
-//! **Recovery:** a limb whose silhouette samples fall outside the views after the fit is lost;
-//! it is restarted from alternatives — straight out toward the unexplained points, hanging, the
-//! mirrored limb — each fitted briefly, and the lowest energy wins.
+//! **Recovery:** a lost limb leaves its points unexplained. After the fit, every limb that could
+//! reach those points is restarted straight toward the farthest one in reach (an extremity, as
+//! geodesic extrema are in Plagemann et al. 2010), fitted briefly, and kept when the energy falls.
 
 use glam::{Quat, Vec3};
 
 use super::body::{BodyModel, Limb, Pose};
-use super::fit::{Fit, FitSettings, fit};
+use super::fit::{Fit, FitSettings, fit, unexplained_points};
 use super::sync::DepthMoment;
 use super::view::{DepthView, Volume};
 use crate::capture::rig::Rig;
@@ -32,8 +32,6 @@ pub struct TrackerSettings {
     pub fit: FitSettings,
     /// Iterations of the registration fit.
     pub registration_iterations: usize,
-    /// A limb is restarted when its confidence falls below this.
-    pub restart_below: f32,
     /// Moments after registration during which bone lengths are refined.
     pub length_moments: usize,
     /// Bone lengths known beforehand (a dancer registered earlier in the session, or the
@@ -48,7 +46,6 @@ impl Default for TrackerSettings {
             points_per_view: 700,
             fit: FitSettings::default(),
             registration_iterations: 30,
-            restart_below: 0.75,
             length_moments: 60,
             known_skeleton: None,
         }
@@ -248,68 +245,79 @@ impl ChoreoTracker {
         Some((BodyModel::new(skeleton), pose))
     }
 
-    /// Restarts limbs the views disagree with, keeping whichever start fits best.
+    /// Restarts limbs toward the points the fit left unexplained (data-driven, as a lost limb
+    /// leaves its own points behind): each limb that could reach them is tried straight out to
+    /// the farthest one in reach, briefly fitted, and kept when the energy falls.
     fn recover(&self, model: &BodyModel, fitted: Fit, previous: &Pose, views: &[DepthView]) -> Fit {
+        let unexplained = unexplained_points(model, &fitted.pose, views, UNEXPLAINED_M);
+        if unexplained.len() < MIN_UNEXPLAINED {
+            return fitted;
+        }
+        let settings = FitSettings {
+            iterations: 6,
+            ..self.settings.fit
+        };
         let mut best = fitted;
         for limb in Limb::LIMBS {
-            let joints = limb.rotating_joints();
-            let worst = joints
+            let positions_m = best.pose.positions(&model.skeleton);
+            let base_m = positions_m[limb.base().index()];
+            let reach_m: f32 = limb
+                .rotating_joints()
                 .iter()
-                .map(|j| {
-                    let end = j.primary_child().unwrap_or(*j);
-                    best.confidence[end.index()]
-                })
-                .fold(1.0, f32::min);
-            if worst >= self.settings.restart_below {
+                .filter_map(|j| j.primary_child())
+                .map(|c| model.skeleton.bone_lengths_m[c.index()])
+                .sum::<f32>()
+                * 1.15;
+            let in_reach: Vec<&Vec3> = unexplained
+                .iter()
+                .filter(|p| p.distance(base_m) < reach_m)
+                .collect();
+            if in_reach.len() < MIN_UNEXPLAINED {
                 continue;
             }
-            let settings = FitSettings {
-                iterations: 6,
-                ..self.settings.fit
+            let Some(far_m) = in_reach
+                .iter()
+                .max_by(|a, b| a.distance(base_m).total_cmp(&b.distance(base_m)))
+            else {
+                continue;
             };
-            for start in limb_starts(&best.pose, limb) {
-                let candidate = fit(model, &start, previous, None, views, &settings);
-                if candidate.energy < best.energy {
-                    best = candidate;
-                }
+            let Some(direction) = (**far_m - base_m).try_normalize() else {
+                continue;
+            };
+            let start = straight_limb(&best.pose, limb, direction);
+            let candidate = fit(model, &start, previous, None, views, &settings);
+            if candidate.energy < best.energy {
+                best = candidate;
             }
         }
         best
     }
 }
 
-/// Alternative starts for a lost limb: hanging down, out sideways, forward, raised, and the
-/// bend of the other side's limb mirrored.
-fn limb_starts(pose: &Pose, limb: Limb) -> Vec<Pose> {
-    let torso = pose.world[Joint::SpineMid.index()];
-    let joints = limb.rotating_joints();
-    let set = |rotation: Quat| {
-        let mut start = *pose;
-        for j in joints {
-            start.world[j.index()] = rotation;
-        }
-        start
+/// Points farther than this from the body are unexplained.
+const UNEXPLAINED_M: f32 = 0.07;
+
+/// Fewest unexplained points (over all views) worth a restart.
+const MIN_UNEXPLAINED: usize = 25;
+
+/// The pose with `limb` straight along `direction` (a foot keeps its angle to the shin).
+fn straight_limb(pose: &Pose, limb: Limb, direction: Vec3) -> Pose {
+    let mut start = *pose;
+    let [base, middle, end] = limb.rotating_joints();
+    let Some(child) = base.primary_child() else {
+        return start;
     };
-    // Rest directions: arms along ±X, legs along −Y; these turn them in the torso's frame.
-    let is_left = matches!(limb, Limb::ArmLeft | Limb::LegLeft);
-    let side = if is_left { 1.0 } else { -1.0 };
-    let turns: Vec<Quat> = match limb {
-        Limb::ArmLeft | Limb::ArmRight => vec![
-            Quat::from_rotation_z(-side * 1.3),
-            Quat::IDENTITY,
-            Quat::from_rotation_y(-side * 1.4),
-            Quat::from_rotation_z(side * 1.2),
-            Quat::from_rotation_y(side * 1.4),
-        ],
-        Limb::LegLeft | Limb::LegRight => vec![
-            Quat::IDENTITY,
-            Quat::from_rotation_x(-1.2),
-            Quat::from_rotation_x(1.0),
-            Quat::from_rotation_z(side * 1.0),
-        ],
-        Limb::Torso => Vec::new(),
+    let rotation = Quat::from_rotation_arc(Skeleton::rest_direction(child), direction);
+    let is_leg = matches!(limb, Limb::LegLeft | Limb::LegRight);
+    let end_local = pose.world[middle.index()].inverse() * pose.world[end.index()];
+    start.world[base.index()] = rotation;
+    start.world[middle.index()] = rotation;
+    start.world[end.index()] = if is_leg {
+        rotation * end_local
+    } else {
+        rotation
     };
-    turns.into_iter().map(|turn| set(torso * turn)).collect()
+    start
 }
 
 /// The `q` quantile of `values` (reordered).

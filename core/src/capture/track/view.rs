@@ -3,11 +3,12 @@
 //!
 //! Background subtraction is by volume: the stage is known, so a return is the dancer when it lies
 //! above the floor, below the ceiling and within a radius of where the dancer was. Walls, floor and
-//! the other sensors fall outside; flying pixels at the dancer's edges fall inside and are left to
-//! the fit's robust loss.
+//! the other sensors fall outside. Flying pixels at the dancer's edges fall inside: they stay in
+//! the silhouette but give no points, as they match no neighbour's depth.
 //!
 //! The silhouette distance transform gives, for every pixel, the distance in pixels to the nearest
-//! foreground pixel (the chamfer 3-4 metric, two passes). A body point that projects outside the
+//! pixel that is not background — the dancer, or a pixel without a return, which is no evidence of
+//! free space (the chamfer 3-4 metric, two passes). A body point that projects outside the
 //! silhouette is in space the sensor sees as empty; its distance, scaled by depth over focal
 //! length, is a residual in metres with a smooth gradient (bilinear in the transform), which a
 //! per-pixel "see-through" depth test does not give.
@@ -57,7 +58,8 @@ pub struct DepthView {
     pub camera_from_world: RigidTransform,
     /// Foreground (dancer) pixels, row-major.
     pub foreground: Vec<bool>,
-    /// Chamfer distance in pixels from each pixel to the nearest foreground pixel.
+    /// Chamfer distance in pixels from each pixel to the nearest pixel that is not background
+    /// (the dancer, or no return).
     pub distance_px: Vec<f32>,
     /// World points of the foreground (every `point_step`-th foreground pixel).
     pub points_m: Vec<Vec3>,
@@ -85,6 +87,9 @@ impl DepthView {
         let width = intrinsics.width_px as usize;
         let height = intrinsics.height_px as usize;
         let mut foreground = vec![false; width * height];
+        // Free-space evidence is a return from behind the dancer; a pixel with no return (dark
+        // cloth, grazing skin, another sensor's interference) says nothing either way.
+        let mut not_background = vec![false; width * height];
         let mut all_points = Vec::new();
         for row in 0..height {
             for column in 0..width {
@@ -93,6 +98,7 @@ impl DepthView {
                     continue;
                 };
                 if depth == 0 {
+                    not_background[i] = true;
                     continue;
                 }
                 let in_camera =
@@ -100,14 +106,17 @@ impl DepthView {
                 let world = world_from_camera.transform_point(in_camera);
                 if volume.contains(world) {
                     foreground[i] = true;
-                    all_points.push(world);
+                    not_background[i] = true;
+                    if on_a_surface(depth_mm, width, height, row, column) {
+                        all_points.push(world);
+                    }
                 }
             }
         }
         let foreground_count = all_points.len();
         let step = foreground_count.div_ceil(max_points.max(1)).max(1);
         let points_m = all_points.into_iter().step_by(step).collect();
-        let distance_px = chamfer_distance(&foreground, width, height);
+        let distance_px = chamfer_distance(&not_background, width, height);
         Self {
             sensor,
             intrinsics,
@@ -171,6 +180,31 @@ impl DepthView {
         let dv = bottom - top;
         (value, Vec2::new(du, dv))
     }
+}
+
+/// Depth within this of a neighbour's is the same surface, millimetres.
+const SAME_SURFACE_MM: u16 = 30;
+
+/// Whether a pixel lies on a surface rather than flying between two: a flying pixel (a ToF pixel
+/// straddling a silhouette edge mixes both returns) matches neither neighbour, while a pixel of
+/// the body, even at its edge or on a limb three pixels wide, matches at least three of its eight.
+fn on_a_surface(depth_mm: &[u16], width: usize, height: usize, row: usize, column: usize) -> bool {
+    let depth = depth_mm[row * width + column];
+    let mut same = 0;
+    for dr in [-1isize, 0, 1] {
+        for dc in [-1isize, 0, 1] {
+            if dr == 0 && dc == 0 {
+                continue;
+            }
+            let (r, c) = (row as isize + dr, column as isize + dc);
+            if r < 0 || c < 0 || r >= height as isize || c >= width as isize {
+                continue;
+            }
+            let other = depth_mm[r as usize * width + c as usize];
+            same += u32::from(other != 0 && other.abs_diff(depth) <= SAME_SURFACE_MM);
+        }
+    }
+    same >= 2
 }
 
 /// Two-pass chamfer (3-4) distance to the nearest `true` pixel, in pixels.
