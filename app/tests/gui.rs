@@ -963,4 +963,62 @@ fn capture_tab_records_a_simulated_take_and_replays_it() {
             >= 6
     );
     app.snapshot("capture");
+
+    // Tracked by Choreo's tracker and scored against the simulation's truth.
+    app.click_in_view("Track take");
+    app.run_until("the take to be tracked", |a| {
+        a.tab::<CaptureTab>().unwrap().tracking().is_some()
+    });
+    let analysis = app
+        .harness
+        .state()
+        .tab::<CaptureTab>()
+        .unwrap()
+        .tracking()
+        .unwrap();
+    assert_eq!(
+        analysis.tracked.tracked(),
+        analysis.tracked.moments.len(),
+        "registered from the T-pose and never lost"
+    );
+    let scores = &analysis
+        .scores
+        .as_ref()
+        .expect("a simulated take is scored")
+        .scores;
+    let head = scores.group(&[choreo_core::skeleton::Joint::Head]);
+    assert!(
+        (14..=16).contains(&head.frames),
+        "0.5 s of clip: {} frames",
+        head.frames
+    );
+    assert!(
+        head.within_pct(1) >= 80.0,
+        "head within 10 cm: {} %",
+        head.within_pct(1)
+    );
+    assert!(
+        app.harness
+            .query_by_label_contains("Mean per-joint error")
+            .is_some()
+    );
+    // Mid-clip, the tracked skeleton (by confidence) stands beside the true one.
+    app.harness
+        .state_mut()
+        .tab_mut::<CaptureTab>()
+        .unwrap()
+        .playback
+        .time_s = 1.9;
+    app.snapshot("capture-tracked");
+
+    // Archived as a Ballet clip in the real library.
+    app.click_in_view("category");
+    app.click("Ballet");
+    app.click_in_view("Archive as clip");
+    app.run_until("the archived clip to be listed", |a| {
+        a.services
+            .clips()
+            .iter()
+            .any(|c| c.name == "05_05-hex6-1" && c.category.label() == "Ballet")
+    });
 }

@@ -141,6 +141,18 @@ impl TestApp {
         self.harness.run_ok();
     }
 
+    /// Scrolls the widget labelled `label` into view, then clicks it (controls further down a
+    /// scrolled panel than the window shows).
+    pub fn click_in_view(&mut self, label: &str) {
+        self.harness
+            .get_all_by_label(label)
+            .next()
+            .unwrap_or_else(|| panic!("no widget labelled {label:?}"))
+            .scroll_to_me();
+        self.harness.run_ok();
+        self.click(label);
+    }
+
     /// Drags with the primary button from `from` to `to` in `steps` moves.
     pub fn drag(&mut self, from: egui::Pos2, to: egui::Pos2, steps: usize) {
         self.harness.hover_at(from);

@@ -1,6 +1,7 @@
 //! The bridge to `choreo_core::capture` for the Capture tab: recording simulated takes with
-//! progress, listing the takes in the data folder, and a replay worker that answers "the latest
-//! frame of every stream at time t" by reading the take forward (and reopening it to go back).
+//! progress, listing the takes in the data folder, a replay worker that answers "the latest
+//! frame of every stream at time t" by reading the take forward (and reopening it to go back),
+//! and tracking, scoring and archiving a take.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -8,10 +9,16 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 
 use anyhow::Context as _;
 
+use choreo_core::capture::archive::{TrackedTake, to_clip, track_source};
+use choreo_core::capture::eval::{Variant, VariantRun, evaluate};
 use choreo_core::capture::rig::Rig;
-use choreo_core::capture::studio::{Costume, Realism, Studio, StudioOptions};
-use choreo_core::capture::take::{TakeMeta, TakeReplay, record_simulated_take};
-use choreo_core::db::ClipId;
+use choreo_core::capture::studio::{
+    Costume, REGISTRATION_BLEND_S, Realism, Studio, StudioOptions, Truth,
+};
+use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth, record_simulated_take};
+use choreo_core::capture::track::TrackerSettings;
+use choreo_core::db::{ClipId, ImportOutcome, MotionDb, OpenMode};
+use choreo_core::motion::{Category, ClipMeta};
 use choreo_core::sensors::{FrameSource as _, SensorFrame, StreamInfo};
 
 use super::dbio::{self, DbAccess};
@@ -228,4 +235,100 @@ impl Replay {
             }
         }
     }
+}
+
+/// A take run through Choreo's tracker, scored against its truth when it has one.
+#[derive(Clone, Debug)]
+pub struct TakeAnalysis {
+    pub tracked: TrackedTake,
+    /// The ground truth of a simulated take.
+    pub truth: Option<Truth>,
+    /// The harness's scores and error curves (simulated takes only).
+    pub scores: Option<VariantRun>,
+}
+
+/// Tracks the take in `dir` on the calling worker thread, then scores it when it has a truth.
+/// Progress counts tenths of a second of take.
+pub fn analyse_take(dir: &Path, progress: &Progress) -> anyhow::Result<TakeAnalysis> {
+    let mut replay = TakeReplay::open(dir).with_context(|| format!("opening {}", dir.display()))?;
+    let rig = replay.rig().clone();
+    let duration_s = replay.meta().source.duration_s;
+    let truth = read_truth(dir).ok();
+    let passes = if truth.is_some() { 2 } else { 1 };
+    let total = (duration_s * 10.0).ceil() as usize * passes;
+    let settings = TrackerSettings::default();
+    let tracked = track_source(&mut replay, &rig, &settings, &mut |t| {
+        progress.set((t * 10.0) as usize, total);
+    })
+    .with_context(|| format!("tracking {}", dir.display()))?;
+    let scores = match &truth {
+        Some(truth) => {
+            let mut replay =
+                TakeReplay::open(dir).with_context(|| format!("opening {}", dir.display()))?;
+            let done = total / passes;
+            let mut runs = evaluate(
+                &mut replay,
+                &rig,
+                truth,
+                &[Variant::Choreo],
+                &settings,
+                &mut |t| {
+                    if t.is_finite() {
+                        progress.set(done + (t * 10.0) as usize, total);
+                    }
+                },
+            )
+            .with_context(|| format!("scoring {}", dir.display()))?;
+            runs.pop()
+        }
+        None => None,
+    };
+    Ok(TakeAnalysis {
+        tracked,
+        truth,
+        scores,
+    })
+}
+
+/// Stores a tracked take as a clip (after its registration pose) in the database at `db_path`;
+/// returns what was done, for the status line.
+pub fn archive_take(
+    dir: &Path,
+    tracked: &TrackedTake,
+    db_path: &Path,
+    category: &Category,
+) -> anyhow::Result<String> {
+    let meta = TakeMeta::load(dir).with_context(|| format!("reading {}", dir.display()))?;
+    let name = dir
+        .file_name()
+        .map_or_else(|| "take".to_owned(), |n| n.to_string_lossy().into_owned());
+    let start_s = if meta.source.registration_s > 0.0 {
+        meta.source.registration_s + REGISTRATION_BLEND_S
+    } else {
+        0.0
+    };
+    let clip_meta = ClipMeta {
+        name: name.clone(),
+        category: category.clone(),
+        source: format!("capture take {}", dir.display()),
+        licence: String::new(),
+        notes: format!("tracked by Choreo's tracker from {start_s:.1} s of the take"),
+    };
+    let (clip, residual) =
+        to_clip(tracked, clip_meta, start_s).with_context(|| format!("archiving {name}"))?;
+    let mut db = MotionDb::open(db_path, OpenMode::ReadWrite)
+        .with_context(|| format!("opening {}", db_path.display()))?;
+    let outcome = db
+        .import_clip(&clip)
+        .with_context(|| format!("archiving {name} in {}", db_path.display()))?;
+    Ok(match outcome {
+        ImportOutcome::Inserted(id) => format!(
+            "Archived {name} as clip {} ({}, {:.1} s; rotations within {:.0} mm)",
+            id.0,
+            category.label(),
+            clip.duration_s(),
+            residual.mean_m * 1000.0
+        ),
+        ImportOutcome::Duplicate(id) => format!("{name} is already archived as clip {}", id.0),
+    })
 }

@@ -2,8 +2,10 @@
 //! stage with every sensor's frustum, editable and saved to a rig file ([`rig`]); recording
 //! simulated takes of database clips with a progress bar, and the takes in the data folder
 //! ([`takes`]); replay of a take's depth and colour images side by side, with the back-projected
-//! point cloud on the stage ([`replay`]).
+//! point cloud on the stage ([`replay`]); the take tracked by Choreo's tracker, its skeleton on
+//! the stage, the harness's report and archiving it as a clip ([`analysis`]).
 
+mod analysis;
 mod replay;
 mod rig;
 mod takes;
@@ -80,6 +82,8 @@ pub struct CaptureTab {
     pub playback: Playback,
     /// The last error of a recording or replay.
     error: Option<String>,
+    /// Tracking of the replayed take.
+    analysis: analysis::Analysis,
 }
 
 impl CaptureTab {
@@ -105,6 +109,7 @@ impl CaptureTab {
             replaying: None,
             playback: Playback::default(),
             error: None,
+            analysis: analysis::Analysis::default(),
         }
     }
 
@@ -128,6 +133,11 @@ impl CaptureTab {
         self.replaying.as_ref().and_then(|r| r.frames.as_deref())
     }
 
+    /// The replayed take as tracked, once tracking has finished.
+    pub fn tracking(&self) -> Option<&crate::gui::workers::capture::TakeAnalysis> {
+        self.analysis.result.as_ref()
+    }
+
     /// The takes folder of the data folder.
     fn takes_dir(data_dir: &Path) -> PathBuf {
         data_dir.join(crate::gui::workers::capture::TAKES_DIR)
@@ -142,6 +152,9 @@ impl Tab for CaptureTab {
     fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
         let egui_ctx = ui.ctx().clone();
         self.poll(&egui_ctx);
+        if self.analysis.poll() {
+            ctx.services.refresh(&egui_ctx);
+        }
         egui::Panel::left("capture controls")
             .resizable(true)
             .default_size(380.0)
@@ -152,6 +165,8 @@ impl Tab for CaptureTab {
                     self.record_ui(ui, ctx);
                     ui.separator();
                     self.takes_ui(ui, ctx);
+                    ui.separator();
+                    self.analysis_ui(ui, ctx);
                 });
             });
         egui::CentralPanel::default().show(ui, |ui| self.view_ui(ui, ctx));
@@ -159,6 +174,7 @@ impl Tab for CaptureTab {
 
     fn busy(&self, _project: &crate::gui::model::ProjectSession) -> bool {
         self.recording.is_some()
+            || self.analysis.is_busy()
             || self.replaying.as_ref().is_some_and(|r| {
                 r.asked_s
                     .is_some_and(|t| r.frames.as_ref().is_none_or(|f| f.time_s != t))

@@ -68,7 +68,11 @@ impl CaptureTab {
         let rig = frames
             .as_ref()
             .map_or_else(|| self.rig.clone(), |f| f.rig.as_ref().clone());
-        let lines = frusta(&rig);
+        let mut lines = frusta(&rig);
+        lines.extend(
+            self.analysis
+                .skeleton_lines(f64::from(self.playback.time_s)),
+        );
         let points = match (&frames, &mut self.replaying) {
             (Some(frames), Some(replaying)) => replaying.cloud.points(frames),
             _ => Arc::from(Vec::new()),

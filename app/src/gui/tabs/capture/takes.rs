@@ -156,6 +156,7 @@ impl CaptureTab {
                     cloud: replay::CloudCache::default(),
                 });
                 self.playback = crate::gui::widgets::transport::Playback::default();
+                self.analysis = super::analysis::Analysis::default();
                 self.error = None;
             }
             Err(err) => self.error = Some(format!("{err:#}")),
