@@ -1,5 +1,6 @@
 //! `choreo bench <name>`: benchmarks that print ratios against a baseline measured in the same run.
 
+pub mod capture;
 pub mod gui;
 pub mod search;
 pub mod stage;
@@ -14,6 +15,9 @@ use super::Cli;
 /// The benchmarks.
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
+    /// The tracking pipeline from decoded depth of six sensors, per stage, against the sensors'
+    /// 30 fps.
+    Capture(capture::CaptureBenchArgs),
     /// The app's frame with the Compose tab playing the example, against an empty egui window,
     /// offscreen; and what each part of the tab costs.
     Gui(gui::GuiArgs),
@@ -28,6 +32,7 @@ pub enum BenchCommand {
 /// Runs one benchmark, writing its report to `out`.
 pub fn run(cli: &Cli, command: &BenchCommand, out: &mut dyn Write) -> anyhow::Result<()> {
     match command {
+        BenchCommand::Capture(args) => capture::run(cli, args, out),
         BenchCommand::Gui(args) => gui::run(args, out),
         BenchCommand::Search(args) => search::run(cli, args, out),
         BenchCommand::Stage(args) => stage::run(args, out),

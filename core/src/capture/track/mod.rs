@@ -13,4 +13,4 @@ pub mod tracker;
 pub mod view;
 
 pub use self::sync::{DepthFrame, DepthMoment, MomentError, MomentSync, for_each_moment};
-pub use self::tracker::{ChoreoTracker, Tracked, TrackerSettings};
+pub use self::tracker::{ChoreoTracker, StageTimes, Tracked, TrackerSettings};

@@ -13,6 +13,8 @@
 //! reach those points is restarted straight toward the farthest one in reach (an extremity, as
 //! geodesic extrema are in Plagemann et al. 2010), fitted briefly, and kept when the energy falls.
 
+use std::time::Instant;
+
 use glam::{Quat, Vec3};
 
 use super::body::{BodyModel, Limb, Pose};
@@ -62,6 +64,18 @@ pub struct Tracked {
     pub world_rotations: [Quat; JOINT_COUNT],
 }
 
+/// Where the tracker's time went, summed over moments (wall clock, seconds).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    /// Segmentation, back-projection and silhouette distance transforms.
+    pub views_s: f64,
+    /// The model fit (registration included).
+    pub fit_s: f64,
+    /// Limb restarts.
+    pub recovery_s: f64,
+    pub moments: u32,
+}
+
 /// Choreo's model-fitting tracker.
 pub struct ChoreoTracker {
     rig: Rig,
@@ -71,6 +85,7 @@ pub struct ChoreoTracker {
     /// The skeleton from registration, the prior while bone lengths are refined.
     registered: Option<Skeleton>,
     length_moments_left: usize,
+    times: StageTimes,
 }
 
 /// Fewest foreground points over all views that count as a person.
@@ -85,7 +100,13 @@ impl ChoreoTracker {
             pose: None,
             registered: None,
             length_moments_left: 0,
+            times: StageTimes::default(),
         }
+    }
+
+    /// Time spent per stage so far.
+    pub fn times(&self) -> StageTimes {
+        self.times
     }
 
     /// The registered body, once registered.
@@ -122,8 +143,11 @@ impl ChoreoTracker {
 
     /// Tracks one moment: `None` until a person has been registered, or while none is seen.
     pub fn track(&mut self, moment: &DepthMoment) -> Option<Tracked> {
+        let started = Instant::now();
+        self.times.moments += 1;
         let centre_m = self.pose.map_or(Vec3::ZERO, |p| p.root_m.with_y(0.0));
         let views = self.views(moment, centre_m);
+        self.times.views_s += started.elapsed().as_secs_f64();
         let points: usize = views.iter().map(|v| v.points_m.len()).sum();
         if points < MIN_PERSON_POINTS {
             return None;
@@ -136,6 +160,7 @@ impl ChoreoTracker {
                     .then_some(self.registered.as_ref())
                     .flatten();
                 self.length_moments_left = self.length_moments_left.saturating_sub(1);
+                let fit_started = Instant::now();
                 let fitted = fit(
                     model,
                     &previous,
@@ -144,7 +169,10 @@ impl ChoreoTracker {
                     &views,
                     &self.settings.fit,
                 );
+                let recovery_started = Instant::now();
+                self.times.fit_s += (recovery_started - fit_started).as_secs_f64();
                 let fitted = self.recover(model, fitted, &previous, &views);
+                self.times.recovery_s += recovery_started.elapsed().as_secs_f64();
                 (model.clone(), fitted)
             }
             _ => {
@@ -155,7 +183,9 @@ impl ChoreoTracker {
                 };
                 let estimate = self.settings.known_skeleton.is_none();
                 let lengths = estimate.then_some(&model.skeleton);
+                let fit_started = Instant::now();
                 let fitted = fit(&model, &start, &start, lengths, &views, &settings);
+                self.times.fit_s += fit_started.elapsed().as_secs_f64();
                 self.registered = Some(fitted.skeleton.clone());
                 self.length_moments_left = if estimate {
                     self.settings.length_moments
