@@ -8,7 +8,10 @@
 //! - [`take`]: a recording on disk: crash-safe, checksummed per-sensor streams that replay
 //!   through [`crate::sensors::FrameSource`].
 //!
-//! Tracking, unification and fusion (paper eqs. 1–8) build on these in a later wave.
+//! - [`unify`]: unification (eqs. 4–7): voxel clouds, the head-and-hands pre-alignment, ICP, and
+//!   the static calibration of every sensor's `front_from_sensor`.
+//!
+//! Tracking ([`track`]), fusion ([`fusion`]) and the harness ([`eval`]) build on these.
 
 pub mod eval;
 pub mod fusion;
@@ -17,6 +20,7 @@ pub mod rig;
 pub mod studio;
 pub mod take;
 pub mod track;
+pub mod unify;
 
 use std::io::Write as _;
 use std::path::Path;

@@ -1,0 +1,444 @@
+//! Static calibration: every depth sensor's `front_from_sensor`, estimated once for a session from
+//! a take of the dancer.
+//!
+//! Each moment of the take gives a voxel cloud of the dancer per sensor ([`Cloud::of_dancer`],
+//! segmented with the rig file's poses). Sensors 60° apart share only a strip of the body, and
+//! sensors facing each other share almost nothing, so the sensors are registered outward from the
+//! front one: nearest first by viewing direction, each against the union of the clouds already
+//! registered at the same moments, over many moments at once (the dancer moves, so the shared
+//! surface builds up). Each starts from the rig file's pose and from the head-and-hands
+//! pre-alignment R_N ([`super::prealign`]) at the moment the arms are spread widest; the start
+//! whose ICP pairs the most points wins. Refinement passes then fit every sensor against all the
+//! others, which spreads the chain's error instead of piling it on the last sensor.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::cloud::{Cloud, CloudSettings};
+use super::icp::{IcpPair, IcpResult, IcpSettings, icp};
+use super::prealign::{Landmarks, prealign};
+use crate::capture::rig::{Rig, RigidTransform};
+use crate::capture::track::view::Volume;
+use crate::capture::track::sync::SyncError;
+use crate::capture::track::{DepthMoment, MomentSync};
+use crate::sensors::{FrameSource, FrameSourceError};
+
+/// How a session is calibrated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibrationSettings {
+    pub cloud: CloudSettings,
+    pub icp: IcpSettings,
+    /// Moments used, spread evenly over the take.
+    pub max_moments: usize,
+    /// A sensor's frame further than this from the front one's is left out of its moment (the
+    /// dancer moves between them).
+    pub max_skew_s: f64,
+    /// Passes fitting every sensor against all the others after the outward chain.
+    pub refinement_passes: usize,
+}
+
+impl Default for CalibrationSettings {
+    fn default() -> Self {
+        Self {
+            cloud: CloudSettings::default(),
+            icp: IcpSettings::default(),
+            max_moments: 40,
+            max_skew_s: 0.008,
+            refinement_passes: 2,
+        }
+    }
+}
+
+/// Where a sensor's ICP started.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// The front sensor: the reference, not fitted.
+    Reference,
+    /// The rig file's pose.
+    RigFile,
+    /// The head-and-hands pre-alignment R_N applied to the rig file's pose.
+    Landmarks,
+}
+
+impl Start {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Reference => "reference",
+            Self::RigFile => "rig file",
+            Self::Landmarks => "head and hands",
+        }
+    }
+}
+
+/// One depth sensor's calibration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorCalibration {
+    /// Index in the rig.
+    pub sensor: usize,
+    /// As the rig file has it.
+    pub nominal_front_from_sensor: RigidTransform,
+    pub front_from_sensor: RigidTransform,
+    pub start: Start,
+    /// The last ICP fit (`None` for the front sensor, or a sensor never seen with another).
+    pub fit: Option<IcpResult>,
+    /// Moments in which the sensor's cloud was fitted.
+    pub moments: usize,
+}
+
+impl SensorCalibration {
+    /// How far the estimate moved the sensor from the rig file: metres and radians.
+    pub fn correction(&self) -> (f32, f32) {
+        pose_difference(&self.nominal_front_from_sensor, &self.front_from_sensor)
+    }
+}
+
+/// Every depth sensor's `front_from_sensor` for a session.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Calibration {
+    /// The rig's depth sensors, the front one first.
+    pub sensors: Vec<SensorCalibration>,
+    /// Moments the take gave and the ones fitted.
+    pub moments_read: usize,
+    pub moments_used: usize,
+    /// Index (among the moments used) of the moment R_N came from, if the arms were ever spread.
+    pub landmark_moment: Option<usize>,
+}
+
+impl Calibration {
+    /// The rig with every calibrated sensor placed by the front sensor's pose in the rig file and
+    /// its estimated `front_from_sensor`; other sensors (colour only) as they were.
+    pub fn corrected_rig(&self, rig: &Rig) -> Rig {
+        let mut corrected = rig.clone();
+        let Some(world_from_front) = rig.sensors.get(rig.front).map(|s| s.world_from_sensor) else {
+            return corrected;
+        };
+        for calibration in &self.sensors {
+            if let Some(sensor) = corrected.sensors.get_mut(calibration.sensor) {
+                sensor.world_from_sensor = world_from_front.then(&calibration.front_from_sensor);
+            }
+        }
+        corrected
+    }
+}
+
+/// Translation (metres) and rotation angle (radians) between two transforms.
+pub fn pose_difference(a: &RigidTransform, b: &RigidTransform) -> (f32, f32) {
+    (
+        a.translation_m.distance(b.translation_m),
+        a.rotation.angle_between(b.rotation),
+    )
+}
+
+/// Why a session could not be calibrated.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationError {
+    #[error(transparent)]
+    Sync(#[from] SyncError),
+    #[error(transparent)]
+    Source(#[from] FrameSourceError),
+    #[error("the take has no moment in which the front sensor sees the dancer")]
+    NoMoments,
+}
+
+/// The dancer's clouds at one moment, per rig sensor, each in its own sensor's frame.
+#[derive(Clone, Debug, Default)]
+pub struct MomentClouds {
+    pub clouds: Vec<Option<Cloud>>,
+}
+
+/// The clouds of every moment of `source` (depth streams of `rig`). `progress` gets the number of
+/// moments read so far.
+pub fn collect_clouds(
+    source: &mut dyn FrameSource,
+    rig: &Rig,
+    settings: &CalibrationSettings,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<MomentClouds>, CalibrationError> {
+    let mut sync = MomentSync::new(rig, source.streams())?;
+    let mut centre_m = Vec3::ZERO;
+    let mut moments = Vec::new();
+    let mut push = |moment: DepthMoment, moments: &mut Vec<MomentClouds>| {
+        let (clouds, centre) = moment_clouds(&moment, rig, centre_m, settings);
+        centre_m = centre;
+        moments.push(clouds);
+        progress(moments.len());
+    };
+    while let Some(frame) = source.next_frame()? {
+        if let Some(moment) = sync.push(frame) {
+            push(moment, &mut moments);
+        }
+    }
+    if let Some(moment) = sync.finish() {
+        push(moment, &mut moments);
+    }
+    Ok(moments)
+}
+
+/// One moment's clouds, segmented around where the front sensor sees the dancer (`centre_m`, the
+/// previous moment's, refined); returns the new centre.
+fn moment_clouds(
+    moment: &DepthMoment,
+    rig: &Rig,
+    centre_m: Vec3,
+    settings: &CalibrationSettings,
+) -> (MomentClouds, Vec3) {
+    let front = moment.front();
+    let mut centre_m = centre_m;
+    if let Some(sensor) = rig.sensors.get(front.sensor)
+        && let Some(intrinsics) = sensor.depth
+    {
+        // Twice: the second volume is centred on what the first found.
+        for _ in 0..2 {
+            let cloud = Cloud::of_dancer(
+                &front.depth_mm,
+                &intrinsics,
+                &sensor.world_from_sensor,
+                &Volume::around(centre_m),
+                &settings.cloud,
+            );
+            if cloud.is_empty() {
+                break;
+            }
+            let mean = cloud
+                .points_m
+                .iter()
+                .map(|p| sensor.world_from_sensor.transform_point(*p))
+                .sum::<Vec3>()
+                / cloud.len() as f32;
+            centre_m = mean.with_y(0.0);
+        }
+    }
+    let volume = Volume::around(centre_m);
+    let max_skew_ns = (settings.max_skew_s * 1e9) as i64;
+    let built: Vec<(usize, Cloud)> = moment
+        .frames
+        .par_iter()
+        .filter(|f| (f.host_time_ns - front.host_time_ns).abs() <= max_skew_ns)
+        .filter_map(|f| {
+            let sensor = rig.sensors.get(f.sensor)?;
+            let cloud = Cloud::of_dancer(
+                &f.depth_mm,
+                &sensor.depth?,
+                &sensor.world_from_sensor,
+                &volume,
+                &settings.cloud,
+            );
+            Some((f.sensor, cloud))
+        })
+        .collect();
+    let mut clouds = vec![None; rig.sensors.len()];
+    for (sensor, cloud) in built {
+        if !cloud.is_empty() {
+            clouds[sensor] = Some(cloud);
+        }
+    }
+    (MomentClouds { clouds }, centre_m)
+}
+
+/// Calibrates every depth sensor of `rig` from the take (or live source) `source`.
+pub fn calibrate(
+    source: &mut dyn FrameSource,
+    rig: &Rig,
+    settings: &CalibrationSettings,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Calibration, CalibrationError> {
+    let moments = collect_clouds(source, rig, settings, progress)?;
+    calibrate_clouds(&moments, rig, settings)
+}
+
+/// Calibrates from clouds already collected.
+pub fn calibrate_clouds(
+    all: &[MomentClouds],
+    rig: &Rig,
+    settings: &CalibrationSettings,
+) -> Result<Calibration, CalibrationError> {
+    let front = rig.front;
+    let usable: Vec<&MomentClouds> = all
+        .iter()
+        .filter(|m| m.clouds.get(front).is_some_and(Option::is_some))
+        .collect();
+    if usable.is_empty() {
+        return Err(CalibrationError::NoMoments);
+    }
+    let count = settings.max_moments.clamp(1, usable.len());
+    let moments: Vec<&MomentClouds> = (0..count)
+        .map(|k| usable[k * usable.len() / count])
+        .collect();
+    let Some(world_from_front) = rig.sensors.get(front).map(|s| s.world_from_sensor) else {
+        return Err(CalibrationError::NoMoments);
+    };
+    let front_from_world = world_from_front.inverse();
+    let depth_sensors: Vec<usize> = (0..rig.sensors.len())
+        .filter(|&i| i != front && rig.sensors[i].depth.is_some())
+        .collect();
+    let nominal = |i: usize| front_from_world.then(&rig.sensors[i].world_from_sensor);
+    let mut estimates: Vec<RigidTransform> = (0..rig.sensors.len()).map(nominal).collect();
+
+    // Outward from the front: the smallest angle between viewing directions first.
+    let axis = |i: usize| rig.sensors[i].world_from_sensor.transform_vector(Vec3::Z);
+    let mut order = depth_sensors.clone();
+    order.sort_by(|&a, &b| {
+        let front_axis = axis(front);
+        front_axis
+            .dot(axis(b))
+            .total_cmp(&front_axis.dot(axis(a)))
+    });
+
+    let landmark_moment = widest_arms(&moments, rig);
+    let mut results: Vec<Option<(Start, IcpResult, usize)>> = vec![None; rig.sensors.len()];
+    let mut registered = vec![front];
+    for &sensor in &order {
+        let mut starts = vec![(Start::RigFile, estimates[sensor])];
+        if let Some(m) = landmark_moment {
+            starts.extend(
+                landmark_starts(moments[m], rig, sensor, &estimates)
+                    .into_iter()
+                    .map(|start| (Start::Landmarks, start)),
+            );
+        }
+        let best = starts
+            .into_iter()
+            .filter_map(|(kind, start)| {
+                fit_sensor(&moments, sensor, &registered, &estimates, start, &settings.icp)
+                    .map(|(fit, used)| (kind, fit, used))
+            })
+            .max_by(|a, b| {
+                a.1.pairs
+                    .cmp(&b.1.pairs)
+                    .then(b.1.rms_m.total_cmp(&a.1.rms_m))
+            });
+        if let Some((kind, fit, used)) = best {
+            estimates[sensor] = fit.target_from_source;
+            results[sensor] = Some((kind, fit, used));
+        }
+        registered.push(sensor);
+    }
+    for _ in 0..settings.refinement_passes {
+        for &sensor in &order {
+            let others: Vec<usize> = registered.iter().copied().filter(|&j| j != sensor).collect();
+            if let Some((fit, used)) = fit_sensor(
+                &moments,
+                sensor,
+                &others,
+                &estimates,
+                estimates[sensor],
+                &settings.icp,
+            ) {
+                estimates[sensor] = fit.target_from_source;
+                if let Some(result) = &mut results[sensor] {
+                    result.1 = fit;
+                    result.2 = used;
+                }
+            }
+        }
+    }
+    let mut sensors = vec![SensorCalibration {
+        sensor: front,
+        nominal_front_from_sensor: RigidTransform::IDENTITY,
+        front_from_sensor: RigidTransform::IDENTITY,
+        start: Start::Reference,
+        fit: None,
+        moments: moments.len(),
+    }];
+    for &sensor in &depth_sensors {
+        let result = results[sensor];
+        sensors.push(SensorCalibration {
+            sensor,
+            nominal_front_from_sensor: nominal(sensor),
+            front_from_sensor: estimates[sensor],
+            start: result.map_or(Start::RigFile, |r| r.0),
+            fit: result.map(|r| r.1),
+            moments: result.map_or(0, |r| r.2),
+        });
+    }
+    Ok(Calibration {
+        sensors,
+        moments_read: all.len(),
+        moments_used: moments.len(),
+        landmark_moment,
+    })
+}
+
+/// ICP of one sensor's clouds against the union of `reference` sensors' clouds at the same
+/// moments (placed by `estimates`), from `start`; with the number of moments that took part.
+fn fit_sensor(
+    moments: &[&MomentClouds],
+    sensor: usize,
+    reference: &[usize],
+    estimates: &[RigidTransform],
+    start: RigidTransform,
+    settings: &IcpSettings,
+) -> Option<(IcpResult, usize)> {
+    let prepared: Vec<(&Cloud, Cloud)> = moments
+        .par_iter()
+        .filter_map(|moment| {
+            let source = moment.clouds.get(sensor)?.as_ref()?;
+            let mut target = Cloud::default();
+            for &j in reference {
+                if let Some(Some(cloud)) = moment.clouds.get(j) {
+                    target.extend(&cloud.transformed(&estimates[j]));
+                }
+            }
+            (!target.is_empty()).then_some((source, target))
+        })
+        .collect();
+    if prepared.is_empty() {
+        return None;
+    }
+    let pairs: Vec<IcpPair<'_>> = prepared
+        .iter()
+        .map(|(source, target)| IcpPair { source, target })
+        .collect();
+    let fit = icp(&pairs, start, settings);
+    (fit.pairs >= 3).then_some((fit, pairs.len()))
+}
+
+/// The moment whose front cloud has its arms spread widest (a usable head-and-hands plane).
+fn widest_arms(moments: &[&MomentClouds], rig: &Rig) -> Option<usize> {
+    let front = rig.sensors.get(rig.front)?;
+    let (up, viewpoint) = (
+        front.world_from_sensor.inverse().transform_vector(Vec3::Y),
+        Vec3::ZERO,
+    );
+    moments
+        .iter()
+        .enumerate()
+        .filter_map(|(m, moment)| {
+            let cloud = moment.clouds.get(rig.front)?.as_ref()?;
+            let landmarks = Landmarks::find(&cloud.points_m, up, viewpoint)?;
+            Some((m, landmarks.span_m()))
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(m, _)| m)
+}
+
+/// Starts for `sensor` from R_N: its landmarks and the front's at one moment, both in the front
+/// frame by the current estimates; R_N then corrects the estimate.
+fn landmark_starts(
+    moment: &MomentClouds,
+    rig: &Rig,
+    sensor: usize,
+    estimates: &[RigidTransform],
+) -> Vec<RigidTransform> {
+    let (Some(Some(reference)), Some(Some(cloud)), Some(front)) = (
+        moment.clouds.get(rig.front),
+        moment.clouds.get(sensor),
+        rig.sensors.get(rig.front),
+    ) else {
+        return Vec::new();
+    };
+    let up = front.world_from_sensor.inverse().transform_vector(Vec3::Y);
+    let Some(reference) = Landmarks::find(&reference.points_m, up, Vec3::ZERO) else {
+        return Vec::new();
+    };
+    let front_from_sensor = estimates[sensor];
+    let moved = cloud.transformed(&front_from_sensor);
+    let viewpoint = front_from_sensor.translation_m;
+    let Some(landmarks) = Landmarks::find(&moved.points_m, up, viewpoint) else {
+        return Vec::new();
+    };
+    prealign(&reference, &landmarks)
+        .into_iter()
+        .map(|r_n| r_n.then(&front_from_sensor))
+        .collect()
+}
