@@ -18,8 +18,8 @@ use super::cloud::{Cloud, CloudSettings};
 use super::icp::{IcpPair, IcpResult, IcpSettings, icp};
 use super::prealign::{Landmarks, prealign};
 use crate::capture::rig::{Rig, RigidTransform};
-use crate::capture::track::view::Volume;
 use crate::capture::track::sync::SyncError;
+use crate::capture::track::view::Volume;
 use crate::capture::track::{DepthMoment, MomentSync};
 use crate::sensors::{FrameSource, FrameSourceError};
 
@@ -35,6 +35,8 @@ pub struct CalibrationSettings {
     pub max_skew_s: f64,
     /// Passes fitting every sensor against all the others after the outward chain.
     pub refinement_passes: usize,
+    /// Below this overlap from the rig file's pose, the head-and-hands starts are tried too.
+    pub min_overlap_ratio: f32,
 }
 
 impl Default for CalibrationSettings {
@@ -44,7 +46,8 @@ impl Default for CalibrationSettings {
             icp: IcpSettings::default(),
             max_moments: 40,
             max_skew_s: 0.008,
-            refinement_passes: 2,
+            refinement_passes: 5,
+            min_overlap_ratio: 0.1,
         }
     }
 }
@@ -279,34 +282,43 @@ pub fn calibrate_clouds(
     let mut order = depth_sensors.clone();
     order.sort_by(|&a, &b| {
         let front_axis = axis(front);
-        front_axis
-            .dot(axis(b))
-            .total_cmp(&front_axis.dot(axis(a)))
+        front_axis.dot(axis(b)).total_cmp(&front_axis.dot(axis(a)))
     });
 
     let landmark_moment = widest_arms(&moments, rig);
     let mut results: Vec<Option<(Start, IcpResult, usize)>> = vec![None; rig.sensors.len()];
     let mut registered = vec![front];
     for &sensor in &order {
-        let mut starts = vec![(Start::RigFile, estimates[sensor])];
-        if let Some(m) = landmark_moment {
-            starts.extend(
-                landmark_starts(moments[m], rig, sensor, &estimates)
-                    .into_iter()
-                    .map(|start| (Start::Landmarks, start)),
-            );
-        }
-        let best = starts
-            .into_iter()
-            .filter_map(|(kind, start)| {
-                fit_sensor(&moments, sensor, &registered, &estimates, start, &settings.icp)
-                    .map(|(fit, used)| (kind, fit, used))
-            })
-            .max_by(|a, b| {
-                a.1.pairs
-                    .cmp(&b.1.pairs)
-                    .then(b.1.rms_m.total_cmp(&a.1.rms_m))
-            });
+        let from_rig = fit_sensor(
+            &moments,
+            sensor,
+            &registered,
+            &estimates,
+            estimates[sensor],
+            &settings.icp,
+        )
+        .map(|(fit, used)| (Start::RigFile, fit, used));
+        // R_N only when the rig file's pose finds too little overlap: a body seen from two sides
+        // also half-fits turned round, so R_N's hand-order ambiguity must not outvote the rig.
+        let best = match (from_rig, landmark_moment) {
+            (Some(fit), _) if fit.1.overlap_ratio >= settings.min_overlap_ratio => Some(fit),
+            (from_rig, Some(m)) => landmark_starts(moments[m], rig, sensor, &estimates)
+                .into_iter()
+                .filter_map(|start| {
+                    fit_sensor(
+                        &moments,
+                        sensor,
+                        &registered,
+                        &estimates,
+                        start,
+                        &settings.icp,
+                    )
+                    .map(|(fit, used)| (Start::Landmarks, fit, used))
+                })
+                .chain(from_rig)
+                .max_by(|a, b| a.1.overlap_ratio.total_cmp(&b.1.overlap_ratio)),
+            (from_rig, None) => from_rig,
+        };
         if let Some((kind, fit, used)) = best {
             estimates[sensor] = fit.target_from_source;
             results[sensor] = Some((kind, fit, used));
@@ -315,7 +327,11 @@ pub fn calibrate_clouds(
     }
     for _ in 0..settings.refinement_passes {
         for &sensor in &order {
-            let others: Vec<usize> = registered.iter().copied().filter(|&j| j != sensor).collect();
+            let others: Vec<usize> = registered
+                .iter()
+                .copied()
+                .filter(|&j| j != sensor)
+                .collect();
             if let Some((fit, used)) = fit_sensor(
                 &moments,
                 sensor,

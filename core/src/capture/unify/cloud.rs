@@ -28,6 +28,9 @@ pub struct CloudSettings {
     pub normal_radius_m: f32,
     /// Points with fewer neighbours (isolated returns, flying pixels) are dropped.
     pub min_neighbours: usize,
+    /// A pixel whose depth differs from a 4-neighbour's by more than this (or with no neighbour
+    /// that returns) is dropped before averaging.
+    pub max_depth_jump_m: f32,
 }
 
 impl Default for CloudSettings {
@@ -36,14 +39,15 @@ impl Default for CloudSettings {
             voxel_m: 0.03,
             normal_radius_m: 0.07,
             min_neighbours: 5,
+            max_depth_jump_m: 0.15,
         }
     }
 }
 
 impl Cloud {
     /// The dancer as a sensor sees it, in the sensor's frame: the returns of `depth_mm` that fall
-    /// inside `volume` when placed by the (nominal) `world_from_sensor`, voxel-averaged, with
-    /// normals.
+    /// inside `volume` when placed by the (nominal) `world_from_sensor`, away from depth edges,
+    /// voxel-averaged, with normals.
     pub fn of_dancer(
         depth_mm: &[u16],
         intrinsics: &Intrinsics,
@@ -52,18 +56,48 @@ impl Cloud {
         settings: &CloudSettings,
     ) -> Self {
         let width = intrinsics.width_px as usize;
+        let height = intrinsics.height_px as usize;
+        let max_jump_mm = (settings.max_depth_jump_m * 1000.0) as i32;
         let mut points = Vec::new();
-        for (i, &depth) in depth_mm.iter().enumerate() {
-            if depth == 0 {
-                continue;
-            }
-            let (column, row) = ((i % width) as f32, (i / width) as f32);
-            let in_sensor = intrinsics.ray(column, row) * (f32::from(depth) * 1e-3);
-            if volume.contains(world_from_sensor.transform_point(in_sensor)) {
-                points.push(in_sensor);
+        for row in 1..height.saturating_sub(1) {
+            for column in 1..width.saturating_sub(1) {
+                let i = row * width + column;
+                let Some(&depth) = depth_mm.get(i) else {
+                    continue;
+                };
+                if depth == 0 {
+                    continue;
+                }
+                // A return beside a depth edge is likely a flying pixel (a mix of the dancer and
+                // what lies behind): the silhouette loses its outer ring. Holes beside it are
+                // dropouts and say nothing.
+                let mut valid = 0;
+                let smooth =
+                    [i - 1, i + 1, i - width, i + width]
+                        .iter()
+                        .all(|&n| match depth_mm.get(n) {
+                            Some(&d) if d != 0 => {
+                                valid += 1;
+                                (i32::from(d) - i32::from(depth)).abs() <= max_jump_mm
+                            }
+                            _ => true,
+                        })
+                        && valid >= 1;
+                if !smooth {
+                    continue;
+                }
+                let in_sensor =
+                    intrinsics.ray(column as f32, row as f32) * (f32::from(depth) * 1e-3);
+                if volume.contains(world_from_sensor.transform_point(in_sensor)) {
+                    points.push(in_sensor);
+                }
             }
         }
-        Self::from_points(&voxel_average(&points, settings.voxel_m), Vec3::ZERO, settings)
+        Self::from_points(
+            &voxel_average(&points, settings.voxel_m),
+            Vec3::ZERO,
+            settings,
+        )
     }
 
     /// Normals for `points_m` seen from `viewpoint_m`; points with too few neighbours are dropped.
@@ -157,7 +191,11 @@ mod tests {
         // A 1 m × 1 m wall 2 m in front of a sensor at the origin, sampled every 5 mm between voxel
         // boundaries.
         let points: Vec<Vec3> = (0..200)
-            .flat_map(|i| (0..200).map(move |j| Vec3::new(0.0025 + i as f32 * 0.005, 0.0025 + j as f32 * 0.005, 2.0)))
+            .flat_map(|i| {
+                (0..200).map(move |j| {
+                    Vec3::new(0.0025 + i as f32 * 0.005, 0.0025 + j as f32 * 0.005, 2.0)
+                })
+            })
             .collect();
         let averaged = voxel_average(&points, 0.05);
         assert_eq!(averaged.len(), 20 * 20);

@@ -197,6 +197,9 @@ mod tests {
                 .count();
             assert_eq!(found.len(), expected);
         }
-        assert!(grid.nearest(&points, Vec3::splat(10.0), 0.05, |_| true).is_none());
+        assert!(
+            grid.nearest(&points, Vec3::splat(10.0), 0.05, |_| true)
+                .is_none()
+        );
     }
 }

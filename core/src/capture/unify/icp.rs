@@ -135,6 +135,8 @@ pub struct IcpSettings {
     /// A stage ends when an iteration moves the estimate less than this.
     pub converged_m: f32,
     pub converged_rad: f32,
+    /// What a source point pairs with.
+    pub target_point: TargetPoint,
     /// Coarse stages use every n-th source point: `coarse_stride` at the first stage, halving at
     /// each stage after, and every point at the last.
     pub coarse_stride: usize,
@@ -146,11 +148,24 @@ impl Default for IcpSettings {
             stages_m: vec![0.10, 0.05, 0.025],
             max_iterations: 20,
             normal_min_cos: Some(0.5),
+            target_point: TargetPoint::Surface,
             converged_m: 1e-5,
             converged_rad: 1e-5,
             coarse_stride: 4,
         }
     }
+}
+
+/// The target point a source point pairs with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TargetPoint {
+    /// The nearest target sample (classic point-to-point, as Open3D's).
+    Sample,
+    /// The nearest sample's tangent plane's point nearest the source point: the closest point on
+    /// the surface, as Besl and McKay define it. Sensors sample a dancer ~2–3 cm apart at 3 m, so
+    /// two clouds' samples never coincide; pairing samples biases the fit by up to half that
+    /// spacing, pairing with the surface does not. The step is still eqs. 5–7.
+    Surface,
 }
 
 /// What ICP found.
@@ -161,7 +176,7 @@ pub struct IcpResult {
     pub pairs: usize,
     /// Of the source points (all pairs' together) that found a partner.
     pub overlap_ratio: f32,
-    /// Root mean square distance of those pairs.
+    /// Root mean square distance of those pairs (to the surface for [`TargetPoint::Surface`]).
     pub rms_m: f32,
     pub iterations: usize,
 }
@@ -255,8 +270,16 @@ fn correspond(
                     None => grid.nearest(&pair.target.points_m, moved, radius_m, |_| true),
                 };
                 if let Some((j, d_sq)) = found {
+                    let sample = pair.target.points_m[j];
                     // Pairs keep the source point unmoved: the solve gives target_from_source.
-                    stats.add(source, pair.target.points_m[j], d_sq);
+                    match settings.target_point {
+                        TargetPoint::Sample => stats.add(source, sample, d_sq),
+                        TargetPoint::Surface => {
+                            let n = pair.target.normals[j];
+                            let off_plane_m = n.dot(moved - sample);
+                            stats.add(source, moved - n * off_plane_m, off_plane_m * off_plane_m);
+                        }
+                    }
                 }
             }
             stats
@@ -318,6 +341,7 @@ mod tests {
             voxel_m: 0.01,
             normal_radius_m: 0.08,
             min_neighbours: 5,
+            max_depth_jump_m: 0.04,
         };
         let target = Cloud::from_points(&points, Vec3::new(0.0, 3.0, 3.0), &settings);
         // The source sees only part of the surface (x > −0.2), moved by a small motion.

@@ -19,5 +19,5 @@ pub use self::calibrate::{
     calibrate, calibrate_clouds, collect_clouds, pose_difference,
 };
 pub use self::cloud::{Cloud, CloudSettings, voxel_average};
-pub use self::icp::{IcpPair, IcpResult, IcpSettings, PairStats, icp, kabsch};
+pub use self::icp::{IcpPair, IcpResult, IcpSettings, PairStats, TargetPoint, icp, kabsch};
 pub use self::prealign::{Landmarks, prealign};

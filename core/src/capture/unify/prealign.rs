@@ -77,7 +77,9 @@ impl Landmarks {
         ];
         let behind = |centroid: Vec3, depth_m: f32| {
             let view = centroid - viewpoint_m;
-            let horizontal = (view - up * view.dot(up)).try_normalize().unwrap_or(Vec3::ZERO);
+            let horizontal = (view - up * view.dot(up))
+                .try_normalize()
+                .unwrap_or(Vec3::ZERO);
             centroid + horizontal * depth_m
         };
         Some(Self {
@@ -119,8 +121,8 @@ pub fn prealign(reference: &Landmarks, source: &Landmarks) -> Vec<RigidTransform
                 (hands[0], reference.hands_m[0]),
                 (hands[1], reference.hands_m[1]),
             ];
-            let distance = hands[0].distance(reference.hands_m[0])
-                + hands[1].distance(reference.hands_m[1]);
+            let distance =
+                hands[0].distance(reference.hands_m[0]) + hands[1].distance(reference.hands_m[1]);
             Some((distance, kabsch(&pairs)?))
         })
         .collect();
@@ -151,7 +153,11 @@ mod tests {
         }
         for i in 0..20 {
             let a = i as f32 * 0.3;
-            points.push(Vec3::new(0.08 * a.cos(), 1.62 + 0.01 * (i % 3) as f32, 0.08 * a.sin()));
+            points.push(Vec3::new(
+                0.08 * a.cos(),
+                1.62 + 0.01 * (i % 3) as f32,
+                0.08 * a.sin(),
+            ));
         }
         points
     }
@@ -159,15 +165,23 @@ mod tests {
     #[test]
     fn the_head_and_hands_plane_recovers_a_large_turn() {
         let reference = Landmarks::find(&t_pose(), Vec3::Y, Vec3::new(0.0, 1.2, 3.0)).unwrap();
-        assert!((reference.span_m() - 1.725).abs() < 0.06, "{}", reference.span_m());
+        assert!(
+            (reference.span_m() - 1.725).abs() < 0.06,
+            "{}",
+            reference.span_m()
+        );
         // The same dancer 30° turned and 20 cm off, as another frame would hold it.
         let moved = RigidTransform {
             translation_m: Vec3::new(0.2, 0.0, -0.1),
             rotation: Quat::from_rotation_y(30f32.to_radians()),
         };
         let points: Vec<Vec3> = t_pose().iter().map(|p| moved.transform_point(*p)).collect();
-        let source = Landmarks::find(&points, Vec3::Y, moved.transform_point(Vec3::new(0.0, 1.2, 3.0)))
-            .unwrap();
+        let source = Landmarks::find(
+            &points,
+            Vec3::Y,
+            moved.transform_point(Vec3::new(0.0, 1.2, 3.0)),
+        )
+        .unwrap();
         let candidates = prealign(&reference, &source);
         assert_eq!(candidates.len(), 2);
         let undo = moved.inverse();

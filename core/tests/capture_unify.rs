@@ -1,0 +1,96 @@
+//! Unification (eqs. 4–7) on simulated takes of a real clip: the static calibration brings every
+//! depth sensor of a miscalibrated hex6 studio closer to its true pose than the rig file has it.
+
+use std::path::Path;
+
+use choreo_core::capture::rig::{Rig, RigidTransform};
+use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions, Truth};
+use choreo_core::capture::unify::{CalibrationSettings, Start, calibrate, pose_difference};
+use choreo_core::db::{MotionDb, OpenMode};
+use choreo_core::motion::Clip;
+use choreo_core::sensors::Channel;
+
+fn clip(name: &str) -> Clip {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/choreo.sqlite");
+    let db = MotionDb::open(&path, OpenMode::ReadOnly).expect("the sample database");
+    let summary = db.find_clip(name).expect("a sample clip");
+    db.load_clip(summary.clip_id).expect("its frames")
+}
+
+/// `front_from_sensor` as the studio truly placed the sensors.
+fn true_front_from_sensor(truth: &Truth, rig: &Rig, sensor: usize) -> RigidTransform {
+    let world_from = |i: usize| truth.sensors[i].world_from_sensor;
+    world_from(rig.front).inverse().then(&world_from(sensor))
+}
+
+#[test]
+fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
+    let rig = Rig::preset("hex6").unwrap();
+    let options = StudioOptions {
+        realism: Realism::FULL,
+        duration_s: 1.5,
+        registration_s: 0.6,
+        seed: 3,
+        ..StudioOptions::default()
+    };
+    let studio = Studio::new(&rig, &clip("93_04"), options).expect("a studio");
+    assert!(studio.options().realism.miscalibration);
+    let truth = studio.truth();
+    let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
+    let settings = CalibrationSettings::default();
+    let calibration = calibrate(&mut source, &rig, &settings, &mut |_| {}).expect("a calibration");
+    assert_eq!(calibration.sensors.len(), 6, "the six ToF sensors");
+    assert_eq!(calibration.sensors[0].start, Start::Reference);
+    assert!(
+        calibration.landmark_moment.is_some(),
+        "the T-pose spreads the arms"
+    );
+    let (mut before_cm, mut after_cm, mut before_deg, mut after_deg) = (0.0, 0.0, 0.0, 0.0);
+    for s in &calibration.sensors[1..] {
+        let truth = true_front_from_sensor(truth, &rig, s.sensor);
+        let (t0, r0) = pose_difference(&s.nominal_front_from_sensor, &truth);
+        let (t1, r1) = pose_difference(&s.front_from_sensor, &truth);
+        let fit = s.fit.expect("every sensor fitted");
+        eprintln!(
+            "{}: before {:.2} cm {:.2}°, after {:.2} cm {:.2}°; start {}, {} moments, {} pairs ({:.0} %), rms {:.2} cm",
+            rig.sensors[s.sensor].name,
+            t0 * 100.0,
+            r0.to_degrees(),
+            t1 * 100.0,
+            r1.to_degrees(),
+            s.start.name(),
+            s.moments,
+            fit.pairs,
+            fit.overlap_ratio * 100.0,
+            fit.rms_m * 100.0
+        );
+        before_cm += t0 * 100.0;
+        after_cm += t1 * 100.0;
+        before_deg += r0.to_degrees();
+        after_deg += r1.to_degrees();
+        // Every sensor moves toward the truth, in translation and in rotation.
+        assert!(t1 < t0, "{}: {t1} m vs the rig file's {t0} m", s.sensor);
+        assert!(r1 < r0, "{}: {r1} rad vs the rig file's {r0} rad", s.sensor);
+        // Measured (seed 3, full realism): 0.6–0.8 cm to the surface.
+        assert!(fit.rms_m < 0.015, "rms {}", fit.rms_m);
+    }
+    // Measured (seed 3): before 6.5 cm 1.55°, after 2.5 cm 0.59° on average.
+    eprintln!(
+        "mean: before {:.2} cm {:.2}°, after {:.2} cm {:.2}°",
+        before_cm / 5.0,
+        before_deg / 5.0,
+        after_cm / 5.0,
+        after_deg / 5.0
+    );
+    // The corrected rig keeps the front sensor and places the others by the estimates.
+    let corrected = calibration.corrected_rig(&rig);
+    assert_eq!(corrected.sensors[rig.front], rig.sensors[rig.front]);
+    let s = &calibration.sensors[1];
+    let (t, r) = pose_difference(
+        &corrected.sensors[s.sensor].world_from_sensor,
+        &rig.sensors[rig.front]
+            .world_from_sensor
+            .then(&s.front_from_sensor),
+    );
+    assert!(t < 1e-6 && r < 1e-4);
+}
