@@ -286,3 +286,82 @@ fn a_killed_recording_opens_replays_and_repairs() {
         "repair keeps every whole frame"
     );
 }
+
+#[test]
+fn calibrate_brings_a_miscalibrated_hex6_take_closer_to_its_truth() {
+    use choreo_core::capture::rig::Rig;
+    use choreo_core::capture::take::read_truth;
+    use choreo_core::capture::unify::pose_difference;
+
+    let dir = tempfile::tempdir().unwrap();
+    let take = dir.path().join("take");
+    let output = choreo(&[
+        "capture",
+        "simulate",
+        "--clip",
+        "93_04",
+        "--rig",
+        "hex6",
+        "--seconds",
+        "1.5",
+        "--registration",
+        "0.6",
+        "--realism",
+        "full",
+        "--seed",
+        "3",
+        "--out",
+        path_str(&take),
+    ]);
+    assert!(output.status.success(), "{}", text(&output));
+    let corrected_path = dir.path().join("rig.toml");
+    let output = choreo(&[
+        "capture",
+        "calibrate",
+        path_str(&take),
+        "--out",
+        path_str(&corrected_path),
+    ]);
+    assert!(output.status.success(), "{}", text(&output));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        stdout.contains("tof2") && stdout.contains("correction"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("vs truth"), "{stdout}");
+    // The written rig against the studio's truth, in the front sensor's frame (what calibration
+    // estimates: the front sensor itself stays as the rig file has it).
+    let nominal = Rig::load(&take.join("rig.toml")).unwrap();
+    let corrected = Rig::load(&corrected_path).unwrap();
+    let truth = read_truth(&take).unwrap();
+    let front = nominal.front;
+    assert_eq!(
+        corrected.sensors[front].world_from_sensor,
+        nominal.sensors[front].world_from_sensor
+    );
+    let relative = |rig: &Rig, i: usize| {
+        rig.sensors[front]
+            .world_from_sensor
+            .inverse()
+            .then(&rig.sensors[i].world_from_sensor)
+    };
+    let mut depth_sensors = 0;
+    for (i, sensor) in nominal.sensors.iter().enumerate() {
+        if i == front || sensor.depth.is_none() {
+            continue;
+        }
+        depth_sensors += 1;
+        let true_pose = truth.sensors[front]
+            .world_from_sensor
+            .inverse()
+            .then(&truth.sensors[i].world_from_sensor);
+        let (t0, r0) = pose_difference(&relative(&nominal, i), &true_pose);
+        let (t1, r1) = pose_difference(&relative(&corrected, i), &true_pose);
+        assert!(
+            t1 < t0 && r1 < r0,
+            "{}: {t0} m {r0} rad → {t1} m {r1} rad",
+            sensor.name
+        );
+    }
+    assert_eq!(depth_sensors, 5);
+}

@@ -24,6 +24,9 @@ pub enum CaptureCommand {
     /// Score trackers against the simulator's ground truth on takes of real clips (or one
     /// recorded simulated take): wrists, ankles and head within 5/10/15 cm, mean error, speed.
     Eval(super::capture_eval::EvalArgs),
+    /// Estimate every depth sensor's pose in the front sensor's frame from a take (ICP, paper
+    /// eqs. 4–7): print each correction against the take's rig file; `--out` writes the rig.
+    Calibrate(super::capture_calibrate::CalibrateArgs),
 }
 
 /// Options of `choreo capture simulate`.
@@ -81,6 +84,7 @@ pub fn run(cli: &Cli, command: &CaptureCommand, out: &mut dyn Write) -> anyhow::
         CaptureCommand::Simulate(args) => simulate(cli, args, out),
         CaptureCommand::Rig(args) => show_rig(args, out),
         CaptureCommand::Eval(args) => super::capture_eval::run(cli, args, out),
+        CaptureCommand::Calibrate(args) => super::capture_calibrate::run(args, out),
     }
 }
 

@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod capture;
+pub mod capture_calibrate;
 pub mod capture_eval;
 mod capture_plot;
 pub mod compose;

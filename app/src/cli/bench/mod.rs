@@ -1,6 +1,7 @@
 //! `choreo bench <name>`: benchmarks that print ratios against a baseline measured in the same run.
 
 pub mod gui;
+pub mod icp;
 pub mod search;
 pub mod stage;
 pub mod synth;
@@ -17,6 +18,9 @@ pub enum BenchCommand {
     /// The app's frame with the Compose tab playing the example, against an empty egui window,
     /// offscreen; and what each part of the tab costs.
     Gui(gui::GuiArgs),
+    /// Choreo's ICP against Open3D's point-to-point ICP on the same clouds of a simulated take:
+    /// time and error against the true sensor poses, as ratios.
+    Icp(icp::IcpBenchArgs),
     /// Posture search at the paper's scale and at 100×, against the memory read bound and faiss.
     Search(search::SearchBenchArgs),
     /// Stage frame time with skinned dancers against an empty egui window, offscreen.
@@ -29,6 +33,7 @@ pub enum BenchCommand {
 pub fn run(cli: &Cli, command: &BenchCommand, out: &mut dyn Write) -> anyhow::Result<()> {
     match command {
         BenchCommand::Gui(args) => gui::run(args, out),
+        BenchCommand::Icp(args) => icp::run(cli, args, out),
         BenchCommand::Search(args) => search::run(cli, args, out),
         BenchCommand::Stage(args) => stage::run(args, out),
         BenchCommand::Synth(args) => synth::run(cli, args, out),

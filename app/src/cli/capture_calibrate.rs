@@ -1,0 +1,129 @@
+//! `choreo capture calibrate TAKE`: the static calibration of a session (paper eqs. 4–7). Every
+//! depth sensor's `front_from_sensor` is estimated once from a take of the dancer, printed as a
+//! correction against the take's rig file, and with `--out` written as a corrected rig file.
+//! A simulated take's truth, when present, is only read to report how far each pose was from it.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context as _;
+use choreo_core::capture::rig::{Rig, RigidTransform};
+use choreo_core::capture::take::{TRUTH_FILE, TakeReplay, read_truth};
+use choreo_core::capture::unify::{Calibration, CalibrationSettings, calibrate, pose_difference};
+use clap::Args;
+
+/// Options of `choreo capture calibrate`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// The take folder (the dancer moving in view of every sensor; a T-pose helps).
+    pub take: PathBuf,
+    /// Write the corrected rig to this file (TOML, docs/rig-format.md): the front sensor as the
+    /// take's rig file has it, every other depth sensor placed by its estimate.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Moments used, spread evenly over the take.
+    #[arg(long, default_value_t = 40)]
+    pub moments: usize,
+}
+
+/// Runs `choreo capture calibrate`.
+pub fn run(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let mut replay = TakeReplay::open(&args.take)
+        .with_context(|| format!("opening the take {}", args.take.display()))?;
+    let rig = replay.rig().clone();
+    writeln!(
+        out,
+        "Calibrating {} against its front sensor {}, from {}",
+        rig.name,
+        rig.sensors.get(rig.front).map_or("?", |s| s.name.as_str()),
+        args.take.display()
+    )?;
+    let settings = CalibrationSettings {
+        max_moments: args.moments.max(1),
+        ..CalibrationSettings::default()
+    };
+    let started = Instant::now();
+    let calibration = calibrate(&mut replay, &rig, &settings, &mut |_| {})
+        .with_context(|| format!("calibrating from {}", args.take.display()))?;
+    writeln!(
+        out,
+        "{} moments read, {} used{}; {:.1} s",
+        calibration.moments_read,
+        calibration.moments_used,
+        calibration
+            .landmark_moment
+            .map(|m| format!(", head-and-hands plane from moment {m}"))
+            .unwrap_or_default(),
+        started.elapsed().as_secs_f64()
+    )?;
+    report(&calibration, &rig, &args.take, out)?;
+    if let Some(path) = &args.out {
+        calibration
+            .corrected_rig(&rig)
+            .save(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+        writeln!(out, "Wrote {}", path.display())?;
+    }
+    Ok(())
+}
+
+/// One line per depth sensor: the correction, the fit, and for a simulated take the error against
+/// the truth before and after.
+fn report(
+    calibration: &Calibration,
+    rig: &Rig,
+    take: &Path,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let truth = take
+        .join(TRUTH_FILE)
+        .exists()
+        .then(|| read_truth(take))
+        .transpose()?;
+    let true_front_from = |sensor: usize| -> Option<RigidTransform> {
+        let truth = truth.as_ref()?;
+        let world_from = |i: usize| {
+            let name = &rig.sensors.get(i)?.name;
+            truth
+                .sensors
+                .iter()
+                .find(|s| &s.name == name)
+                .map(|s| s.world_from_sensor)
+        };
+        Some(world_from(rig.front)?.inverse().then(&world_from(sensor)?))
+    };
+    for s in &calibration.sensors {
+        let name = rig.sensors.get(s.sensor).map_or("?", |x| x.name.as_str());
+        let Some(fit) = s.fit else {
+            writeln!(out, "  {name:<8} {}", s.start.name())?;
+            continue;
+        };
+        let (t_m, r_rad) = s.correction();
+        write!(
+            out,
+            "  {name:<8} correction {:5.2} cm {:5.2}°; from the {}, {} moments, {} pairs ({:.0} % overlap), residual {:.2} cm",
+            t_m * 100.0,
+            r_rad.to_degrees(),
+            s.start.name(),
+            s.moments,
+            fit.pairs,
+            fit.overlap_ratio * 100.0,
+            fit.rms_m * 100.0,
+        )?;
+        if let Some(truth) = true_front_from(s.sensor) {
+            let (t0, r0) = pose_difference(&s.nominal_front_from_sensor, &truth);
+            let (t1, r1) = pose_difference(&s.front_from_sensor, &truth);
+            write!(
+                out,
+                "; vs truth: rig file {:.2} cm {:.2}°, calibrated {:.2} cm {:.2}°",
+                t0 * 100.0,
+                r0.to_degrees(),
+                t1 * 100.0,
+                r1.to_degrees()
+            )?;
+        }
+        writeln!(out)?;
+    }
+    Ok(())
+}
