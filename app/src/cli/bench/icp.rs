@@ -61,6 +61,8 @@ pub struct IcpBenchArgs {
 
 /// One registration problem.
 struct Problem {
+    /// The neighbour's index in the rig.
+    sensor: usize,
     source: Cloud,
     target: Cloud,
     start: RigidTransform,
@@ -98,7 +100,7 @@ pub fn run(cli: &Cli, args: &IcpBenchArgs, out: &mut dyn Write) -> anyhow::Resul
     let start = mean_error(problems.iter().map(|p| p.start), &problems);
     writeln!(
         out,
-        "  rig file (the start)                 error {:5.2} cm {:5.2}°",
+        "  rig file (the start)                   error {:5.2} cm {:5.2}°",
         start.0, start.1
     )?;
     let open3d_like = IcpSettings {
@@ -114,6 +116,8 @@ pub fn run(cli: &Cli, args: &IcpBenchArgs, out: &mut dyn Write) -> anyhow::Resul
     print_figures(out, "Choreo, Open3D's settings", &single)?;
     let defaults = choreo_figures(&problems, &IcpSettings::default(), args.repeats);
     print_figures(out, "Choreo, its defaults", &defaults)?;
+    let joint = choreo_joint_figures(&problems, &IcpSettings::default());
+    print_figures(out, "Choreo, defaults, all moments at once", &joint)?;
     if args.skip_open3d {
         writeln!(out, "  Open3D: skipped")?;
         return Ok(());
@@ -144,7 +148,7 @@ pub fn run(cli: &Cli, args: &IcpBenchArgs, out: &mut dyn Write) -> anyhow::Resul
 fn print_figures(out: &mut dyn Write, label: &str, figures: &Figures) -> anyhow::Result<()> {
     writeln!(
         out,
-        "  {label:<36} error {:5.2} cm {:5.2}°, median {:.3} ms per problem",
+        "  {label:<38} error {:5.2} cm {:5.2}°, median {:.3} ms per problem",
         figures.translation_cm, figures.rotation_deg, figures.median_ms
     )?;
     Ok(())
@@ -199,6 +203,7 @@ fn problems(cli: &Cli, args: &IcpBenchArgs) -> anyhow::Result<Vec<Problem>> {
         for sensor in [left, right] {
             if let Some(Some(source)) = moment.clouds.get(sensor) {
                 problems.push(Problem {
+                    sensor,
                     source: source.clone(),
                     target: target.clone(),
                     start: world_from(front, false)
@@ -245,6 +250,42 @@ fn choreo_figures(problems: &[Problem], settings: &IcpSettings, repeats: usize) 
     let (translation_cm, rotation_deg) = mean_error(estimates.into_iter(), problems);
     Figures {
         median_ms: median(&mut times_ms),
+        translation_cm,
+        rotation_deg,
+    }
+}
+
+/// One fit per neighbour over all its moments at once (how calibration uses ICP); the error is
+/// counted once per problem, like the others, and the time per problem.
+fn choreo_joint_figures(problems: &[Problem], settings: &IcpSettings) -> Figures {
+    let started = Instant::now();
+    let mut estimates = vec![RigidTransform::IDENTITY; problems.len()];
+    let mut sensors: Vec<usize> = problems.iter().map(|p| p.sensor).collect();
+    sensors.sort_unstable();
+    sensors.dedup();
+    for sensor in sensors {
+        let members: Vec<usize> = (0..problems.len())
+            .filter(|&i| problems[i].sensor == sensor)
+            .collect();
+        let Some(&first) = members.first() else {
+            continue;
+        };
+        let pairs: Vec<IcpPair<'_>> = members
+            .iter()
+            .map(|&i| IcpPair {
+                source: &problems[i].source,
+                target: &problems[i].target,
+            })
+            .collect();
+        let fit = icp(&pairs, problems[first].start, settings).target_from_source;
+        for &i in &members {
+            estimates[i] = fit;
+        }
+    }
+    let median_ms = started.elapsed().as_secs_f64() * 1e3 / problems.len().max(1) as f64;
+    let (translation_cm, rotation_deg) = mean_error(estimates.into_iter(), problems);
+    Figures {
+        median_ms,
         translation_cm,
         rotation_deg,
     }
