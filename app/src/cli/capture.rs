@@ -27,6 +27,9 @@ pub enum CaptureCommand {
     /// Track a take with Choreo's tracker into a 30 fps clip: a BVH file, the motion database
     /// (--archive, by --category), or both.
     Track(super::capture_track::TrackArgs),
+    /// Estimate every depth sensor's pose in the front sensor's frame from a take (ICP, paper
+    /// eqs. 4–7): print each correction against the take's rig file; `--out` writes the rig.
+    Calibrate(super::capture_calibrate::CalibrateArgs),
 }
 
 /// Options of `choreo capture simulate`.
@@ -85,6 +88,7 @@ pub fn run(cli: &Cli, command: &CaptureCommand, out: &mut dyn Write) -> anyhow::
         CaptureCommand::Rig(args) => show_rig(args, out),
         CaptureCommand::Eval(args) => super::capture_eval::run(cli, args, out),
         CaptureCommand::Track(args) => super::capture_track::run(cli, args, out),
+        CaptureCommand::Calibrate(args) => super::capture_calibrate::run(args, out),
     }
 }
 

@@ -11,6 +11,7 @@ use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions, Truth};
 use choreo_core::capture::take::{TakeReplay, read_truth};
 use choreo_core::capture::track::TrackerSettings;
+use choreo_core::capture::unify::{CalibrationSettings, calibrate};
 use choreo_core::motion::Category;
 use choreo_core::sensors::{Channel, FrameSource};
 use clap::Args;
@@ -45,6 +46,10 @@ pub struct EvalArgs {
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Calibrate the rig from each take first (ICP unification, as `capture calibrate`) and
+    /// track with the calibrated rig: the paper's pipeline, for a rig file that is slightly off.
+    #[arg(long)]
+    pub calibrate: bool,
     /// Score one recorded simulated take instead (it needs its truth.json).
     #[arg(long, conflicts_with = "clips")]
     pub take: Option<PathBuf>,
@@ -69,7 +74,7 @@ pub fn run(cli: &Cli, args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()
     let settings = TrackerSettings::default();
     let (rig, results) = match &args.take {
         Some(take) => {
-            let (rig, result) = eval_take(cli, take, &variants, &settings)?;
+            let (rig, result) = eval_take(cli, take, args.calibrate, &variants, &settings)?;
             (rig, vec![result])
         }
         None => eval_clips(cli, args, &variants, &settings)?,
@@ -161,8 +166,28 @@ fn eval_clips(
         };
         let studio = Studio::new(&rig, &clip, options)
             .with_context(|| format!("simulating {name} on {}", rig.name))?;
+        let tracked_rig = if args.calibrate {
+            let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
+            calibrate(
+                &mut source,
+                &rig,
+                &CalibrationSettings::default(),
+                &mut |_| {},
+            )
+            .with_context(|| format!("calibrating {} from {name}", rig.name))?
+            .corrected_rig(&rig)
+        } else {
+            rig.clone()
+        };
         let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
-        let runs = score(&mut source, &rig, studio.truth(), variants, settings, name)?;
+        let runs = score(
+            &mut source,
+            &tracked_rig,
+            studio.truth(),
+            variants,
+            settings,
+            name,
+        )?;
         results.push(TakeResult {
             clip: name.clone(),
             category: summary.category.clone(),
@@ -175,6 +200,7 @@ fn eval_clips(
 fn eval_take(
     cli: &Cli,
     take: &Path,
+    calibrated: bool,
     variants: &[Variant],
     settings: &TrackerSettings,
 ) -> anyhow::Result<(Rig, TakeResult)> {
@@ -186,7 +212,20 @@ fn eval_take(
             take.display()
         )
     })?;
-    let rig = replay.rig().clone();
+    let rig = if calibrated {
+        let mut calibration_pass = TakeReplay::open(take)?;
+        let rig = replay.rig().clone();
+        calibrate(
+            &mut calibration_pass,
+            &rig,
+            &CalibrationSettings::default(),
+            &mut |_| {},
+        )
+        .with_context(|| format!("calibrating {} from {}", rig.name, take.display()))?
+        .corrected_rig(&rig)
+    } else {
+        replay.rig().clone()
+    };
     // The category from the database when the clip is there.
     let category = cli
         .db_path()

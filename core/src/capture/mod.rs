@@ -7,7 +7,8 @@
 //!   ground truth kept apart.
 //! - [`take`]: a recording on disk: crash-safe, checksummed per-sensor streams that replay
 //!   through [`crate::sensors::FrameSource`].
-//!
+//! - [`unify`]: unification (eqs. 4–7): voxel clouds, the head-and-hands pre-alignment, ICP, and
+//!   the static calibration of every sensor's `front_from_sensor`.
 //! - [`track`]: Choreo's tracker (registration, one model fit over every view per moment);
 //!   [`fusion`]: eq. 8 over per-sensor skeletons; [`archive`]: a tracked take as a 30 fps clip
 //!   (eqs. 9–10); [`eval`]: the accuracy harness against the studio's truth.
@@ -20,6 +21,7 @@ pub mod rig;
 pub mod studio;
 pub mod take;
 pub mod track;
+pub mod unify;
 
 use std::io::Write as _;
 use std::path::Path;
