@@ -9,7 +9,7 @@ use choreo_core::capture::eval::{
 };
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions, Truth};
-use choreo_core::capture::take::{TakeReplay, read_truth};
+use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth};
 use choreo_core::capture::track::TrackerSettings;
 use choreo_core::capture::unify::{CalibrationSettings, calibrate};
 use choreo_core::motion::Category;
@@ -80,7 +80,7 @@ pub fn run(cli: &Cli, args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()
         None => eval_clips(cli, args, &variants, &settings)?,
     };
     let realism = match &args.take {
-        Some(take) => TakeReplay::open(take)?.meta().source.realism.clone(),
+        Some(take) => TakeMeta::load(take)?.source.realism,
         None => args.realism.clone(),
     };
     let report = Report {
@@ -167,15 +167,11 @@ fn eval_clips(
         let studio = Studio::new(&rig, &clip, options)
             .with_context(|| format!("simulating {name} on {}", rig.name))?;
         let tracked_rig = if args.calibrate {
-            let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
-            calibrate(
-                &mut source,
+            calibrated_rig(
+                &mut StudioFrames::new(&studio, &[Channel::Depth]),
                 &rig,
-                &CalibrationSettings::default(),
-                &mut |_| {},
-            )
-            .with_context(|| format!("calibrating {} from {name}", rig.name))?
-            .corrected_rig(&rig)
+                name,
+            )?
         } else {
             rig.clone()
         };
@@ -213,16 +209,8 @@ fn eval_take(
         )
     })?;
     let rig = if calibrated {
-        let mut calibration_pass = TakeReplay::open(take)?;
-        let rig = replay.rig().clone();
-        calibrate(
-            &mut calibration_pass,
-            &rig,
-            &CalibrationSettings::default(),
-            &mut |_| {},
-        )
-        .with_context(|| format!("calibrating {} from {}", rig.name, take.display()))?
-        .corrected_rig(&rig)
+        let name = take.display().to_string();
+        calibrated_rig(&mut TakeReplay::open(take)?, replay.rig(), &name)?
     } else {
         replay.rig().clone()
     };
@@ -242,6 +230,16 @@ fn eval_take(
             runs,
         },
     ))
+}
+
+/// `rig` calibrated from the frames of `source` (a separate pass over the take), as
+/// `capture calibrate` does.
+fn calibrated_rig(source: &mut dyn FrameSource, rig: &Rig, name: &str) -> anyhow::Result<Rig> {
+    Ok(
+        calibrate(source, rig, &CalibrationSettings::default(), &mut |_| {})
+            .with_context(|| format!("calibrating {} from {name}", rig.name))?
+            .corrected_rig(rig),
+    )
 }
 
 fn score(

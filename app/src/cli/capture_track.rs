@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
 use choreo_core::capture::archive::{to_clip, track_source};
-use choreo_core::capture::studio::REGISTRATION_BLEND_S;
 use choreo_core::capture::take::TakeReplay;
 use choreo_core::capture::track::TrackerSettings;
 use choreo_core::db::{ImportOutcome, MotionDb};
@@ -71,12 +70,8 @@ pub fn run(cli: &Cli, args: &TrackArgs, out: &mut dyn Write) -> anyhow::Result<(
         rig.name,
         tracked.moments.len() as f64 / tracked.tracker_s.max(1e-9)
     )?;
-    // A simulated take says how long its registration pose lasts; the clip starts after it.
-    let start_s = if source.registration_s > 0.0 {
-        source.registration_s + REGISTRATION_BLEND_S
-    } else {
-        0.0
-    };
+    // A take says how long its registration pose lasts; the clip starts after it.
+    let start_s = source.lead_in_s();
     let name = args.name.clone().unwrap_or_else(|| folder_name(&args.take));
     let meta = ClipMeta {
         name: name.clone(),

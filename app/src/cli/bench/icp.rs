@@ -10,7 +10,6 @@
 //! median time per problem and mean error, and the ratios.
 
 use std::io::Write;
-use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{Context as _, bail};
@@ -348,26 +347,23 @@ fn open3d_figures(problems: &[Problem], args: &IcpBenchArgs) -> anyhow::Result<F
     let path = dir.path().join("clouds.f32");
     let bytes: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
     std::fs::write(&path, bytes).context("writing the clouds for Open3D")?;
-    let script = dir.path().join("open3d_icp.py");
-    std::fs::write(&script, OPEN3D_SCRIPT)?;
-    let python = &args.python;
-    let output = Command::new(python)
-        .arg(&script)
-        .arg(&path)
-        .arg(args.distance.to_string())
-        .arg(args.iterations.to_string())
-        .arg(args.repeats.max(1).to_string())
-        .output()
-        .with_context(|| format!("running {python}"))?;
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    if !output.status.success() {
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        bail!(
-            "{python} failed ({}): {}",
-            output.status,
-            stderr.lines().last().unwrap_or("")
-        );
-    }
+    let (distance, iterations, repeats) = (
+        args.distance.to_string(),
+        args.iterations.to_string(),
+        args.repeats.max(1).to_string(),
+    );
+    let stdout = super::run_python(
+        &args.python,
+        dir.path(),
+        "open3d_icp.py",
+        OPEN3D_SCRIPT,
+        &[
+            path.as_os_str(),
+            distance.as_ref(),
+            iterations.as_ref(),
+            repeats.as_ref(),
+        ],
+    )?;
     let (mut t, mut r, mut n) = (0.0, 0.0, 0usize);
     let mut median_ms = None;
     for line in stdout.lines() {

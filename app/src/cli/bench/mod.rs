@@ -9,6 +9,7 @@ pub mod synth;
 
 use std::io::Write;
 
+use anyhow::Context as _;
 use clap::Subcommand;
 
 use super::Cli;
@@ -43,6 +44,33 @@ pub fn run(cli: &Cli, command: &BenchCommand, out: &mut dyn Write) -> anyhow::Re
         BenchCommand::Stage(args) => stage::run(args, out),
         BenchCommand::Synth(args) => synth::run(cli, args, out),
     }
+}
+
+/// Runs an outside reference: writes `script` as `name` into `dir` and runs it with `python`
+/// and `args`; its stdout, or an error with the last line it printed to stderr.
+pub fn run_python(
+    python: &str,
+    dir: &std::path::Path,
+    name: &str,
+    script: &str,
+    args: &[&std::ffi::OsStr],
+) -> anyhow::Result<String> {
+    let path = dir.join(name);
+    std::fs::write(&path, script).with_context(|| format!("writing {}", path.display()))?;
+    let output = std::process::Command::new(python)
+        .arg(&path)
+        .args(args)
+        .output()
+        .with_context(|| format!("running {python}"))?;
+    if !output.status.success() {
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        anyhow::bail!(
+            "{python} failed ({}): {}",
+            output.status,
+            stderr.lines().last().unwrap_or("")
+        );
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).into_owned())
 }
 
 /// The median of `values` (which it sorts); 0 for none.

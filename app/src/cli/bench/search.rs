@@ -3,7 +3,6 @@
 //! faiss-cpu's exact `IndexFlatL2` on the same 21-float features.
 
 use std::io::Write;
-use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{Context as _, bail};
@@ -510,25 +509,19 @@ fn faiss_ms(
         .collect();
     let query_path = dir.path().join("queries.f32");
     std::fs::write(&query_path, query_bytes)?;
-    let script = dir.path().join("faiss_bench.py");
-    std::fs::write(&script, FAISS_SCRIPT)?;
-    let output = Command::new(python)
-        .arg(&script)
-        .arg(&features)
-        .arg(rows.to_string())
-        .arg(FEATURE_DIMS.to_string())
-        .arg(&query_path)
-        .output()
-        .with_context(|| format!("running {python}"))?;
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    if !output.status.success() {
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        bail!(
-            "{python} failed ({}): {}",
-            output.status,
-            stderr.lines().last().unwrap_or("")
-        );
-    }
+    let (rows, dims) = (rows.to_string(), FEATURE_DIMS.to_string());
+    let stdout = super::run_python(
+        python,
+        dir.path(),
+        "faiss_bench.py",
+        FAISS_SCRIPT,
+        &[
+            features.as_os_str(),
+            rows.as_ref(),
+            dims.as_ref(),
+            query_path.as_os_str(),
+        ],
+    )?;
     stdout
         .split_whitespace()
         .skip_while(|w| *w != "faiss_ms")

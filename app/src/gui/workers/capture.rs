@@ -12,9 +12,7 @@ use anyhow::Context as _;
 use choreo_core::capture::archive::{TrackedTake, to_clip, track_source};
 use choreo_core::capture::eval::{Variant, VariantRun, evaluate};
 use choreo_core::capture::rig::Rig;
-use choreo_core::capture::studio::{
-    Costume, REGISTRATION_BLEND_S, Realism, Studio, StudioOptions, Truth,
-};
+use choreo_core::capture::studio::{Costume, Realism, Studio, StudioOptions, Truth};
 use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth, record_simulated_take};
 use choreo_core::capture::track::TrackerSettings;
 use choreo_core::db::{ClipId, ImportOutcome, MotionDb, OpenMode};
@@ -302,11 +300,7 @@ pub fn archive_take(
     let name = dir
         .file_name()
         .map_or_else(|| "take".to_owned(), |n| n.to_string_lossy().into_owned());
-    let start_s = if meta.source.registration_s > 0.0 {
-        meta.source.registration_s + REGISTRATION_BLEND_S
-    } else {
-        0.0
-    };
+    let start_s = meta.source.lead_in_s();
     let clip_meta = ClipMeta {
         name: name.clone(),
         category: category.clone(),

@@ -55,6 +55,16 @@ pub struct StudioOptions {
 /// How long the dancer takes from the registration T-pose into the clip.
 pub const REGISTRATION_BLEND_S: f64 = 0.6;
 
+/// Take time at which the clip starts after a registration pose of `registration_s` seconds
+/// (and the move into the clip); 0 without one.
+pub fn lead_in_s(registration_s: f64) -> f64 {
+    if registration_s > 0.0 {
+        registration_s + REGISTRATION_BLEND_S
+    } else {
+        0.0
+    }
+}
+
 impl Default for StudioOptions {
     fn default() -> Self {
         Self {
@@ -173,11 +183,7 @@ impl Studio {
             return Err(StudioError::BadRegistration(options.registration_s));
         }
         let duration_s = options.duration_s.min(clip_s - options.clip_start_s);
-        let lead_in_s = if options.registration_s > 0.0 {
-            options.registration_s + REGISTRATION_BLEND_S
-        } else {
-            0.0
-        };
+        let lead_in_s = lead_in_s(options.registration_s);
         let take_s = lead_in_s + duration_s;
         let options = StudioOptions {
             duration_s,

@@ -113,6 +113,13 @@ pub struct TakeSource {
     pub seed: u64,
 }
 
+impl TakeSource {
+    /// Take time at which the performance starts, after the registration pose (0 without one).
+    pub fn lead_in_s(&self) -> f64 {
+        crate::capture::studio::lead_in_s(self.registration_s)
+    }
+}
+
 /// One stream as `take.toml` lists it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
