@@ -54,6 +54,7 @@ fn open_app(cli: &Cli) -> anyhow::Result<()> {
         data_dir,
         kiosk_config: cli.kiosk_config.clone(),
         egui_depth_bits: 0,
+        sensor: cli.sensor.clone(),
     })
 }
 

@@ -421,3 +421,42 @@ fn calibrate_brings_a_miscalibrated_hex6_take_closer_to_its_truth() {
     }
     assert_eq!(depth_sensors, 5);
 }
+
+#[test]
+fn kiosk_eval_tracks_simulated_visitors_and_searches_their_postures() {
+    let output = choreo(&[
+        "capture",
+        "kiosk-eval",
+        "--clips",
+        "93_04,60_01",
+        "--realism",
+        "ideal",
+        "--json",
+    ]);
+    assert!(output.status.success(), "{}", text(&output));
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).expect("a JSON report");
+    let rows = report["rows"].as_array().expect("rows");
+    let labels: Vec<&str> = rows.iter().filter_map(|r| r["label"].as_str()).collect();
+    assert_eq!(
+        labels,
+        [
+            "true posture (the search's bound)",
+            "tracked, averaged over the hold",
+            "tracked + database pose proposals"
+        ]
+    );
+    for row in rows {
+        assert_eq!(row["postures"], 2, "one visitor per clip: {row}");
+    }
+    // The true postures find their clips; the tracked ones are held and scored.
+    assert_eq!(rows[0]["top5"], 2);
+    assert_eq!(
+        rows[2]["tracked"], 2,
+        "both visitors tracked to a held pose"
+    );
+    assert!(
+        report["tracking_ms_per_frame"]
+            .as_f64()
+            .is_some_and(|ms| ms > 0.0)
+    );
+}

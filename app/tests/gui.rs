@@ -1,5 +1,6 @@
-//! The desktop app end to end on the real sample database: each tab opens and looks right, and
-//! the main compose gestures change the composition (and undo puts it back).
+//! The desktop app end to end on the real sample database: each tab opens and looks right, the
+//! main compose gestures change the composition (and undo puts it back), and the kiosk tracks a
+//! replayed visitor's posture and finds their clip.
 
 mod common;
 
@@ -13,8 +14,13 @@ use choreo_app::gui::model::{Edit, EditCommand, MapAction};
 use choreo_app::gui::tabs::compose::ComposeTab;
 use choreo_app::gui::tabs::library::LibraryTab;
 use choreo_app::gui::workers::characters::CharacterState;
+use choreo_app::gui::workers::live_sensor::SensorStatus;
 use choreo_app::gui::workers::mapping::{MapDraft, TrialState};
 use choreo_app::gui::{AppAction, ChoreoApp, Screen};
+use choreo_app::live_posture::SensorSpec;
+use choreo_core::capture::rig::Rig;
+use choreo_core::capture::studio::{Realism, Studio, StudioOptions};
+use choreo_core::capture::take::record_simulated_take;
 use choreo_core::skeleton::Joint;
 use choreo_core::skeleton::map_file::parse_map_file;
 use choreo_core::skeleton::retarget::SourcePoint;
@@ -1021,4 +1027,55 @@ fn capture_tab_records_a_simulated_take_and_replays_it() {
             .iter()
             .any(|c| c.name == "05_05-hex6-1" && c.category.label() == "Ballet")
     });
+}
+
+/// The visitor: 60_01 (Latin) frame 763, approached over 1 s and held for 2.5 s, seen by one
+/// Kinect with depth only (the kiosk opens no colour stream).
+fn record_visitor(dir: &std::path::Path) -> std::path::PathBuf {
+    let db = choreo_app::user_data::open_read_only(&common::sample_dir().join("choreo.sqlite"))
+        .expect("the sample database");
+    let summary = db.find_clip("60_01").expect("a sample clip");
+    let clip = db.load_clip(summary.clip_id).expect("its frames");
+    let visitor = clip
+        .held_pose(763, 30, 75)
+        .expect("a frame inside the clip");
+    let mut rig = Rig::preset("kinect1").expect("the kiosk rig");
+    rig.sensors[rig.front].colour = None;
+    rig.sensors[rig.front].colour_from_depth = None;
+    let options = StudioOptions {
+        realism: Realism::IDEAL,
+        duration_s: f64::from(visitor.duration_s()),
+        registration_s: 1.0,
+        ..StudioOptions::default()
+    };
+    let studio = Studio::new(&rig, &visitor, options).expect("a studio");
+    let take = dir.join("visitor");
+    record_simulated_take(&studio, &rig, &take, &mut |_, _| {}).expect("the recorded visitor");
+    take
+}
+
+#[test]
+fn the_kiosk_tracks_a_replayed_visitor_and_finds_their_clip() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let take = record_visitor(dir.path());
+    let mut app = common::harness_with_sensor(Kind::Kiosk, SIZE, Some(SensorSpec::Take(take)));
+    // Stepping up to the sensor starts the session, as touching the screen would.
+    app.run_until("the visitor to start a session", |a| {
+        a.screen == Screen::Tabs
+    });
+    app.run_until("the replay to end", |a| {
+        compose(a)
+            .sensor_view()
+            .is_some_and(|v| v.status == SensorStatus::Ended)
+    });
+    let tab = compose(app.harness.state());
+    assert_eq!(tab.sensor_postures(), 1, "one held pose, searched once");
+    app.run_until("the search", |a| !compose(a).search_pending());
+    let results = &compose(app.harness.state()).results;
+    let names: Vec<&str> = results.iter().map(|r| r.name.as_str()).collect();
+    assert!(
+        names.iter().take(5).any(|n| *n == "60_01"),
+        "the visitor's clip among the first five: {names:?}"
+    );
+    app.snapshot("kiosk-sensor");
 }

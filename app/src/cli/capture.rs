@@ -30,6 +30,10 @@ pub enum CaptureCommand {
     /// Estimate every depth sensor's pose in the front sensor's frame from a take (ICP, paper
     /// eqs. 4–7): print each correction against the take's rig file; `--out` writes the rig.
     Calibrate(super::capture_calibrate::CalibrateArgs),
+    /// Score the kiosk's posture tracking on simulated visitors holding poses of database clips
+    /// (one Kinect): joints within 10 cm, and how often the search finds the source clip in its
+    /// top 5.
+    KioskEval(super::capture_kiosk::KioskEvalArgs),
 }
 
 /// Options of `choreo capture simulate`.
@@ -89,6 +93,7 @@ pub fn run(cli: &Cli, command: &CaptureCommand, out: &mut dyn Write) -> anyhow::
         CaptureCommand::Eval(args) => super::capture_eval::run(cli, args, out),
         CaptureCommand::Track(args) => super::capture_track::run(cli, args, out),
         CaptureCommand::Calibrate(args) => super::capture_calibrate::run(args, out),
+        CaptureCommand::KioskEval(args) => super::capture_kiosk::run(cli, args, out),
     }
 }
 

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod capture;
 pub mod capture_calibrate;
 pub mod capture_eval;
+pub mod capture_kiosk;
 mod capture_plot;
 pub mod capture_track;
 pub mod compose;
@@ -38,6 +39,11 @@ pub struct Cli {
     /// The kiosk's operator settings (JSON) [default: kiosk.json in the app's data folder]
     #[arg(long, value_name = "PATH", requires = "kiosk")]
     pub kiosk_config: Option<PathBuf>,
+
+    /// The depth sensor that tracks the visitor's posture in the Compose tab: kinect2,
+    /// kinect2:SERIAL, or a take folder (a recorded visitor, replayed in a loop)
+    #[arg(long, value_name = "SENSOR")]
+    pub sensor: Option<crate::live_posture::SensorSpec>,
 
     #[command(subcommand)]
     pub command: Option<Command>,

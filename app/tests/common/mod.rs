@@ -35,18 +35,37 @@ pub fn snapshot_options() -> egui_kittest::SnapshotOptions {
 
 /// Builds the app at `size` (points) on a fresh copy of the sample database.
 pub fn harness(kind: Kind, size: egui::Vec2) -> TestApp {
+    harness_with_sensor(kind, size, None)
+}
+
+/// Builds the app at `size` on a fresh copy of the sample database, started with `sensor`
+/// (`choreo --sensor …`).
+pub fn harness_with_sensor(
+    kind: Kind,
+    size: egui::Vec2,
+    sensor: Option<choreo_app::live_posture::SensorSpec>,
+) -> TestApp {
     let dir = tempfile::tempdir().expect("temp dir");
     std::fs::copy(
         sample_dir().join("choreo.sqlite"),
         dir.path().join("choreo.sqlite"),
     )
     .expect("copy the sample database");
-    harness_in(kind, size, dir)
+    harness_on(kind, size, dir, sensor)
 }
 
 /// Builds the app at `size` on the database and data folder already in `dir` (a second run of
 /// the app on the same files, as after a crash).
 pub fn harness_in(kind: Kind, size: egui::Vec2, dir: tempfile::TempDir) -> TestApp {
+    harness_on(kind, size, dir, None)
+}
+
+fn harness_on(
+    kind: Kind,
+    size: egui::Vec2,
+    dir: tempfile::TempDir,
+    sensor: Option<choreo_app::live_posture::SensorSpec>,
+) -> TestApp {
     let db_path = dir.path().join("choreo.sqlite");
     let example = sample_dir().join("example.choreo");
     let example_project = example.is_file().then(|| {
@@ -70,6 +89,7 @@ pub fn harness_in(kind: Kind, size: egui::Vec2, dir: tempfile::TempDir) -> TestA
         robot_character,
         // kittest's pass has no depth: the stage renders offscreen and is copied in.
         egui_depth_bits: 0,
+        sensor,
     };
     let harness = Harness::builder()
         .with_size(size)

@@ -12,11 +12,14 @@
 //! - [`track`]: Choreo's tracker (registration, one model fit over every view per moment);
 //!   [`fusion`]: eq. 8 over per-sensor skeletons; [`archive`]: a tracked take as a 30 fps clip
 //!   (eqs. 9–10); [`eval`]: the accuracy harness against the studio's truth.
+//! - [`live`]: the kiosk's posture from one depth sensor: a visitor registered from a T-pose,
+//!   tracked, and their held poses offered for search.
 
 pub mod archive;
 pub mod eval;
 pub mod fusion;
 pub mod geometry;
+pub mod live;
 pub mod rig;
 pub mod studio;
 pub mod take;

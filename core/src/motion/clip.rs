@@ -4,7 +4,7 @@ use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
 use super::{Category, fk};
-use crate::skeleton::{JOINT_COUNT, JointPositions, Skeleton};
+use crate::skeleton::{JOINT_COUNT, Joint, JointPositions, Skeleton};
 
 /// The frame rate of the motion archive (paper: "down-sampled to 30 fps").
 pub const ARCHIVE_FPS: f32 = 30.0;
@@ -129,6 +129,49 @@ impl Clip {
     #[inline]
     pub fn pose_mut(&mut self, frame: usize) -> &mut [Quat] {
         &mut self.local_rotations[frame * JOINT_COUNT..(frame + 1) * JOINT_COUNT]
+    }
+
+    /// A visitor striking a pose at a kiosk: the `approach_frames` frames that lead to `frame`,
+    /// then `frame` held still for `hold_frames` more, turned and moved so that while holding it
+    /// the visitor stands at the origin facing +Z (the screen). `None` when `frame` is out of
+    /// range.
+    pub fn held_pose(
+        &self,
+        frame: usize,
+        approach_frames: usize,
+        hold_frames: usize,
+    ) -> Option<Self> {
+        if frame >= self.frame_count() {
+            return None;
+        }
+        let held = self.joint_positions(frame);
+        let p = |j: Joint| held[j.index()];
+        let facing = (p(Joint::ShoulderLeft) - p(Joint::SpineMid))
+            .cross(p(Joint::ShoulderRight) - p(Joint::SpineMid))
+            .with_y(0.0)
+            .try_normalize()
+            .unwrap_or(Vec3::Z);
+        let yaw = Quat::from_rotation_arc(facing, Vec3::Z);
+        let centre_m = self.root_positions_m[frame].with_y(0.0);
+        let first = frame.saturating_sub(approach_frames);
+        let frames: Vec<usize> = (first..=frame)
+            .chain(std::iter::repeat_n(frame, hold_frames))
+            .collect();
+        let mut local_rotations: Vec<Quat> =
+            frames.iter().flat_map(|&f| self.pose(f)).copied().collect();
+        for pose in local_rotations.chunks_exact_mut(JOINT_COUNT) {
+            pose[Joint::ROOT.index()] = (yaw * pose[Joint::ROOT.index()]).normalize();
+        }
+        Some(Self {
+            meta: self.meta.clone(),
+            fps: self.fps,
+            skeleton: self.skeleton.clone(),
+            root_positions_m: frames
+                .iter()
+                .map(|&f| yaw * (self.root_positions_m[f] - centre_m))
+                .collect(),
+            local_rotations,
+        })
     }
 
     /// World joint positions of one frame.

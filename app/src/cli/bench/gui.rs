@@ -197,6 +197,7 @@ fn open_example_app(
         example_project: Some(user_data::example_project(data_dir)?),
         robot_character: Some(user_data::robot_character(data_dir)?),
         egui_depth_bits: 32,
+        sensor: None,
     };
     let mut app = ChoreoApp::new(&cc, options);
     let ctx = window.ctx().clone();

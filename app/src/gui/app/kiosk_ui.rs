@@ -9,15 +9,24 @@ use crate::gui::widgets::stage::{self, StageDancer};
 impl ChoreoApp {
     /// Idle timer, close guard and overlays of kiosk mode.
     pub(super) fn kiosk_frame(&mut self, ctx: &egui::Context, actions: &mut Vec<AppAction>) {
+        let visitor = self.tabs.iter().any(|tab| tab.visitor_present());
         let Some(kiosk) = &mut self.kiosk else {
             return;
         };
+        // Somebody stepping up to the sensor starts a session, as a touch would.
+        if visitor
+            && self.screen == Screen::Start
+            && kiosk.pin_pad.is_none()
+            && !kiosk.operator_panel
+        {
+            actions.push(AppAction::NewProject);
+        }
         if ctx.input(|i| i.viewport().close_requested()) && !kiosk.quit_allowed {
             ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
             kiosk.ask_pin(PinPurpose::Quit);
         }
         let now = ctx.input(|i| i.time);
-        let had_input = ctx.input(kiosk::had_user_input);
+        let had_input = ctx.input(kiosk::had_user_input) || visitor;
         let (idle, next_s) = kiosk.tick(now, had_input);
         if next_s.is_finite() {
             ctx.request_repaint_after(std::time::Duration::from_secs_f64(next_s.max(0.05)));

@@ -23,6 +23,7 @@ use crate::gui::workers::autosave::Autosave;
 use crate::gui::workers::dbio::DbAccess;
 use crate::gui::workers::jobs::Job;
 use crate::gui::workers::services::Services;
+use crate::live_posture::SensorSpec;
 use kiosk::{Kiosk, KioskConfig};
 
 /// How the app was started.
@@ -42,6 +43,8 @@ pub struct LaunchOptions {
     /// Depth-buffer bits of egui's render pass (eframe's `NativeOptions::depth_buffer`; 0 for
     /// none, as in kittest). With depth the stage draws straight into egui's pass.
     pub egui_depth_bits: u8,
+    /// The depth sensor the Compose tab's posture panel tracks visitors with (`--sensor`).
+    pub sensor: Option<SensorSpec>,
 }
 
 /// Desktop app or public installation.
@@ -172,7 +175,13 @@ impl ChoreoApp {
             ctx.set_zoom_factor(zoom);
         }
         let autosave = Autosave::new(options.data_dir.join("autosave.choreo"));
-        let tabs = tabs::all_tabs(cc.storage);
+        let mut tabs = tabs::all_tabs(cc.storage);
+        if let Some(compose) = tabs
+            .iter_mut()
+            .find_map(|tab| tab.downcast_mut::<ComposeTab>())
+        {
+            compose.set_sensor(options.sensor.clone(), kiosk.is_some());
+        }
         Self {
             state,
             screen: Screen::Start,

@@ -61,6 +61,12 @@ pub trait Tab: Any {
 
     /// Writes the tab's settings to eframe's storage (read back by its constructor).
     fn save(&self, _storage: &mut dyn eframe::Storage) {}
+
+    /// Whether a visitor stands in front of the sensor this tab tracks (the kiosk counts that
+    /// as use: no attract loop while somebody is there).
+    fn visitor_present(&self) -> bool {
+        false
+    }
 }
 
 impl dyn Tab {

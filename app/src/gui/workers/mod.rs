@@ -8,6 +8,7 @@ pub mod capture;
 pub mod characters;
 pub mod dbio;
 pub mod jobs;
+pub mod live_sensor;
 pub mod mapping;
 pub mod project_io;
 pub mod searchio;

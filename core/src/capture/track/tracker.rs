@@ -85,6 +85,8 @@ pub struct ChoreoTracker {
     /// The skeleton from registration, the prior while bone lengths are refined.
     registered: Option<Skeleton>,
     length_moments_left: usize,
+    /// Where to look for a person before one is registered (the stage centre by default).
+    entry_centre_m: Vec3,
     times: StageTimes,
 }
 
@@ -100,6 +102,7 @@ impl ChoreoTracker {
             pose: None,
             registered: None,
             length_moments_left: 0,
+            entry_centre_m: Vec3::ZERO,
             times: StageTimes::default(),
         }
     }
@@ -107,6 +110,12 @@ impl ChoreoTracker {
     /// Time spent per stage so far.
     pub fn times(&self) -> StageTimes {
         self.times
+    }
+
+    /// Looks for the person to register around `centre_m` (on the floor) instead of the stage
+    /// centre: a kiosk visitor may step up anywhere in view.
+    pub fn look_for_person_at(&mut self, centre_m: Vec3) {
+        self.entry_centre_m = centre_m.with_y(0.0);
     }
 
     /// The registered body, once registered.
@@ -145,7 +154,9 @@ impl ChoreoTracker {
     pub fn track(&mut self, moment: &DepthMoment) -> Option<Tracked> {
         let started = Instant::now();
         self.times.moments += 1;
-        let centre_m = self.pose.map_or(Vec3::ZERO, |p| p.root_m.with_y(0.0));
+        let centre_m = self
+            .pose
+            .map_or(self.entry_centre_m, |p| p.root_m.with_y(0.0));
         let views = self.views(moment, centre_m);
         self.times.views_s += started.elapsed().as_secs_f64();
         let points: usize = views.iter().map(|v| v.points_m.len()).sum();
@@ -196,14 +207,54 @@ impl ChoreoTracker {
             }
         };
         model.skeleton = fitted.skeleton.clone();
-        let joints_m = fitted.pose.positions(&model.skeleton);
-        self.pose = Some(fitted.pose);
         self.model = Some(model);
-        Some(Tracked {
+        Some(self.accept(fitted))
+    }
+
+    /// The current pose, once registered.
+    pub fn pose(&self) -> Option<&Pose> {
+        self.pose.as_ref()
+    }
+
+    /// Fits the last tracked moment again from each of `starts` (proposals from outside: poses
+    /// from the motion database, a pose facing the sensor) and keeps the best if it explains the
+    /// views better than the tracked pose does. `None` when no start did.
+    ///
+    /// Each start is fitted with weak priors (a proposal is not a prediction to stay near), and
+    /// so is the tracked pose, so all energies are measured alike.
+    pub fn try_starts(&mut self, moment: &DepthMoment, starts: &[Pose]) -> Option<Tracked> {
+        let model = self.model.clone()?;
+        let current = self.pose?;
+        let views = self.views(moment, current.root_m.with_y(0.0));
+        let settings = FitSettings {
+            iterations: self.settings.fit.iterations + 5,
+            rotation_prior: 0.02,
+            root_prior: 0.05,
+            ..self.settings.fit
+        };
+        let started = Instant::now();
+        let baseline = fit(&model, &current, &current, None, &views, &settings);
+        let best = starts
+            .iter()
+            .map(|start| fit(&model, start, start, None, &views, &settings))
+            .min_by(|a, b| a.energy.total_cmp(&b.energy));
+        self.times.recovery_s += started.elapsed().as_secs_f64();
+        best.filter(|b| b.energy < baseline.energy)
+            .map(|b| self.accept(b))
+    }
+
+    fn accept(&mut self, fitted: Fit) -> Tracked {
+        let skeleton = self
+            .model
+            .as_ref()
+            .map_or(&fitted.skeleton, |m| &m.skeleton);
+        let joints_m = fitted.pose.positions(skeleton);
+        self.pose = Some(fitted.pose);
+        Tracked {
             joints_m,
             confidence: fitted.confidence,
             world_rotations: fitted.pose.world,
-        })
+        }
     }
 
     /// The body and starting pose from a T-pose facing the front sensor.
@@ -351,7 +402,7 @@ fn straight_limb(pose: &Pose, limb: Limb, direction: Vec3) -> Pose {
 }
 
 /// The `q` quantile of `values` (reordered).
-fn percentile(values: &mut [f32], q: f32) -> f32 {
+pub(crate) fn percentile(values: &mut [f32], q: f32) -> f32 {
     if values.is_empty() {
         return 0.0;
     }

@@ -5,6 +5,7 @@
 mod editor;
 mod posture;
 mod results;
+mod sensor;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -78,6 +79,8 @@ pub struct ComposeTab {
     bake_error: Option<String>,
     pub playback: Playback,
     pub selected: Option<usize>,
+    /// The sensor the app was started with, as the last frame's context said.
+    sensor_spec: Option<crate::live_posture::SensorSpec>,
 }
 
 impl ComposeTab {
@@ -103,6 +106,7 @@ impl ComposeTab {
             bake_error: None,
             playback: Playback::default(),
             selected: None,
+            sensor_spec: None,
         }
     }
 
@@ -139,6 +143,13 @@ impl ComposeTab {
     ) {
         let now_s = ctx.input(|i| i.time);
         self.poll_jobs();
+        let catalog = services.catalog();
+        let sensor_wanted = self
+            .sensor_spec
+            .as_ref()
+            .filter(|_| self.settings.posture == PostureKind::Sensor)
+            .map(|spec| (spec, catalog.db_path.as_path()));
+        self.inputs.sensor.follow(ctx, sensor_wanted);
         // Search when the posture changed and then held still for the debounce time.
         let kind = self.settings.posture;
         if let Some(sample) = self.inputs.source(kind).latest() {
@@ -253,6 +264,10 @@ impl Tab for ComposeTab {
 
     fn busy(&self, project: &ProjectSession) -> bool {
         self.search_pending() || self.bake_pending(project)
+    }
+
+    fn visitor_present(&self) -> bool {
+        self.sensor_sees_visitor()
     }
 
     fn save(&self, storage: &mut dyn eframe::Storage) {

@@ -1,5 +1,6 @@
 //! The posture panel: where the search posture comes from — the mannequin posed on screen, a
-//! frame of a database clip, or a pose file — each a `PostureSource`.
+//! frame of a database clip, a pose file, or a visitor tracked by a depth sensor
+//! ([`super::sensor`]) — each a `PostureSource`.
 
 use std::path::PathBuf;
 
@@ -23,6 +24,8 @@ pub enum PostureKind {
     Mannequin,
     ClipFrame,
     PoseFile,
+    /// The visitor in front of the depth sensor (`choreo --sensor …`).
+    Sensor,
 }
 
 /// The posture sources and their editing state.
@@ -35,6 +38,7 @@ pub(super) struct PostureInputs {
     pub(super) file_source: FixedPosture,
     pub(super) file_job: Option<Job<anyhow::Result<JointPositions>>>,
     pub(super) file_error: Option<String>,
+    pub(super) sensor: super::sensor::SensorInput,
 }
 
 impl PostureInputs {
@@ -51,6 +55,7 @@ impl PostureInputs {
             file_source: FixedPosture::new("Pose file"),
             file_job: None,
             file_error: None,
+            sensor: super::sensor::SensorInput::default(),
         }
     }
 
@@ -59,6 +64,7 @@ impl PostureInputs {
             PostureKind::Mannequin => &mut self.mannequin_source,
             PostureKind::ClipFrame => &mut self.clip_source,
             PostureKind::PoseFile => &mut self.file_source,
+            PostureKind::Sensor => &mut self.sensor.source,
         }
     }
 }
@@ -67,6 +73,9 @@ impl ComposeTab {
     pub(super) fn posture_ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
         ui.heading("Posture");
         ui.horizontal(|ui| {
+            if self.sensor_spec.is_some() {
+                ui.selectable_value(&mut self.settings.posture, PostureKind::Sensor, "Sensor");
+            }
             ui.selectable_value(
                 &mut self.settings.posture,
                 PostureKind::Mannequin,
@@ -107,6 +116,7 @@ impl ComposeTab {
             }
             PostureKind::ClipFrame => self.clip_frame_ui(ui, ctx),
             PostureKind::PoseFile => self.pose_file_ui(ui),
+            PostureKind::Sensor => self.sensor_ui(ui, ctx.kiosk),
         }
     }
 

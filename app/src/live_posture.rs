@@ -1,0 +1,235 @@
+//! The kiosk's live posture over the motion database, below both the command line
+//! (`choreo capture kiosk-eval`) and the GUI (the Compose tab's sensor posture).
+//!
+//! [`PostureFinder`] closes the loop the core cannot (capture sits below search): a held posture
+//! is searched, the best windows' centre postures go back to the tracker as pose proposals
+//! ([`LiveTracker::refine`]), and the refined posture is what the visitor's search uses.
+
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use choreo_core::capture::live::LiveTracker;
+use choreo_core::capture::rig::Rig;
+use choreo_core::capture::take::TakeReplay;
+use choreo_core::capture::track::DepthFrame;
+use choreo_core::db::{ClipId, MotionDb};
+use choreo_core::motion::Clip;
+use choreo_core::motion::features::PostureFeatures;
+use choreo_core::search::{
+    FeatureTable, Query, SearchHit, SearchOptions, SearchWeights, WindowCache, search,
+};
+use choreo_core::sensors::{Channel, FrameImage, FrameSource, SensorFrame, StreamInfo};
+use choreo_core::skeleton::JointPositions;
+
+/// The searches that propose poses for a held one: (end-effector weights for SpineBase →
+/// HandRight, HandLeft, AnkleRight, AnkleLeft, Head; windows kept). One view loses arms more
+/// than anything, so most proposals come from a search that barely weighs the hands: poses
+/// whose legs, head and torso match, with arms the depth then chooses between.
+const PROPOSAL_SEARCHES: [([f32; 5], usize); 3] = [
+    ([1.0, 1.0, 1.0, 1.0, 1.0], 4),
+    ([0.1, 0.1, 1.0, 1.0, 1.0], 8),
+    ([1.0, 1.0, 0.1, 0.1, 1.0], 4),
+];
+
+/// Rounds of search and refit for one held pose (a better fit finds better proposals).
+const PROPOSAL_ROUNDS: usize = 2;
+
+/// Posture search over one database, with the clips it proposes from kept loaded.
+pub struct PostureFinder {
+    db: MotionDb,
+    table: FeatureTable,
+    windows: WindowCache,
+    clips: HashMap<ClipId, Clip>,
+}
+
+impl PostureFinder {
+    /// The finder over the database at `path` (opened read-only).
+    pub fn open(path: &Path) -> anyhow::Result<Self> {
+        let db = crate::user_data::open_read_only(path)?;
+        let table = FeatureTable::from_stored(
+            db.feature_columns()
+                .with_context(|| format!("reading the search features of {}", path.display()))?,
+        )
+        .context("building the search table")?;
+        Ok(Self {
+            db,
+            table,
+            windows: WindowCache::default(),
+            clips: HashMap::new(),
+        })
+    }
+
+    /// The `top_k` windows best matching one posture.
+    pub fn search(
+        &self,
+        posture_m: &JointPositions,
+        top_k: usize,
+    ) -> anyhow::Result<Vec<SearchHit>> {
+        self.search_weighted(posture_m, top_k, SearchWeights::default())
+    }
+
+    fn search_weighted(
+        &self,
+        posture_m: &JointPositions,
+        top_k: usize,
+        weights: SearchWeights,
+    ) -> anyhow::Result<Vec<SearchHit>> {
+        let query = Query::Posture(PostureFeatures::from_positions_measured(posture_m));
+        let options = SearchOptions {
+            top_k,
+            weights,
+            ..SearchOptions::default()
+        };
+        search(&self.table, &self.windows, &query, &options).context("searching the posture")
+    }
+
+    /// The held posture refined by database proposals: searched (see [`PROPOSAL_SEARCHES`]),
+    /// the windows' centre postures fitted to the tracker's last frame, the best fit kept, and
+    /// again from what it found.
+    pub fn refine(
+        &mut self,
+        live: &mut LiveTracker,
+        held_m: &JointPositions,
+    ) -> anyhow::Result<JointPositions> {
+        let mut posture_m = *held_m;
+        for _ in 0..PROPOSAL_ROUNDS {
+            let proposals = self.proposals(&posture_m)?;
+            match live.refine(&proposals) {
+                Some(better) => posture_m = better,
+                None => break,
+            }
+        }
+        Ok(posture_m)
+    }
+
+    fn proposals(&mut self, posture_m: &JointPositions) -> anyhow::Result<Vec<JointPositions>> {
+        let mut hits = Vec::new();
+        for (vectors, top_k) in PROPOSAL_SEARCHES {
+            let weights = SearchWeights {
+                vectors,
+                ..SearchWeights::default()
+            };
+            hits.extend(self.search_weighted(posture_m, top_k, weights)?);
+        }
+        let mut proposals = Vec::with_capacity(hits.len());
+        for hit in hits {
+            let clip = match self.clips.entry(hit.clip_id) {
+                Entry::Occupied(e) => e.into_mut(),
+                Entry::Vacant(e) => e.insert(
+                    self.db
+                        .load_clip(hit.clip_id)
+                        .with_context(|| format!("loading clip {}", hit.clip_id.0))?,
+                ),
+            };
+            let centre = (hit.start_frame + hit.window_frames / 2) as usize;
+            proposals.push(clip.joint_positions(centre.min(clip.frame_count() - 1)));
+        }
+        Ok(proposals)
+    }
+}
+
+/// The index of the depth stream of `sensor` among `streams`.
+pub fn depth_stream(streams: &[StreamInfo], sensor: &str) -> Option<usize> {
+    streams
+        .iter()
+        .position(|s| s.channel == Channel::Depth && s.sensor == sensor)
+}
+
+/// A frame of the tracked depth stream as the tracker's depth frame of rig sensor `sensor`, or
+/// `None` for any other frame.
+pub fn kiosk_depth_frame(frame: SensorFrame, stream: usize, sensor: usize) -> Option<DepthFrame> {
+    match frame.image {
+        FrameImage::Depth(depth_mm) if frame.stream == stream => Some(DepthFrame {
+            sensor,
+            stream,
+            sequence: frame.sequence,
+            host_time_ns: frame.host_time_ns,
+            depth_mm,
+        }),
+        _ => None,
+    }
+}
+
+/// Where the kiosk's depth comes from (`choreo --sensor …`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SensorSpec {
+    /// A Kinect v2 (the first found, or the one with this serial).
+    Kinect2 { serial: Option<String> },
+    /// A recorded take replayed in real time and in a loop (a visitor recorded earlier, or a
+    /// simulated one): its front sensor is the kiosk's.
+    Take(PathBuf),
+}
+
+impl std::str::FromStr for SensorSpec {
+    type Err = String;
+
+    /// `kinect2`, `kinect2:SERIAL`, or a take folder.
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text.split_once(':') {
+            _ if text == "kinect2" => Ok(Self::Kinect2 { serial: None }),
+            Some(("kinect2", serial)) => Ok(Self::Kinect2 {
+                serial: Some(serial.to_owned()),
+            }),
+            _ if Path::new(text).join("take.toml").is_file() => Ok(Self::Take(text.into())),
+            _ => Err(format!(
+                "{text:?} is neither kinect2, kinect2:SERIAL nor a take folder (with take.toml)"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for SensorSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Kinect2 { serial: None } => write!(f, "Kinect v2"),
+            Self::Kinect2 { serial: Some(s) } => write!(f, "Kinect v2 {s}"),
+            Self::Take(path) => write!(f, "take {}", path.display()),
+        }
+    }
+}
+
+/// An opened sensor: its frames, the rig that places it, and whether frames come at their own
+/// pace (a device) or must be paced to their timestamps (a replay).
+pub struct OpenedSensor {
+    pub source: Box<dyn FrameSource>,
+    pub rig: Rig,
+    pub live: bool,
+}
+
+impl SensorSpec {
+    /// Opens the sensor.
+    pub fn open(&self) -> anyhow::Result<OpenedSensor> {
+        match self {
+            Self::Take(dir) => {
+                let replay = TakeReplay::open(dir)
+                    .with_context(|| format!("opening the take {}", dir.display()))?;
+                Ok(OpenedSensor {
+                    rig: replay.rig().clone(),
+                    source: Box::new(replay),
+                    live: false,
+                })
+            }
+            Self::Kinect2 { serial } => open_kinect2(serial.as_deref()),
+        }
+    }
+}
+
+#[cfg(any(feature = "kinect2", feature = "kinect2-playback"))]
+fn open_kinect2(serial: Option<&str>) -> anyhow::Result<OpenedSensor> {
+    let frames = crate::kinect_frames::Kinect2Frames::open(serial)?;
+    Ok(OpenedSensor {
+        rig: frames.rig(),
+        source: Box::new(frames),
+        live: true,
+    })
+}
+
+#[cfg(not(any(feature = "kinect2", feature = "kinect2-playback")))]
+fn open_kinect2(_serial: Option<&str>) -> anyhow::Result<OpenedSensor> {
+    anyhow::bail!(
+        "this build has no Kinect v2 support: rebuild with --features kinect2 \
+         (libfreenect2 must be installed: packaging/kinect2.md)"
+    )
+}
