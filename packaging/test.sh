@@ -36,4 +36,4 @@ echo "== cargo test"
 cargo test --workspace --locked
 echo "== Kinect v2 code in the app, over the playback library (about a minute: the app rebuilds)"
 cargo clippy -p choreo_app --features kinect2-playback --all-targets --locked -- -D warnings
-cargo test -p choreo_app --features kinect2-playback --locked --test cli_sensors
+cargo test -p choreo_app --features kinect2-playback --locked --test cli_sensors --test kinect_live

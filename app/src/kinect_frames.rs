@@ -30,6 +30,11 @@ impl Kinect2Frames {
     /// Opens the Kinect `serial`, or the first one found.
     pub fn open(serial: Option<&str>) -> anyhow::Result<Self> {
         let context = Freenect2::new().context("starting libfreenect2")?;
+        Self::open_in(&context, serial)
+    }
+
+    /// Opens the Kinect `serial` of `context`, or its first one.
+    pub fn open_in(context: &Freenect2, serial: Option<&str>) -> anyhow::Result<Self> {
         let options = OpenOptions {
             streams: Streams {
                 color: false,
@@ -39,8 +44,8 @@ impl Kinect2Frames {
             ..OpenOptions::default()
         };
         let source = match serial {
-            Some(serial) => Kinect2Source::open(&context, serial, &options),
-            None => Kinect2Source::open_all(&context, &options).map(|mut all| all.swap_remove(0)),
+            Some(serial) => Kinect2Source::open(context, serial, &options),
+            None => Kinect2Source::open_all(context, &options).map(|mut all| all.swap_remove(0)),
         }
         .context("opening the Kinect v2")?;
         Ok(Self {

@@ -199,12 +199,13 @@ fn replay(
             Ok(Some(frame)) => frame,
             Ok(None) => return Ok(()),
             Err(error) if opened.live => {
-                let message = format!("{error:#}");
+                // The source's error names it; its cause says what happened.
+                let message = format!("{:#}", anyhow::Error::from(error));
                 publisher.publish(|v| v.status = SensorStatus::Lost(message));
                 std::thread::sleep(Duration::from_millis(200));
                 continue;
             }
-            Err(error) => return Err(format!("{error:#}")),
+            Err(error) => return Err(format!("{:#}", anyhow::Error::from(error))),
         };
         let (width_px, height_px) = (frame.width_px, frame.height_px);
         let Some(depth) = kiosk_depth_frame(frame, stream, rig.front) else {
