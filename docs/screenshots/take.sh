@@ -31,3 +31,8 @@ shoot -- shot start click 640 334 wait 2 click 200 172 wait 4 shot library \
   click 512 457 wait 2 click 512 435 wait 2 click 707 547 wait 4 shot compose-dancers
 shoot -- click 312 12 wait 2 click 58 470 wait 60 shot capture
 shoot --kiosk -- shot kiosk
+# A recorded visitor as the kiosk's sensor: they step up, are tracked, hold 60_01's pose, and the
+# search finds it.
+visitor="$data/visitor"
+"$bin" capture simulate --clip 60_01 --rig kinect1 --hold-frame 763 --seconds 3 --out "$visitor"
+shoot --kiosk --sensor "$visitor" -- wait 8 shot kiosk-sensor

@@ -69,6 +69,10 @@ pub struct SimulateArgs {
     /// Seed of the sensor noise (the same seed gives the same take).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// A kiosk visitor instead of a dance: the clip's second before this frame, then the frame
+    /// held for --seconds, facing the front sensor (a recorded visitor for `choreo --sensor`).
+    #[arg(long, value_name = "FRAME", conflicts_with = "start")]
+    pub hold_frame: Option<usize>,
     /// The take folder to write (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
@@ -145,13 +149,26 @@ fn simulate(cli: &Cli, args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Resu
         bail!("--costume {:?}: expected none or skirt", args.costume);
     };
     let rig = load_rig(&args.rig)?;
-    let clip = load_clip(cli, args)?;
+    let mut clip = load_clip(cli, args)?;
+    let mut duration_s = args.seconds;
+    if let Some(frame) = args.hold_frame {
+        let approach = (super::capture_kiosk::APPROACH_S * clip.fps) as usize;
+        let hold = (args.seconds * f64::from(clip.fps)) as usize;
+        clip = clip.held_pose(frame, approach, hold).with_context(|| {
+            format!(
+                "--hold-frame {frame}: {} has {} frames",
+                clip.meta.name,
+                clip.frame_count()
+            )
+        })?;
+        duration_s = f64::from(clip.duration_s());
+    }
     let options = StudioOptions {
         realism,
         seed: args.seed,
         costume,
         clip_start_s: args.start,
-        duration_s: args.seconds,
+        duration_s,
         registration_s: args.registration,
     };
     let studio = Studio::new(&rig, &clip, options)

@@ -48,7 +48,7 @@ pub struct KioskEvalArgs {
 }
 
 /// Seconds of the clip the visitor moves through into the pose, and holds it.
-const APPROACH_S: f32 = 1.0;
+pub const APPROACH_S: f32 = 1.0;
 const HOLD_S: f32 = 3.0;
 
 /// Scores of one way of getting the posture.
