@@ -1077,5 +1077,7 @@ fn the_kiosk_tracks_a_replayed_visitor_and_finds_their_clip() {
         names.iter().take(5).any(|n| *n == "60_01"),
         "the visitor's clip among the first five: {names:?}"
     );
+    let kiosk = app.harness.state().kiosk.as_ref().expect("kiosk mode");
+    assert!(!kiosk.attract, "no attract loop while a visitor is in view");
     app.snapshot("kiosk-sensor");
 }

@@ -88,10 +88,16 @@ impl ChoreoApp {
                         );
                     }
                 }
+                // With a sensor the visitor only has to step up; without one, touch.
+                let prompt = if self.options.sensor.is_some() {
+                    "Step in front of the screen, strike a pose and find your dance"
+                } else {
+                    "Strike a pose and find your dance — touch to start"
+                };
                 ui.painter().text(
                     rect.center_bottom() - egui::vec2(0.0, rect.height() * 0.07),
                     egui::Align2::CENTER_CENTER,
-                    "Strike a pose and find your dance — touch to start",
+                    prompt,
                     egui::FontId::proportional(36.0),
                     ui.visuals().strong_text_color(),
                 );

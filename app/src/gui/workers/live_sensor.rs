@@ -201,7 +201,12 @@ fn replay(
             Err(error) if opened.live => {
                 // The source's error names it; its cause says what happened.
                 let message = format!("{:#}", anyhow::Error::from(error));
-                publisher.publish(|v| v.status = SensorStatus::Lost(message));
+                // Nobody is known to be there while the sensor is away.
+                publisher.publish(|v| {
+                    v.status = SensorStatus::Lost(message);
+                    v.state = None;
+                    v.joints_px = None;
+                });
                 std::thread::sleep(Duration::from_millis(200));
                 continue;
             }

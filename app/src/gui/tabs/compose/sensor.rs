@@ -79,13 +79,15 @@ impl ComposeTab {
         self.sensor_spec = sensor;
     }
 
-    /// Whether the sensor sees somebody.
+    /// Whether the sensor sees somebody (an ended replay leaves its last visitor in view until
+    /// it is replayed; a lost sensor sees nobody).
     pub(super) fn sensor_sees_visitor(&self) -> bool {
         self.sensor_view().is_some_and(|v| {
-            matches!(
-                v.state,
-                Some(LiveState::AwaitingTPose | LiveState::Tracking)
-            )
+            matches!(v.status, SensorStatus::Streaming | SensorStatus::Ended)
+                && matches!(
+                    v.state,
+                    Some(LiveState::AwaitingTPose | LiveState::Tracking)
+                )
         })
     }
 
