@@ -1036,19 +1036,15 @@ fn record_visitor(dir: &std::path::Path) -> std::path::PathBuf {
         .expect("the sample database");
     let summary = db.find_clip("60_01").expect("a sample clip");
     let clip = db.load_clip(summary.clip_id).expect("its frames");
-    let visitor = clip
-        .held_pose(763, 30, 75)
-        .expect("a frame inside the clip");
     let mut rig = Rig::preset("kinect1").expect("the kiosk rig");
     rig.sensors[rig.front].colour = None;
     rig.sensors[rig.front].colour_from_depth = None;
     let options = StudioOptions {
         realism: Realism::IDEAL,
-        duration_s: f64::from(visitor.duration_s()),
         registration_s: 1.0,
         ..StudioOptions::default()
     };
-    let studio = Studio::new(&rig, &visitor, options).expect("a studio");
+    let studio = Studio::visitor(&rig, &clip, 763, 2.5, options).expect("a studio");
     let take = dir.join("visitor");
     record_simulated_take(&studio, &rig, &take, &mut |_, _| {}).expect("the recorded visitor");
     take

@@ -23,15 +23,13 @@ fn visitor_depth() -> Vec<Vec<u16>> {
     let clip = db
         .load_clip(db.find_clip("93_04").expect("a sample clip").clip_id)
         .expect("its frames");
-    let held = clip.held_pose(72, 30, 90).expect("a frame inside the clip");
     let rig = choreo_core::capture::rig::Rig::preset("kinect1").expect("the kiosk rig");
     let options = StudioOptions {
         realism: Realism::IDEAL,
-        duration_s: f64::from(held.duration_s()),
         registration_s: 1.0,
         ..StudioOptions::default()
     };
-    let studio = Studio::new(&rig, &held, options).expect("a studio");
+    let studio = Studio::visitor(&rig, &clip, 72, 3.0, options).expect("a studio");
     let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
     let mut frames = Vec::new();
     while let Some(frame) = source.next_frame().expect("a frame") {

@@ -19,17 +19,13 @@ fn visitor(name: &str, frame: usize, realism: Realism) -> (Rig, Studio) {
     let clip = db
         .load_clip(db.find_clip(name).expect("a sample clip").clip_id)
         .expect("its frames");
-    let held = clip
-        .held_pose(frame, 30, 90)
-        .expect("a frame inside the clip");
     let rig = Rig::preset("kinect1").expect("the kiosk rig");
     let options = StudioOptions {
         realism,
-        duration_s: f64::from(held.duration_s()),
         registration_s: 1.0,
         ..StudioOptions::default()
     };
-    let studio = Studio::new(&rig, &held, options).expect("a studio");
+    let studio = Studio::visitor(&rig, &clip, frame, 3.0, options).expect("a studio");
     (rig, studio)
 }
 

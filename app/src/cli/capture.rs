@@ -149,30 +149,20 @@ fn simulate(cli: &Cli, args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Resu
         bail!("--costume {:?}: expected none or skirt", args.costume);
     };
     let rig = load_rig(&args.rig)?;
-    let mut clip = load_clip(cli, args)?;
-    let mut duration_s = args.seconds;
-    if let Some(frame) = args.hold_frame {
-        let approach = (super::capture_kiosk::APPROACH_S * clip.fps) as usize;
-        let hold = (args.seconds * f64::from(clip.fps)) as usize;
-        clip = clip.held_pose(frame, approach, hold).with_context(|| {
-            format!(
-                "--hold-frame {frame}: {} has {} frames",
-                clip.meta.name,
-                clip.frame_count()
-            )
-        })?;
-        duration_s = f64::from(clip.duration_s());
-    }
+    let clip = load_clip(cli, args)?;
     let options = StudioOptions {
         realism,
         seed: args.seed,
         costume,
         clip_start_s: args.start,
-        duration_s,
+        duration_s: args.seconds,
         registration_s: args.registration,
     };
-    let studio = Studio::new(&rig, &clip, options)
-        .with_context(|| format!("simulating {} on {}", clip.meta.name, rig.name))?;
+    let studio = match args.hold_frame {
+        Some(frame) => Studio::visitor(&rig, &clip, frame, args.seconds, options),
+        None => Studio::new(&rig, &clip, options),
+    }
+    .with_context(|| format!("simulating {} on {}", clip.meta.name, rig.name))?;
     let jobs = studio.jobs().len();
     writeln!(
         out,

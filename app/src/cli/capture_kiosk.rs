@@ -1,7 +1,8 @@
 //! `choreo capture kiosk-eval`: the kiosk's posture tracking on simulated visitors.
 //!
 //! Each visitor is a database clip's frame: the simulated visitor steps up in a T-pose facing the
-//! one Kinect (`kinect1`), moves through the second before that frame and holds it. The kiosk's
+//! one Kinect (`kinect1`), moves through the second before that frame and holds it
+//! ([`Studio::visitor`]). The kiosk's
 //! tracker ([`LiveTracker`]) registers, tracks and gives the held posture; the harness scores its
 //! joints against the simulator's truth and searches the database with it, counting how often
 //! the visitor's source clip is among the top 5 — the number that matters at the kiosk. The same
@@ -47,9 +48,9 @@ pub struct KioskEvalArgs {
     pub json: bool,
 }
 
-/// Seconds of the clip the visitor moves through into the pose, and holds it.
-pub const APPROACH_S: f32 = 1.0;
-const HOLD_S: f32 = 3.0;
+/// Seconds a visitor holds their pose (the kiosk needs [`LiveSettings::hold_s`] of stillness,
+/// after the fit has settled).
+const HOLD_S: f64 = 3.0;
 
 /// Scores of one way of getting the posture.
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -140,19 +141,13 @@ pub fn run(cli: &Cli, args: &KioskEvalArgs, out: &mut dyn Write) -> anyhow::Resu
             else {
                 continue;
             };
-            let approach = (APPROACH_S * clip.fps) as usize;
-            let hold = (HOLD_S * clip.fps) as usize;
-            let visitor = clip
-                .held_pose(frame, approach, hold)
-                .context("a pose inside the clip")?;
             let options = StudioOptions {
                 realism,
                 seed: rng.random(),
-                duration_s: f64::from(visitor.duration_s()),
                 registration_s: 1.0,
                 ..StudioOptions::default()
             };
-            let studio = Studio::new(&rig, &visitor, options)
+            let studio = Studio::visitor(&rig, &clip, frame, HOLD_S, options)
                 .with_context(|| format!("simulating a visitor holding {name} frame {frame}"))?;
             let truth = *studio
                 .truth()

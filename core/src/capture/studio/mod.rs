@@ -87,7 +87,12 @@ pub enum StudioError {
     BadRegistration(f64),
     #[error("the take starts at {start_s} s but the clip lasts {clip_s} s")]
     StartPastEnd { start_s: f64, clip_s: f64 },
+    #[error("the visitor's pose is frame {frame}, but the clip has {frames} frames")]
+    PoseFrame { frame: usize, frames: usize },
 }
+
+/// How long a simulated kiosk visitor moves through the clip into the pose they then hold.
+pub const VISITOR_APPROACH_S: f32 = 1.0;
 
 /// One frame to render: which stream, its counter, and when.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -358,6 +363,33 @@ impl Studio {
             jobs,
             truth,
         })
+    }
+
+    /// A kiosk visitor: after the registration T-pose of `options`, the
+    /// [`VISITOR_APPROACH_S`] of `clip` before `frame`, then `frame` held for `hold_s`, facing the
+    /// front sensor ([`Clip::held_pose`]). The clip start and duration of `options` are the
+    /// visitor's own.
+    pub fn visitor(
+        rig: &Rig,
+        clip: &Clip,
+        frame: usize,
+        hold_s: f64,
+        options: StudioOptions,
+    ) -> Result<Self, StudioError> {
+        let approach = (VISITOR_APPROACH_S * clip.fps) as usize;
+        let hold = (hold_s * f64::from(clip.fps)).round() as usize;
+        let visitor = clip
+            .held_pose(frame, approach, hold)
+            .ok_or(StudioError::PoseFrame {
+                frame,
+                frames: clip.frame_count(),
+            })?;
+        let options = StudioOptions {
+            clip_start_s: 0.0,
+            duration_s: f64::from(visitor.duration_s()),
+            ..options
+        };
+        Self::new(rig, &visitor, options)
     }
 
     /// The streams, indexed by [`FrameJob::stream`] and [`SensorFrame::stream`].
