@@ -28,13 +28,13 @@ use choreo_core::skeleton::JointPositions;
 /// than anything, so most proposals come from a search that barely weighs the hands: poses
 /// whose legs, head and torso match, with arms the depth then chooses between.
 const PROPOSAL_SEARCHES: [([f32; 5], usize); 3] = [
-    ([1.0, 1.0, 1.0, 1.0, 1.0], 4),
-    ([0.1, 0.1, 1.0, 1.0, 1.0], 8),
-    ([1.0, 1.0, 0.1, 0.1, 1.0], 4),
+    ([1.0, 1.0, 1.0, 1.0, 1.0], 6),
+    ([0.1, 0.1, 1.0, 1.0, 1.0], 14),
+    ([1.0, 1.0, 0.1, 0.1, 1.0], 6),
 ];
 
 /// Rounds of search and refit for one held pose (a better fit finds better proposals).
-const PROPOSAL_ROUNDS: usize = 2;
+const PROPOSAL_ROUNDS: usize = 3;
 
 /// Posture search over one database, with the clips it proposes from kept loaded.
 pub struct PostureFinder {
