@@ -28,7 +28,8 @@ pub struct EvalArgs {
     /// The rig: a preset (hex6, budget4, kinect1) or a rig file.
     #[arg(long, default_value = "hex6")]
     pub rig: String,
-    /// Pipelines to score, comma-separated: choreo, front, fused, average (or all).
+    /// Pipelines to score, comma-separated: choreo, front, fused, average, paper (or all). The
+    /// paper's tracker reads colour, which makes the studio render every colour camera too.
     #[arg(long, default_value = "all")]
     pub tracker: String,
     /// Database clips to perform, comma-separated (default: one per category).
@@ -175,7 +176,7 @@ fn eval_clips(
         } else {
             rig.clone()
         };
-        let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
+        let mut source = StudioFrames::new(&studio, &eval::channels(variants));
         let runs = score(
             &mut source,
             &tracked_rig,

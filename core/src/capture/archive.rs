@@ -4,7 +4,9 @@
 use glam::Quat;
 
 use super::rig::Rig;
-use super::track::{ChoreoTracker, MomentError, Tracked, TrackerSettings, for_each_moment};
+use super::track::{
+    ChoreoTracker, MomentChannels, MomentError, Tracked, TrackerSettings, for_each_moment,
+};
 use crate::motion::ik::{self, IkError, IkResidual, RotationHints};
 use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
 use crate::sensors::FrameSource;
@@ -53,7 +55,7 @@ pub fn track_source(
     let mut moments = Vec::new();
     let mut first_ns = None;
     let mut tracker_s = 0.0;
-    for_each_moment(source, rig, &mut |moment| {
+    for_each_moment(source, rig, MomentChannels::Depth, &mut |moment| {
         let host_ns = moment.front().host_time_ns;
         let time_s = (host_ns - *first_ns.get_or_insert(host_ns)) as f64 * 1e-9;
         let started = std::time::Instant::now();

@@ -11,15 +11,21 @@
 //! - `front`: the same tracker on the front sensor alone;
 //! - `fused`: one fit per sensor, fused by eq. 8 (jump rejection, confidence weights) — the
 //!   paper's structure;
-//! - `average`: one fit per sensor, naively averaged.
+//! - `average`: one fit per sensor, naively averaged;
+//! - `paper`: the paper's tracker (eqs. 1–3), a particle filter per RGB-D station on colour and
+//!   depth cues, fused by eq. 8. It alone reads colour: moments carry colour frames only when it
+//!   runs ([`channels`]).
 
 use std::time::Instant;
 
 use super::fusion::{FusionRule, Observation, fuse};
 use super::rig::Rig;
 use super::studio::Truth;
-use super::track::{ChoreoTracker, DepthMoment, MomentError, TrackerSettings, for_each_moment};
-use crate::sensors::FrameSource;
+use super::track::{
+    ChoreoTracker, DepthMoment, MomentChannels, MomentError, PaperSettings, PaperTracker,
+    TrackerSettings, for_each_moment,
+};
+use crate::sensors::{Channel, FrameSource};
 use crate::skeleton::{JOINT_COUNT, Joint, JointPositions};
 
 /// The distances the harness counts within, metres.
@@ -45,10 +51,17 @@ pub enum Variant {
     Front,
     Fused,
     Average,
+    Paper,
 }
 
 impl Variant {
-    pub const ALL: [Self; 4] = [Self::Choreo, Self::Front, Self::Fused, Self::Average];
+    pub const ALL: [Self; 5] = [
+        Self::Choreo,
+        Self::Front,
+        Self::Fused,
+        Self::Average,
+        Self::Paper,
+    ];
 
     pub const fn name(self) -> &'static str {
         match self {
@@ -56,6 +69,7 @@ impl Variant {
             Self::Front => "front",
             Self::Fused => "fused",
             Self::Average => "average",
+            Self::Paper => "paper",
         }
     }
 
@@ -65,11 +79,27 @@ impl Variant {
             Self::Front => "Choreo, front sensor only",
             Self::Fused => "per-sensor fits + eq. 8 fusion",
             Self::Average => "per-sensor fits, naive average",
+            Self::Paper => "paper's particle filter + eq. 8",
         }
     }
 
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|v| v.name() == name)
+    }
+
+    /// Whether it reads colour (only the paper's tracker does).
+    pub const fn needs_colour(self) -> bool {
+        matches!(self, Self::Paper)
+    }
+}
+
+/// The channels a source must deliver for `variants`: colour only when one reads it, so
+/// Choreo's variants never pay for rendering or decoding it.
+pub fn channels(variants: &[Variant]) -> Vec<Channel> {
+    if variants.iter().any(|v| v.needs_colour()) {
+        vec![Channel::Depth, Channel::Colour]
+    } else {
+        vec![Channel::Depth]
     }
 }
 
@@ -203,10 +233,18 @@ pub fn truth_at(truth: &Truth, take_time_s: f64) -> Option<JointPositions> {
     Some(std::array::from_fn(|j| a[j].lerp(b[j], blend)))
 }
 
+/// The trackers of a pipeline.
+enum Trackers {
+    /// One Choreo tracker, or one per sensor.
+    Choreo(Vec<ChoreoTracker>),
+    /// The paper's tracker, one filter per station inside.
+    Paper(Box<PaperTracker>),
+}
+
 /// A tracking pipeline under test.
 struct Pipeline {
     variant: Variant,
-    trackers: Vec<ChoreoTracker>,
+    trackers: Trackers,
     previous: Option<JointPositions>,
     run: VariantRun,
 }
@@ -226,12 +264,19 @@ impl Pipeline {
             .filter(|&i| rig.sensors[i].depth.is_some())
             .collect();
         let trackers = match variant {
-            Variant::Choreo => vec![with(None)],
-            Variant::Front => vec![with(Some(vec![rig.front]))],
-            Variant::Fused | Variant::Average => depth_sensors
-                .into_iter()
-                .map(|i| with(Some(vec![i])))
-                .collect(),
+            Variant::Choreo => Trackers::Choreo(vec![with(None)]),
+            Variant::Front => Trackers::Choreo(vec![with(Some(vec![rig.front]))]),
+            Variant::Fused | Variant::Average => Trackers::Choreo(
+                depth_sensors
+                    .into_iter()
+                    .map(|i| with(Some(vec![i])))
+                    .collect(),
+            ),
+            Variant::Paper => Trackers::Paper(Box::new(PaperTracker::new(
+                rig.clone(),
+                settings,
+                PaperSettings::default(),
+            ))),
         };
         Self {
             variant,
@@ -247,18 +292,20 @@ impl Pipeline {
 
     fn track(&mut self, moment: &DepthMoment) -> Option<JointPositions> {
         let started = Instant::now();
-        let observations: Vec<Observation> = self
-            .trackers
-            .iter_mut()
-            .filter_map(|t| t.track(moment))
-            .map(|t| Observation {
-                joints_m: t.joints_m,
-                confidence: t.confidence,
-            })
-            .collect();
+        let observations: Vec<Observation> = match &mut self.trackers {
+            Trackers::Choreo(trackers) => trackers
+                .iter_mut()
+                .filter_map(|t| t.track(moment))
+                .map(|t| Observation {
+                    joints_m: t.joints_m,
+                    confidence: t.confidence,
+                })
+                .collect(),
+            Trackers::Paper(tracker) => tracker.track(moment),
+        };
         let fused = match self.variant {
             Variant::Choreo | Variant::Front => observations.first().map(|o| o.joints_m),
-            Variant::Fused => fuse(
+            Variant::Fused | Variant::Paper => fuse(
                 &observations,
                 self.previous.as_ref(),
                 FusionRule::RejectJumps { jump_m: 0.25 },
@@ -290,7 +337,8 @@ impl Pipeline {
 }
 
 /// Runs the variants over every moment of `source` and scores them against `truth`.
-/// `progress(take_time_s)` is called after each moment.
+/// `progress(take_time_s)` is called after each moment. A source for the paper's variant must
+/// deliver colour too ([`channels`]).
 pub fn evaluate(
     source: &mut dyn FrameSource,
     rig: &Rig,
@@ -325,6 +373,11 @@ pub fn evaluate(
         }
         progress(take_time_s);
     };
-    for_each_moment(source, rig, &mut handle)?;
+    let moment_channels = if variants.iter().any(|v| v.needs_colour()) {
+        MomentChannels::DepthAndColour
+    } else {
+        MomentChannels::Depth
+    };
+    for_each_moment(source, rig, moment_channels, &mut handle)?;
     Ok(pipelines.into_iter().map(|p| p.run).collect())
 }

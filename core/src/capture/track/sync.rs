@@ -4,6 +4,11 @@
 //! sensor: every other depth sensor contributes its frame nearest in host time, if one arrived
 //! within half a frame period. A moment is emitted when the front sensor's next frame arrives
 //! (or the source ends), so late arrivals from other sensors are not missed.
+//!
+//! Colour is carried only when asked for ([`MomentChannels::DepthAndColour`]): the paper's
+//! tracker steps once per 120 fps colour frame, so a moment then also holds every colour frame
+//! that arrived since the previous moment, up to the front depth frame's arrival. Choreo's
+//! tracker reads depth alone, and its moments never copy a colour frame.
 
 use crate::capture::rig::Rig;
 use crate::sensors::{Channel, FrameImage, FrameSource, FrameSourceError, SensorFrame, StreamInfo};
@@ -20,13 +25,35 @@ pub struct DepthFrame {
     pub depth_mm: Vec<u16>,
 }
 
-/// Depth from every sensor at about one instant.
+/// One colour frame of a moment.
+#[derive(Clone, Debug)]
+pub struct ColourFrame {
+    /// The sensor's index in the rig.
+    pub sensor: usize,
+    pub sequence: u64,
+    pub host_time_ns: i64,
+    /// Row-major RGB8.
+    pub rgb: Vec<u8>,
+}
+
+/// Which channels moments carry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MomentChannels {
+    Depth,
+    /// Depth, and the colour frames since the previous moment.
+    DepthAndColour,
+}
+
+/// Depth from every sensor at about one instant, and the colour frames that led up to it.
 #[derive(Clone, Debug)]
 pub struct DepthMoment {
     /// The front sensor's frame comes first.
     pub frames: Vec<DepthFrame>,
     /// Largest host-time difference from the front frame, seconds.
     pub skew_s: f64,
+    /// Every colour frame that arrived after the previous moment's front frame and up to this
+    /// one's, in arrival order; empty unless [`MomentChannels::DepthAndColour`].
+    pub colour: Vec<ColourFrame>,
 }
 
 impl DepthMoment {
@@ -47,6 +74,10 @@ pub enum SyncError {
 pub struct MomentSync {
     /// Per source stream: the rig sensor it belongs to, for depth streams.
     sensor_of_stream: Vec<Option<usize>>,
+    /// Per source stream: the rig sensor it belongs to, for colour streams when colour is kept.
+    colour_sensor_of_stream: Vec<Option<usize>>,
+    /// Colour frames not yet given to a moment, in arrival order.
+    colour: Vec<ColourFrame>,
     front_stream: usize,
     /// Per source stream, the last few depth frames.
     recent: Vec<Vec<DepthFrame>>,
@@ -60,14 +91,30 @@ const RECENT_FRAMES: usize = 3;
 impl MomentSync {
     /// Moments for `rig`'s depth sensors among `streams`.
     pub fn new(rig: &Rig, streams: &[StreamInfo]) -> Result<Self, SyncError> {
-        let sensor_of_stream: Vec<Option<usize>> = streams
-            .iter()
-            .map(|info| {
-                (info.channel == Channel::Depth)
-                    .then(|| rig.sensors.iter().position(|s| s.name == info.sensor))
-                    .flatten()
-            })
-            .collect();
+        Self::with_channels(rig, streams, MomentChannels::Depth)
+    }
+
+    /// Moments for `rig`'s depth sensors among `streams`, with colour when `channels` says so.
+    pub fn with_channels(
+        rig: &Rig,
+        streams: &[StreamInfo],
+        channels: MomentChannels,
+    ) -> Result<Self, SyncError> {
+        let sensors_of = |channel: Channel| -> Vec<Option<usize>> {
+            streams
+                .iter()
+                .map(|info| {
+                    (info.channel == channel)
+                        .then(|| rig.sensors.iter().position(|s| s.name == info.sensor))
+                        .flatten()
+                })
+                .collect()
+        };
+        let sensor_of_stream = sensors_of(Channel::Depth);
+        let colour_sensor_of_stream = match channels {
+            MomentChannels::Depth => vec![None; streams.len()],
+            MomentChannels::DepthAndColour => sensors_of(Channel::Colour),
+        };
         let front_name = rig
             .sensors
             .get(rig.front)
@@ -80,6 +127,8 @@ impl MomentSync {
         Ok(Self {
             recent: vec![Vec::new(); streams.len()],
             sensor_of_stream,
+            colour_sensor_of_stream,
+            colour: Vec::new(),
             front_stream,
             pending_front: None,
             window_ns: (0.5e9 / f64::from(rate_hz)) as i64,
@@ -93,6 +142,17 @@ impl MomentSync {
 
     /// Takes the next frame; returns a moment when one is complete.
     pub fn push(&mut self, frame: SensorFrame) -> Option<DepthMoment> {
+        if let Some(sensor) = self.colour_sensor_of_stream.get(frame.stream).copied().flatten() {
+            if let FrameImage::Colour(rgb) = frame.image {
+                self.colour.push(ColourFrame {
+                    sensor,
+                    sequence: frame.sequence,
+                    host_time_ns: frame.host_time_ns,
+                    rgb,
+                });
+            }
+            return None;
+        }
         let sensor = self.sensor_of_stream.get(frame.stream).copied().flatten()?;
         let FrameImage::Depth(depth_mm) = frame.image else {
             return None;
@@ -139,9 +199,14 @@ impl MomentSync {
                 frames.push(recent.remove(i));
             }
         }
+        let (colour, later) = std::mem::take(&mut self.colour)
+            .into_iter()
+            .partition(|f| f.host_time_ns <= front_ns);
+        self.colour = later;
         DepthMoment {
             frames,
             skew_s: skew_ns as f64 * 1e-9,
+            colour,
         }
     }
 }
@@ -155,13 +220,15 @@ pub enum MomentError {
     Sync(#[from] SyncError),
 }
 
-/// Reads `source` to its end, calling `each` with every moment of `rig`'s depth sensors.
+/// Reads `source` to its end, calling `each` with every moment of `rig`'s depth sensors (and
+/// colour, when `channels` asks for it).
 pub fn for_each_moment(
     source: &mut dyn FrameSource,
     rig: &Rig,
+    channels: MomentChannels,
     each: &mut dyn FnMut(DepthMoment),
 ) -> Result<(), MomentError> {
-    let mut sync = MomentSync::new(rig, source.streams())?;
+    let mut sync = MomentSync::with_channels(rig, source.streams(), channels)?;
     while let Some(frame) = source.next_frame()? {
         if let Some(moment) = sync.push(frame) {
             each(moment);

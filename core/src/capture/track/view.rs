@@ -208,7 +208,7 @@ fn on_a_surface(depth_mm: &[u16], width: usize, height: usize, row: usize, colum
 }
 
 /// Two-pass chamfer (3-4) distance to the nearest `true` pixel, in pixels.
-fn chamfer_distance(mask: &[bool], width: usize, height: usize) -> Vec<f32> {
+pub(crate) fn chamfer_distance(mask: &[bool], width: usize, height: usize) -> Vec<f32> {
     const STRAIGHT: u32 = 3;
     const DIAGONAL: u32 = 4;
     let far = (FAR_PX as u32) * 3;

@@ -1,0 +1,133 @@
+//! The paper's tracker (eqs. 1–3) on simulated takes of a real clip from the shared data.
+
+use choreo_core::capture::eval::{REPORTED, Variant, channels, evaluate};
+use choreo_core::capture::rig::Rig;
+use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions};
+use choreo_core::capture::track::{
+    MomentChannels, MomentSync, PaperSettings, PaperTracker, TrackerSettings,
+};
+use choreo_core::db::sample::shared_file_preset;
+use choreo_core::io::bvh;
+use choreo_core::motion::Clip;
+use choreo_core::sensors::{Channel, FrameSource};
+
+/// A CMU clip of the shared data, imported as the sample database does.
+fn shared_clip(relative: &str) -> Clip {
+    let path = choreo_core::shared_data::locate()
+        .expect("the shared data folder")
+        .join("mocap")
+        .join(relative);
+    bvh::import_file(&path, &shared_file_preset(&path).options())
+        .unwrap_or_else(|e| panic!("{e}"))
+        .0
+}
+
+fn studio(rig: &Rig, realism: Realism, seconds: f64) -> Studio {
+    let options = StudioOptions {
+        realism,
+        duration_s: seconds,
+        registration_s: 0.5,
+        ..StudioOptions::default()
+    };
+    Studio::new(rig, &shared_clip("cmu-charleston/93_04.bvh"), options).expect("a studio")
+}
+
+#[test]
+fn moments_carry_each_stations_colour_frames_only_when_asked() {
+    let rig = Rig::preset("hex6").unwrap();
+    let studio = studio(&rig, Realism::FULL, 0.2);
+    let count = |moment_channels| {
+        let mut source = StudioFrames::new(&studio, &[Channel::Depth, Channel::Colour]);
+        let mut sync = MomentSync::with_channels(&rig, source.streams(), moment_channels).unwrap();
+        let mut moments = Vec::new();
+        while let Some(frame) = source.next_frame().unwrap() {
+            moments.extend(sync.push(frame));
+        }
+        moments.extend(sync.finish());
+        moments
+    };
+    assert!(
+        count(MomentChannels::Depth)
+            .iter()
+            .all(|m| m.colour.is_empty())
+    );
+    let moments = count(MomentChannels::DepthAndColour);
+    let rgb1 = rig.sensors.iter().position(|s| s.name == "rgb1").unwrap();
+    // Past the first moment, each 120 fps camera gives about four frames per 30 fps moment,
+    // all of them arrived by the front depth frame's arrival.
+    for moment in &moments[1..] {
+        let front_ns = moment.front().host_time_ns;
+        let frames: Vec<_> = moment.colour.iter().filter(|f| f.sensor == rgb1).collect();
+        assert!((3..=5).contains(&frames.len()), "{} frames", frames.len());
+        assert!(frames.iter().all(|f| f.host_time_ns <= front_ns));
+        assert!(frames.windows(2).all(|w| w[0].sequence + 1 == w[1].sequence));
+    }
+    // Every colour frame of rgb1 goes to exactly one moment.
+    let given: usize = moments
+        .iter()
+        .map(|m| m.colour.iter().filter(|f| f.sensor == rgb1).count())
+        .sum();
+    let last_ns = moments.last().unwrap().front().host_time_ns;
+    let arrived = studio
+        .jobs()
+        .iter()
+        .filter(|j| studio.streams()[j.stream].sensor == "rgb1" && j.host_time_ns <= last_ns)
+        .count();
+    assert_eq!(given, arrived);
+}
+
+#[test]
+fn stations_pair_each_tof_sensor_with_the_rgb_camera_above_it() {
+    let rig = Rig::preset("hex6").unwrap();
+    let tracker = PaperTracker::new(
+        rig.clone(),
+        &TrackerSettings::default(),
+        PaperSettings::default(),
+    );
+    let stations = tracker.stations();
+    assert_eq!(stations.len(), 6);
+    for (depth, colour) in stations {
+        let (depth, colour) = (&rig.sensors[depth], &rig.sensors[colour.unwrap()]);
+        assert_eq!(depth.name.replace("tof", "rgb"), colour.name);
+    }
+    // A Kinect is its own station.
+    let kinect = Rig::preset("kinect1").unwrap();
+    let tracker = PaperTracker::new(kinect, &TrackerSettings::default(), PaperSettings::default());
+    assert_eq!(tracker.stations(), vec![(0, Some(0))]);
+}
+
+#[test]
+fn the_paper_tracker_follows_a_real_clip_and_beats_the_naive_average() {
+    let rig = Rig::preset("hex6").unwrap();
+    let studio = studio(&rig, Realism::IDEAL, 0.6);
+    let variants = [Variant::Paper, Variant::Average];
+    let mut source = StudioFrames::new(&studio, &channels(&variants));
+    let runs = evaluate(
+        &mut source,
+        &rig,
+        studio.truth(),
+        &variants,
+        &TrackerSettings::default(),
+        &mut |_| {},
+    )
+    .expect("an evaluation");
+    let (paper, average) = (&runs[0].scores, &runs[1].scores);
+    let head = paper.group(REPORTED[2].1);
+    assert!((17..=19).contains(&head.frames), "{} frames", head.frames);
+    assert_eq!(head.tracked, head.frames, "never lost");
+    eprintln!(
+        "paper: head {:.0} %, wrist {:.0} %, ankle {:.0} %, MPJPE {:.1} cm; average MPJPE {:.1} cm",
+        head.within_pct(1),
+        paper.group(REPORTED[0].1).within_pct(1),
+        paper.group(REPORTED[1].1).within_pct(1),
+        paper.mpjpe_m() * 100.0,
+        average.mpjpe_m() * 100.0
+    );
+    assert!(head.within_pct(1) >= 80.0, "head {}", head.within_pct(1));
+    assert!(
+        paper.mpjpe_m() < average.mpjpe_m(),
+        "paper {} vs average {}",
+        paper.mpjpe_m(),
+        average.mpjpe_m()
+    );
+}
