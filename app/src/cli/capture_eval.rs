@@ -10,7 +10,7 @@ use choreo_core::capture::eval::{
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions, Truth};
 use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth};
-use choreo_core::capture::track::TrackerSettings;
+use choreo_core::capture::track::{PaperSettings, TrackerSettings};
 use choreo_core::capture::unify::{CalibrationSettings, calibrate};
 use choreo_core::motion::Category;
 use choreo_core::sensors::{Channel, FrameSource};
@@ -44,6 +44,12 @@ pub struct EvalArgs {
     /// Sensor realism, as for `capture simulate`.
     #[arg(long, default_value = "full")]
     pub realism: String,
+    /// Particles per station of the paper's tracker.
+    #[arg(long, default_value_t = PaperSettings::default().particles)]
+    pub particles: usize,
+    /// Annealing layers per body partition of the paper's tracker.
+    #[arg(long, default_value_t = PaperSettings::default().layers)]
+    pub layers: usize,
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -62,6 +68,12 @@ pub struct EvalArgs {
     pub out: Option<PathBuf>,
 }
 
+/// How the trackers run.
+struct Settings {
+    tracker: TrackerSettings,
+    paper: PaperSettings,
+}
+
 /// One scored take.
 struct TakeResult {
     clip: String,
@@ -72,7 +84,14 @@ struct TakeResult {
 /// Runs `choreo capture eval`.
 pub fn run(cli: &Cli, args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let variants = parse_variants(&args.tracker)?;
-    let settings = TrackerSettings::default();
+    let settings = Settings {
+        tracker: TrackerSettings::default(),
+        paper: PaperSettings {
+            particles: args.particles,
+            layers: args.layers,
+            ..PaperSettings::default()
+        },
+    };
     let (rig, results) = match &args.take {
         Some(take) => {
             let (rig, result) = eval_take(cli, take, args.calibrate, &variants, &settings)?;
@@ -87,6 +106,9 @@ pub fn run(cli: &Cli, args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()
     let report = Report {
         rig: rig.name.clone(),
         realism,
+        paper: variants
+            .contains(&Variant::Paper)
+            .then_some((settings.paper.particles, settings.paper.layers)),
         results,
     };
     let text = report.table(&variants);
@@ -136,7 +158,7 @@ fn eval_clips(
     cli: &Cli,
     args: &EvalArgs,
     variants: &[Variant],
-    settings: &TrackerSettings,
+    settings: &Settings,
 ) -> anyhow::Result<(Rig, Vec<TakeResult>)> {
     let rig = super::capture::load_rig(&args.rig)?;
     let realism = Realism::parse(&args.realism).map_err(|e| anyhow::anyhow!("--realism {e}"))?;
@@ -199,7 +221,7 @@ fn eval_take(
     take: &Path,
     calibrated: bool,
     variants: &[Variant],
-    settings: &TrackerSettings,
+    settings: &Settings,
 ) -> anyhow::Result<(Rig, TakeResult)> {
     let mut replay =
         TakeReplay::open(take).with_context(|| format!("opening the take {}", take.display()))?;
@@ -248,7 +270,7 @@ fn score(
     rig: &Rig,
     truth: &Truth,
     variants: &[Variant],
-    settings: &TrackerSettings,
+    settings: &Settings,
     name: &str,
 ) -> anyhow::Result<Vec<VariantRun>> {
     let end_s =
@@ -257,7 +279,8 @@ fn score(
         indicatif::ProgressStyle::with_template(&format!("{name} {{bar:40}} {{elapsed}}<{{eta}}"))
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let runs = eval::evaluate(source, rig, truth, variants, settings, &mut |t| {
+    let tracker_settings = (&settings.tracker, &settings.paper);
+    let runs = eval::evaluate_with(source, rig, truth, variants, tracker_settings, &mut |t| {
         if t.is_finite() {
             bar.set_position((t * 10.0) as u64);
         }
@@ -274,6 +297,8 @@ fn score(
 struct Report {
     rig: String,
     realism: String,
+    /// The paper's tracker's particles per station and annealing layers, when it ran.
+    paper: Option<(usize, usize)>,
     results: Vec<TakeResult>,
 }
 
@@ -306,12 +331,19 @@ impl Report {
         let mut text = format!(
             "Accuracy on {}, realism {}, clips {}\n\
              Share of frames within {} cm of the truth (wrists and ankles: both sides), mean \
-             per-joint error over all 21 joints, tracker frames per second on this machine.\n\n",
+             per-joint error over all 21 joints, tracker frames per second on this machine.\n",
             self.rig,
             self.realism,
             clips.join(", "),
             THRESHOLDS_M.map(|t| format!("{:.0}", t * 100.0)).join("/"),
         );
+        if let Some((particles, layers)) = self.paper {
+            text += &format!(
+                "The paper's tracker: {particles} particles × {layers} annealing layers per body \
+                 partition and station, one step per colour frame.\n"
+            );
+        }
+        text += "\n";
         text += &format!(
             "{:<9} {:<32} {:>16} {:>16} {:>16} {:>8} {:>6}\n",
             "category", "tracker", "wrist %", "ankle %", "head %", "MPJPE", "fps"
@@ -390,6 +422,7 @@ impl Report {
         serde_json::json!({
             "rig": self.rig,
             "realism": self.realism,
+            "paper_particles_layers": self.paper,
             "clips": self.results.iter().map(|r| &r.clip).collect::<Vec<_>>(),
             "rows": rows,
             "paper_within_10cm": PAPER_WITHIN_10CM

@@ -250,7 +250,12 @@ struct Pipeline {
 }
 
 impl Pipeline {
-    fn new(variant: Variant, rig: &Rig, settings: &TrackerSettings) -> Self {
+    fn new(
+        variant: Variant,
+        rig: &Rig,
+        settings: &TrackerSettings,
+        paper_settings: &PaperSettings,
+    ) -> Self {
         let with = |sensors: Option<Vec<usize>>| {
             ChoreoTracker::new(
                 rig.clone(),
@@ -275,7 +280,7 @@ impl Pipeline {
             Variant::Paper => Trackers::Paper(Box::new(PaperTracker::new(
                 rig.clone(),
                 settings,
-                PaperSettings::default(),
+                *paper_settings,
             ))),
         };
         Self {
@@ -347,6 +352,27 @@ pub fn evaluate(
     settings: &TrackerSettings,
     progress: &mut dyn FnMut(f64),
 ) -> Result<Vec<VariantRun>, EvalError> {
+    let paper_settings = PaperSettings::default();
+    evaluate_with(
+        source,
+        rig,
+        truth,
+        variants,
+        (settings, &paper_settings),
+        progress,
+    )
+}
+
+/// [`evaluate`] with the paper's tracker sampling as `settings.1` says.
+pub fn evaluate_with(
+    source: &mut dyn FrameSource,
+    rig: &Rig,
+    truth: &Truth,
+    variants: &[Variant],
+    settings: (&TrackerSettings, &PaperSettings),
+    progress: &mut dyn FnMut(f64),
+) -> Result<Vec<VariantRun>, EvalError> {
+    let (settings, paper_settings) = settings;
     let front_name = rig.sensors[rig.front].name.clone();
     let front_times = truth
         .streams
@@ -357,7 +383,7 @@ pub fn evaluate(
         .clone();
     let mut pipelines: Vec<Pipeline> = variants
         .iter()
-        .map(|&v| Pipeline::new(v, rig, settings))
+        .map(|&v| Pipeline::new(v, rig, settings, paper_settings))
         .collect();
     let mut handle = |moment: DepthMoment| {
         let take_time_s = front_times

@@ -46,23 +46,18 @@ const CIRCLES: usize = 4;
 /// A circle's radius as a share of the capsule's (inside, away from its edges).
 const CIRCLE_RADIUS_RATIO: f32 = 0.7;
 
-/// Sample points of a unit circle: the centre and two rings of six.
-const PATTERN: [Vec2; 13] = {
-    const H: f32 = 0.866_025_4;
+/// Sample points of a unit circle: the centre and a ring of six.
+const PATTERN: [Vec2; 7] = {
+    const H: f32 = 0.866_025_4 * RING;
+    const RING: f32 = 0.75;
     [
         Vec2::new(0.0, 0.0),
-        Vec2::new(0.5, 0.0),
-        Vec2::new(0.25, 0.5 * H),
-        Vec2::new(-0.25, 0.5 * H),
-        Vec2::new(-0.5, 0.0),
-        Vec2::new(-0.25, -0.5 * H),
-        Vec2::new(0.25, -0.5 * H),
-        Vec2::new(0.5 * H, 0.5),
-        Vec2::new(0.0, 1.0),
-        Vec2::new(-0.5 * H, 0.5),
-        Vec2::new(-0.5 * H, -0.5),
-        Vec2::new(0.0, -1.0),
-        Vec2::new(0.5 * H, -0.5),
+        Vec2::new(RING, 0.0),
+        Vec2::new(0.5 * RING, H),
+        Vec2::new(-0.5 * RING, H),
+        Vec2::new(-RING, 0.0),
+        Vec2::new(-0.5 * RING, -H),
+        Vec2::new(0.5 * RING, -H),
     ]
 };
 
@@ -78,7 +73,7 @@ pub fn bhattacharyya_distance(p: &[f32], q: &[f32]) -> f32 {
     (1.0 - coefficient).max(0.0).sqrt()
 }
 
-/// One capsule's cues in one station's images.
+/// One capsule's cues in one station's images: sample counts per bin.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CapsuleCues {
     /// Per channel R, G, B; `None` when the station has no colour camera.
@@ -93,32 +88,89 @@ pub struct CueSigmas {
     pub depth: f32,
 }
 
-impl CapsuleCues {
-    /// Eq. 3's exponent for this capsule: `Σ_c D_B²/(2σ_c²) + D_B²_d/(2σ_d²)`.
-    pub fn energy(&self, reference: &Self, sigmas: CueSigmas) -> f32 {
-        let depth = bhattacharyya_distance(&self.depth, &reference.depth);
-        let mut energy = depth * depth / (2.0 * sigmas.depth * sigmas.depth);
-        if let (Some(colour), Some(reference)) = (&self.colour, &reference.colour) {
-            for (c, r) in colour.iter().zip(reference) {
-                let d = bhattacharyya_distance(c, r);
-                energy += d * d / (2.0 * sigmas.colour * sigmas.colour);
-            }
+/// A capsule's reference cues, kept as the square roots of the normalised histograms: the
+/// likelihood compares thousands of particles' cues with each reference per step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceCues {
+    colour: Option<[[f32; COLOUR_BINS]; 3]>,
+    depth: [f32; DEPTH_BINS],
+}
+
+impl ReferenceCues {
+    pub fn new(cues: &CapsuleCues) -> Self {
+        Self {
+            colour: cues.colour.map(|channels| channels.map(|h| root_normalised(&h))),
+            depth: root_normalised(&cues.depth),
         }
-        energy
+    }
+}
+
+fn root_normalised<const N: usize>(counts: &[f32; N]) -> [f32; N] {
+    let total: f32 = counts.iter().sum();
+    counts.map(|c| if total > 0.0 { (c / total).sqrt() } else { 0.0 })
+}
+
+/// Square roots of the counts a histogram bin can hold (every circle samples [`PATTERN`]).
+const ROOTS: [f32; PATTERN.len() * CIRCLES + 1] = {
+    let mut roots = [0.0; PATTERN.len() * CIRCLES + 1];
+    let mut i = 1;
+    while i < roots.len() {
+        // Newton's iteration: `f32::sqrt` is not const.
+        let x = i as f32;
+        let mut r = x;
+        let mut k = 0;
+        while k < 20 {
+            r = 0.5 * (r + x / r);
+            k += 1;
+        }
+        roots[i] = r;
+        i += 1;
+    }
+    roots
+};
+
+/// [`bhattacharyya_distance`] from counts to a reference kept by [`ReferenceCues`].
+#[inline]
+fn distance_to<const N: usize>(counts: &[f32; N], reference: &[f32; N]) -> f32 {
+    let total: f32 = counts.iter().sum();
+    if total <= 0.0 {
+        return 1.0;
+    }
+    let root = |c: f32| ROOTS.get(c as usize).copied().unwrap_or_else(|| c.sqrt());
+    let coefficient: f32 = counts
+        .iter()
+        .zip(reference)
+        .map(|(&c, &r)| root(c) * r)
+        .sum::<f32>()
+        / root(total);
+    (1.0 - coefficient).max(0.0).sqrt()
+}
+
+impl CapsuleCues {
+    /// The Bhattacharyya distances to `reference`: depth, then R, G, B when both have colour.
+    fn distances(&self, reference: &ReferenceCues) -> (f32, Option<[f32; 3]>) {
+        let depth = distance_to(&self.depth, &reference.depth);
+        let colour = match (&self.colour, &reference.colour) {
+            (Some(colour), Some(reference)) => {
+                Some(std::array::from_fn(|c| distance_to(&colour[c], &reference[c])))
+            }
+            _ => None,
+        };
+        (depth, colour)
+    }
+
+    /// Eq. 3's exponent for this capsule: `Σ_c D_B²/(2σ_c²) + D_B²_d/(2σ_d²)`.
+    pub fn energy(&self, reference: &ReferenceCues, sigmas: CueSigmas) -> f32 {
+        let (depth, colour) = self.distances(reference);
+        let colour_sq: f32 = colour.map_or(0.0, |d| d.iter().map(|d| d * d).sum());
+        depth * depth / (2.0 * sigmas.depth * sigmas.depth)
+            + colour_sq / (2.0 * sigmas.colour * sigmas.colour)
     }
 
     /// How well the capsule matches, in [0, 1]: one less the mean Bhattacharyya distance.
-    pub fn agreement(&self, reference: &Self) -> f32 {
-        let depth = bhattacharyya_distance(&self.depth, &reference.depth);
-        let (sum, count) = match (&self.colour, &reference.colour) {
-            (Some(colour), Some(reference)) => colour
-                .iter()
-                .zip(reference)
-                .fold((depth, 1.0), |(s, n), (c, r)| {
-                    (s + bhattacharyya_distance(c, r), n + 1.0)
-                }),
-            _ => (depth, 1.0),
-        };
+    pub fn agreement(&self, reference: &ReferenceCues) -> f32 {
+        let (depth, colour) = self.distances(reference);
+        let (sum, count) = colour.map_or((depth, 1.0), |d| (depth + d.iter().sum::<f32>(), 4.0));
         (1.0 - sum / count).clamp(0.0, 1.0)
     }
 }
@@ -142,13 +194,17 @@ impl Camera {
         Some((Vec2::new(u, v), p.z))
     }
 
-    /// The row-major index of pixel coordinates, when inside the image.
+    /// The row-major index of the pixel nearest to pixel coordinates, when inside the image.
     #[inline]
     fn pixel(&self, at: Vec2) -> Option<usize> {
-        let (width, height) = (self.intrinsics.width_px, self.intrinsics.height_px);
-        let (column, row) = (at.x.round(), at.y.round());
-        (column >= 0.0 && row >= 0.0 && column < width as f32 && row < height as f32)
-            .then(|| row as usize * width as usize + column as usize)
+        if at.x < -0.5 || at.y < -0.5 {
+            return None;
+        }
+        // Truncating a non-negative value rounds it (`f32::round` is a libm call here, and
+        // this runs for every sample of every particle).
+        let (column, row) = ((at.x + 0.5) as usize, (at.y + 0.5) as usize);
+        let width = self.intrinsics.width_px as usize;
+        (column < width && row < self.intrinsics.height_px as usize).then(|| row * width + column)
     }
 }
 
@@ -336,9 +392,13 @@ impl StationImages<'_> {
             let bin = match camera.pixel(at + offset * radius_px) {
                 Some(i) if self.depth.foreground[i] => {
                     let residual_m = f32::from(self.depth_mm[i]) * 1e-3 - axis_z_m;
-                    let bin = ((residual_m - DEPTH_FRONT_M) / DEPTH_BIN_M).floor();
-                    // Below 0: far in front (bin 0); past the 8 bins: far behind.
-                    (bin.max(-1.0) as i32 + 1).min(DEPTH_MISS_BIN as i32 - 1) as usize
+                    let steps = (residual_m - DEPTH_FRONT_M) / DEPTH_BIN_M;
+                    // Below the first bin: far in front (bin 0); past the last: far behind.
+                    if steps < 0.0 {
+                        0
+                    } else {
+                        (steps as usize + 1).min(DEPTH_MISS_BIN - 1)
+                    }
                 }
                 _ => DEPTH_MISS_BIN,
             };
@@ -395,5 +455,33 @@ mod tests {
         assert!(d > 0.3 && d < 0.9, "{d}");
         assert!((d - bhattacharyya_distance(&half, &p)).abs() < 1e-6);
         assert_eq!(bhattacharyya_distance(&p, &[0.0; 4]), 1.0, "no evidence");
+    }
+
+    #[test]
+    fn the_likelihoods_distance_matches_the_definition() {
+        let counts = [[3.0, 0.0, 9.0, 40.0, 0.0, 0.0, 1.0, 0.0, 52.0]; 3];
+        let reference = [[5.0, 1.0, 0.0, 30.0, 2.0, 0.0, 0.0, 0.0, 10.0]; 3];
+        let depth = [0.0, 4.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.0, 7.0];
+        let cues = CapsuleCues {
+            colour: Some(counts),
+            depth,
+        };
+        let kept = ReferenceCues::new(&CapsuleCues {
+            colour: Some(reference),
+            depth: [1.0; DEPTH_BINS],
+        });
+        let (d, colour) = cues.distances(&kept);
+        assert!((d - bhattacharyya_distance(&depth, &[1.0; DEPTH_BINS])).abs() < 1e-5);
+        let expected = bhattacharyya_distance(&counts[0], &reference[0]);
+        assert!(colour.unwrap().iter().all(|c| (c - expected).abs() < 1e-5));
+        // Eq. 3: identical cues cost nothing, and a worse match costs more.
+        let same = ReferenceCues::new(&cues);
+        let sigmas = CueSigmas {
+            colour: 0.3,
+            depth: 0.2,
+        };
+        assert!(cues.energy(&same, sigmas) < 1e-4);
+        assert!(cues.energy(&kept, sigmas) > 1.0);
+        assert!((cues.agreement(&same) - 1.0).abs() < 1e-3);
     }
 }

@@ -17,7 +17,7 @@ use rand::{Rng as _, SeedableRng as _};
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
 
-use super::cues::{CapsuleCues, CueSigmas, StationImages};
+use super::cues::{CueSigmas, ReferenceCues, StationImages};
 use crate::capture::track::body::{BodyModel, Limb, Pose};
 use crate::skeleton::{JOINT_COUNT, Joint, JointPositions, Skeleton};
 
@@ -171,7 +171,7 @@ impl StationFilter {
         &mut self,
         model: &BodyModel,
         images: &StationImages<'_>,
-        reference: &[CapsuleCues],
+        reference: &[ReferenceCues],
         settings: &PaperSettings,
     ) {
         let layers = settings.layers.max(1);

@@ -28,7 +28,9 @@ pub mod filter;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use self::cues::{Camera, CapsuleCues, ColourBackground, ColourImage, DancerMask, StationImages};
+use self::cues::{
+    Camera, ColourBackground, ColourImage, DancerMask, ReferenceCues, StationImages,
+};
 pub use self::filter::PaperSettings;
 use self::filter::{Particle, StationFilter};
 use super::body::{BodyModel, Pose};
@@ -56,7 +58,7 @@ pub struct PaperTracker {
 struct Registered {
     model: BodyModel,
     /// Per capsule of the model: its cues at registration, in the front station's images.
-    reference: Vec<CapsuleCues>,
+    reference: Vec<ReferenceCues>,
     /// Per joint: the capsule whose agreement is the joint's confidence (the bone ending there;
     /// the root's first bone for the root).
     joint_capsule: [usize; JOINT_COUNT],
@@ -148,7 +150,7 @@ impl PaperTracker {
         let reference = model
             .capsules
             .iter()
-            .map(|c| images.cues(&positions_m, c))
+            .map(|c| ReferenceCues::new(&images.cues(&positions_m, c)))
             .collect();
         let joint_capsule = std::array::from_fn(|j| {
             let joint = Joint::ALL[j];
