@@ -9,7 +9,8 @@
 //!   through [`crate::sensors::FrameSource`].
 //! - [`unify`]: unification (eqs. 4–7): voxel clouds, the head-and-hands pre-alignment, ICP, and
 //!   the static calibration of every sensor's `front_from_sensor`.
-//! - [`track`]: Choreo's tracker (registration, one model fit over every view per moment);
+//! - [`track`]: Choreo's tracker (registration, one model fit over every view per moment) and
+//!   the paper's (a particle filter per RGB-D station on colour and depth cues, eqs. 1–3);
 //!   [`fusion`]: eq. 8 over per-sensor skeletons; [`archive`]: a tracked take as a 30 fps clip
 //!   (eqs. 9–10); [`eval`]: the accuracy harness against the studio's truth.
 

@@ -15,8 +15,8 @@ pub mod sync;
 pub mod tracker;
 pub mod view;
 
+pub use self::paper::{PaperSettings, PaperTracker};
 pub use self::sync::{
     ColourFrame, DepthFrame, DepthMoment, MomentChannels, MomentError, MomentSync, for_each_moment,
 };
-pub use self::paper::{PaperSettings, PaperTracker};
 pub use self::tracker::{ChoreoTracker, StageTimes, Tracked, TrackerSettings};

@@ -142,7 +142,12 @@ impl MomentSync {
 
     /// Takes the next frame; returns a moment when one is complete.
     pub fn push(&mut self, frame: SensorFrame) -> Option<DepthMoment> {
-        if let Some(sensor) = self.colour_sensor_of_stream.get(frame.stream).copied().flatten() {
+        if let Some(sensor) = self
+            .colour_sensor_of_stream
+            .get(frame.stream)
+            .copied()
+            .flatten()
+        {
             if let FrameImage::Colour(rgb) = frame.image {
                 self.colour.push(ColourFrame {
                     sensor,

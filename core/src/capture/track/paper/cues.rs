@@ -68,8 +68,8 @@ pub fn bhattacharyya_distance(p: &[f32], q: &[f32]) -> f32 {
     if sum_p <= 0.0 || sum_q <= 0.0 {
         return 1.0;
     }
-    let coefficient: f32 = p.iter().zip(q).map(|(a, b)| (a * b).sqrt()).sum::<f32>()
-        / (sum_p * sum_q).sqrt();
+    let coefficient: f32 =
+        p.iter().zip(q).map(|(a, b)| (a * b).sqrt()).sum::<f32>() / (sum_p * sum_q).sqrt();
     (1.0 - coefficient).max(0.0).sqrt()
 }
 
@@ -99,7 +99,9 @@ pub struct ReferenceCues {
 impl ReferenceCues {
     pub fn new(cues: &CapsuleCues) -> Self {
         Self {
-            colour: cues.colour.map(|channels| channels.map(|h| root_normalised(&h))),
+            colour: cues
+                .colour
+                .map(|channels| channels.map(|h| root_normalised(&h))),
             depth: root_normalised(&cues.depth),
         }
     }
@@ -151,9 +153,9 @@ impl CapsuleCues {
     fn distances(&self, reference: &ReferenceCues) -> (f32, Option<[f32; 3]>) {
         let depth = distance_to(&self.depth, &reference.depth);
         let colour = match (&self.colour, &reference.colour) {
-            (Some(colour), Some(reference)) => {
-                Some(std::array::from_fn(|c| distance_to(&colour[c], &reference[c])))
-            }
+            (Some(colour), Some(reference)) => Some(std::array::from_fn(|c| {
+                distance_to(&colour[c], &reference[c])
+            })),
             _ => None,
         };
         (depth, colour)

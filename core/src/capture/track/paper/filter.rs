@@ -230,7 +230,12 @@ fn diffuse(
 }
 
 /// Systematic resampling with weights `exp(−β (E − E_min))`.
-fn resample(particles: &[Particle], energies: &[f32], beta: f32, rng: &mut StdRng) -> Vec<Particle> {
+fn resample(
+    particles: &[Particle],
+    energies: &[f32],
+    beta: f32,
+    rng: &mut StdRng,
+) -> Vec<Particle> {
     let lowest = energies.iter().copied().fold(f32::INFINITY, f32::min);
     let weights: Vec<f32> = energies
         .iter()

@@ -28,9 +28,7 @@ pub mod filter;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use self::cues::{
-    Camera, ColourBackground, ColourImage, DancerMask, ReferenceCues, StationImages,
-};
+use self::cues::{Camera, ColourBackground, ColourImage, DancerMask, ReferenceCues, StationImages};
 pub use self::filter::PaperSettings;
 use self::filter::{Particle, StationFilter};
 use super::body::{BodyModel, Pose};
@@ -223,7 +221,11 @@ impl Station {
     }
 
     /// The images of one filter step: the held depth, and `rgb` (else the last colour frame).
-    fn images<'a>(&'a self, prepared: &'a Prepared<'_>, rgb: Option<&'a [u8]>) -> StationImages<'a> {
+    fn images<'a>(
+        &'a self,
+        prepared: &'a Prepared<'_>,
+        rgb: Option<&'a [u8]>,
+    ) -> StationImages<'a> {
         let colour = self.colour.as_ref().zip(prepared.mask.as_ref());
         StationImages {
             depth: &prepared.view,
