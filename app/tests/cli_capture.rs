@@ -165,7 +165,7 @@ fn a_simulated_take_is_scored_against_its_truth_with_plots() {
         "--take",
         path_str(&take),
         "--tracker",
-        "choreo,average",
+        "choreo,average,paper",
         "--calibrate",
         "--json",
         "--out",
@@ -177,8 +177,8 @@ fn a_simulated_take_is_scored_against_its_truth_with_plots() {
     let report: serde_json::Value = serde_json::from_str(&stdout[..=json_end]).expect("valid JSON");
     assert_eq!(report["rig"], "budget4");
     let rows = report["rows"].as_array().expect("rows");
-    // Swing and overall, for each of the two pipelines.
-    assert_eq!(rows.len(), 4, "{report}");
+    // Swing and overall, for each of the three pipelines.
+    assert_eq!(rows.len(), 6, "{report}");
     let overall = rows
         .iter()
         .find(|r| r["tracker"] == "choreo" && r["category"] == "overall")
@@ -192,7 +192,17 @@ fn a_simulated_take_is_scored_against_its_truth_with_plots() {
         (14..=16).contains(&frames),
         "0.5 s of clip at 30 fps: {frames}"
     );
-    for variant in ["choreo", "average"] {
+    // The paper's tracker read the take's colour and followed the dancer.
+    let paper = rows
+        .iter()
+        .find(|r| r["tracker"] == "paper" && r["category"] == "overall")
+        .expect("the paper's overall row");
+    let paper_head = paper["joints"]["head"]["within_10cm_pct"]
+        .as_f64()
+        .unwrap();
+    assert!(paper_head >= 80.0, "paper's head within 10 cm: {paper_head} %");
+    assert_eq!(report["paper_particles_layers"], serde_json::json!([200, 3]));
+    for variant in ["choreo", "average", "paper"] {
         let png = std::fs::read(report_dir.join(format!("93_04-{variant}.png"))).expect("a plot");
         assert!(
             png.starts_with(b"\x89PNG") && png.len() > 10_000,
