@@ -197,11 +197,15 @@ fn a_simulated_take_is_scored_against_its_truth_with_plots() {
         .iter()
         .find(|r| r["tracker"] == "paper" && r["category"] == "overall")
         .expect("the paper's overall row");
-    let paper_head = paper["joints"]["head"]["within_10cm_pct"]
-        .as_f64()
-        .unwrap();
-    assert!(paper_head >= 80.0, "paper's head within 10 cm: {paper_head} %");
-    assert_eq!(report["paper_particles_layers"], serde_json::json!([200, 3]));
+    let paper_head = paper["joints"]["head"]["within_10cm_pct"].as_f64().unwrap();
+    assert!(
+        paper_head >= 80.0,
+        "paper's head within 10 cm: {paper_head} %"
+    );
+    assert_eq!(
+        report["paper_particles_layers"],
+        serde_json::json!([200, 3])
+    );
     for variant in ["choreo", "average", "paper"] {
         let png = std::fs::read(report_dir.join(format!("93_04-{variant}.png"))).expect("a plot");
         assert!(

@@ -11,7 +11,7 @@ use choreo_core::capture::take::{
     CheckDepth, TakeError, TakeReplay, check_take, read_truth, record_simulated_take, repair_take,
 };
 use choreo_core::db::{MotionDb, OpenMode};
-use choreo_core::sensors::{FrameSource, SensorFrame};
+use choreo_core::sensors::{Channel, FrameSource, SensorFrame};
 
 fn simulated(rig: &str, realism: Realism, seconds: f64) -> (Rig, Studio) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/choreo.sqlite");
@@ -78,6 +78,20 @@ fn a_take_replays_every_frame_losslessly_in_arrival_order() {
     for (frame, job) in frames.iter().zip(studio.jobs()).step_by(5) {
         assert_eq!(frame, &studio.render(job));
     }
+    // Depth alone: the colour streams are skipped, the depth frames are the same.
+    let mut depth_only = TakeReplay::open(&take)
+        .unwrap()
+        .only_channels(&[Channel::Depth]);
+    let mut depth_frames = Vec::new();
+    while let Some(frame) = depth_only.next_frame().unwrap() {
+        depth_frames.push(frame);
+    }
+    let expected: Vec<&SensorFrame> = frames
+        .iter()
+        .filter(|f| f.image.channel() == Channel::Depth)
+        .collect();
+    assert!(!expected.is_empty() && expected.len() < frames.len());
+    assert_eq!(depth_frames.iter().collect::<Vec<_>>(), expected);
     // The rig in the take is the nominal one; the truth file holds the true poses apart.
     let truth = read_truth(&take).unwrap();
     assert!(

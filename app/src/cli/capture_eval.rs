@@ -223,8 +223,9 @@ fn eval_take(
     variants: &[Variant],
     settings: &Settings,
 ) -> anyhow::Result<(Rig, TakeResult)> {
-    let mut replay =
-        TakeReplay::open(take).with_context(|| format!("opening the take {}", take.display()))?;
+    let mut replay = TakeReplay::open(take)
+        .with_context(|| format!("opening the take {}", take.display()))?
+        .only_channels(&eval::channels(variants));
     let truth = read_truth(take).with_context(|| {
         format!(
             "{} has no ground truth: only simulated takes can be scored",

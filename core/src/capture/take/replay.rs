@@ -6,7 +6,7 @@ use super::codec;
 use super::stream::{Codec, Damage, Record, StreamReader};
 use super::{RIG_FILE, TakeError, TakeMeta};
 use crate::capture::rig::Rig;
-use crate::sensors::{FrameImage, FrameSource, FrameSourceError, SensorFrame, StreamInfo};
+use crate::sensors::{Channel, FrameImage, FrameSource, FrameSourceError, SensorFrame, StreamInfo};
 
 /// A take opened for replay. It reads the streams, the rig and the metadata, never the truth.
 pub struct TakeReplay {
@@ -81,6 +81,18 @@ impl TakeReplay {
     /// The rig as the recording knew it.
     pub fn rig(&self) -> &Rig {
         &self.rig
+    }
+
+    /// The replay of `channels` only: the other streams are neither read nor decoded (the
+    /// harness decodes colour only for the one tracker that reads it).
+    #[must_use]
+    pub fn only_channels(mut self, channels: &[Channel]) -> Self {
+        for (pending, info) in self.pending.iter_mut().zip(&self.infos) {
+            if !channels.contains(&info.channel) {
+                *pending = None;
+            }
+        }
+        self
     }
 
     /// Per stream, where it was cut short (after the last complete frame), once replay reached it.
