@@ -8,8 +8,8 @@
 //! A plain filter over 21 joints needs more particles than any machine has, so the body is
 //! sampled in partitions (MacCormick and Isard 2000), parents first: the torso with the root,
 //! then each limb weighted by its own capsules only; each partition runs a few annealing layers
-//! (Deutscher et al. 2000) whose noise halves and whose likelihood sharpens layer by layer. Rotations
-//! are relative to the parent, so a torso particle that turns carries its limbs with it.
+//! (Deutscher et al. 2000) whose noise halves and whose likelihood sharpens layer by layer.
+//! Rotations are relative to the parent, so a torso particle that turns carries its limbs with it.
 
 use glam::{Quat, Vec3};
 use rand::rngs::StdRng;
