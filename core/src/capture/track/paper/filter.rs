@@ -107,7 +107,7 @@ struct Partition {
 }
 
 /// The partition a capsule belongs to: the limb of the joint whose rotation moves its far end.
-pub fn capsule_limb(from: Joint, to: Joint) -> Limb {
+fn capsule_limb(from: Joint, to: Joint) -> Limb {
     let mover = if from == to { to.parent() } else { Some(from) };
     Limb::of(mover.unwrap_or(to))
 }
