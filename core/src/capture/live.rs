@@ -159,6 +159,7 @@ impl LiveTracker {
         let moment = DepthMoment {
             frames: vec![frame],
             skew_s: 0.0,
+            colour: Vec::new(),
         };
         let update = self.track(&moment, time_s);
         self.last_moment = Some(moment);
