@@ -203,7 +203,9 @@ impl SensorSpec {
     pub fn open(&self) -> anyhow::Result<OpenedSensor> {
         match self {
             Self::Take(dir) => {
+                // The kiosk tracks depth only: colour is neither read nor decoded.
                 let replay = TakeReplay::open(dir)
+                    .map(|replay| replay.only_channels(&[Channel::Depth]))
                     .with_context(|| format!("opening the take {}", dir.display()))?;
                 Ok(OpenedSensor {
                     rig: replay.rig().clone(),

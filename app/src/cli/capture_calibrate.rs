@@ -11,6 +11,7 @@ use anyhow::Context as _;
 use choreo_core::capture::rig::{Rig, RigidTransform};
 use choreo_core::capture::take::{TRUTH_FILE, TakeReplay, read_truth};
 use choreo_core::capture::unify::{Calibration, CalibrationSettings, calibrate, pose_difference};
+use choreo_core::sensors::Channel;
 use clap::Args;
 
 /// Options of `choreo capture calibrate`.
@@ -29,7 +30,9 @@ pub struct CalibrateArgs {
 
 /// Runs `choreo capture calibrate`.
 pub fn run(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    // Unification reads depth only: colour is neither read nor decoded.
     let mut replay = TakeReplay::open(&args.take)
+        .map(|replay| replay.only_channels(&[Channel::Depth]))
         .with_context(|| format!("opening the take {}", args.take.display()))?;
     let rig = replay.rig().clone();
     writeln!(

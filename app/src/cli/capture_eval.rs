@@ -29,8 +29,10 @@ pub struct EvalArgs {
     #[arg(long, default_value = "hex6")]
     pub rig: String,
     /// Pipelines to score, comma-separated: choreo, front, fused, average, paper (or all). The
-    /// paper's tracker reads colour, which makes the studio render every colour camera too.
-    #[arg(long, default_value = "all")]
+    /// paper's tracker reads colour, which makes the studio render every colour camera too
+    /// (a default evaluation takes about 1 minute, with paper about 20), so it is asked for by
+    /// name or by all.
+    #[arg(long, default_value = "choreo,front,fused,average")]
     pub tracker: String,
     /// Database clips to perform, comma-separated (default: one per category).
     #[arg(long, value_delimiter = ',')]

@@ -11,6 +11,7 @@ use choreo_core::capture::track::TrackerSettings;
 use choreo_core::db::{ImportOutcome, MotionDb};
 use choreo_core::io::bvh;
 use choreo_core::motion::{Category, ClipMeta};
+use choreo_core::sensors::Channel;
 use clap::Args;
 
 use super::Cli;
@@ -48,7 +49,9 @@ pub fn run(cli: &Cli, args: &TrackArgs, out: &mut dyn Write) -> anyhow::Result<(
     if args.out.is_none() && !args.archive {
         bail!("say where the clip goes: --out CLIP.bvh, --archive, or both");
     }
+    // The tracker reads depth only: colour is neither read nor decoded.
     let mut replay = TakeReplay::open(&args.take)
+        .map(|replay| replay.only_channels(&[Channel::Depth]))
         .with_context(|| format!("opening the take {}", args.take.display()))?;
     let rig = replay.rig().clone();
     let source = replay.meta().source.clone();

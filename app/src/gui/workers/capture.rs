@@ -17,7 +17,7 @@ use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth, record_simula
 use choreo_core::capture::track::TrackerSettings;
 use choreo_core::db::{ClipId, ImportOutcome, MotionDb, OpenMode};
 use choreo_core::motion::{Category, ClipMeta};
-use choreo_core::sensors::{FrameSource as _, SensorFrame, StreamInfo};
+use choreo_core::sensors::{Channel, FrameSource as _, SensorFrame, StreamInfo};
 
 use super::dbio::{self, DbAccess};
 use super::jobs::Progress;
@@ -248,7 +248,13 @@ pub struct TakeAnalysis {
 /// Tracks the take in `dir` on the calling worker thread, then scores it when it has a truth.
 /// Progress counts tenths of a second of take.
 pub fn analyse_take(dir: &Path, progress: &Progress) -> anyhow::Result<TakeAnalysis> {
-    let mut replay = TakeReplay::open(dir).with_context(|| format!("opening {}", dir.display()))?;
+    // Choreo's tracker reads depth only: colour is neither read nor decoded.
+    let open_depth = || {
+        TakeReplay::open(dir)
+            .map(|replay| replay.only_channels(&[Channel::Depth]))
+            .with_context(|| format!("opening {}", dir.display()))
+    };
+    let mut replay = open_depth()?;
     let rig = replay.rig().clone();
     let duration_s = replay.meta().source.duration_s;
     let truth = read_truth(dir).ok();
@@ -261,8 +267,7 @@ pub fn analyse_take(dir: &Path, progress: &Progress) -> anyhow::Result<TakeAnaly
     .with_context(|| format!("tracking {}", dir.display()))?;
     let scores = match &truth {
         Some(truth) => {
-            let mut replay =
-                TakeReplay::open(dir).with_context(|| format!("opening {}", dir.display()))?;
+            let mut replay = open_depth()?;
             let done = total / passes;
             let mut runs = evaluate(
                 &mut replay,
