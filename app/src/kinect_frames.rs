@@ -1,6 +1,10 @@
 //! A Kinect v2 as a [`FrameSource`]: the depth stream of one [`Kinect2Source`], placed where the
 //! `kinect1` rig puts the kiosk's sensor, with the device's own depth intrinsics.
 //!
+//! libfreenect2 delivers every image mirrored left to right (libfreenect2 issue #172), so each
+//! depth row is flipped back and the principal point with it: Choreo's back-projection then
+//! gives the room as it is, not its mirror image, and the visitor's left arm is their left.
+//!
 //! Only depth is opened: the kiosk tracks from depth, and the colour stream's JPEG decode would
 //! cost a CPU-only kiosk more than the tracker does. While the sensor is unplugged every pull
 //! answers an error that says so, and pulls go on working once it is back, so the caller can
@@ -17,6 +21,10 @@ use freenect2::{Freenect2, Kinect2Source, OpenOptions, SourcePoll, Streams};
 
 /// The name of the kiosk's sensor in its rig.
 const SENSOR: &str = "kinect";
+
+/// The Kinect v2's depth image.
+const DEPTH_WIDTH_PX: u32 = 512;
+const DEPTH_HEIGHT_PX: u32 = 424;
 
 /// One Kinect's depth frames.
 pub struct Kinect2Frames {
@@ -54,8 +62,8 @@ impl Kinect2Frames {
             streams: vec![StreamInfo {
                 sensor: SENSOR.to_owned(),
                 channel: Channel::Depth,
-                width_px: 512,
-                height_px: 424,
+                width_px: DEPTH_WIDTH_PX,
+                height_px: DEPTH_HEIGHT_PX,
                 rate_hz: 30.0,
             }],
             sequence: 0,
@@ -63,16 +71,18 @@ impl Kinect2Frames {
     }
 
     /// The kiosk's rig (`kinect1`: 2.5 m in front of the visitor, 1 m up) with this device's
-    /// factory depth intrinsics.
+    /// factory depth intrinsics, for the un-mirrored image.
     pub fn rig(&self) -> Rig {
         let mut rig = Rig::preset("kinect1").expect("the kinect1 preset");
         let d = self.source.calibration().depth;
         rig.sensors[rig.front].depth = Some(Intrinsics {
-            width_px: 512,
-            height_px: 424,
+            width_px: DEPTH_WIDTH_PX,
+            height_px: DEPTH_HEIGHT_PX,
             fx_px: d.fx_px,
             fy_px: d.fy_px,
-            cx_px: d.cx_px,
+            // libfreenect2 back-projects mirrored column c as (c + 0.5 − cx) / fx; the same
+            // point at the un-mirrored column is ours at (c − cx') / fx.
+            cx_px: DEPTH_WIDTH_PX as f32 - 0.5 - d.cx_px,
             cy_px: d.cy_px,
         });
         rig
@@ -103,9 +113,15 @@ impl FrameSource for Kinect2Frames {
                 .map_err(|e| self.error(e))?
             {
                 SourcePoll::Frames(set) => {
-                    let Some(depth) = set.frames.depth else {
+                    let Some(mut depth) = set.frames.depth else {
                         continue;
                     };
+                    for row in depth
+                        .depth_mm
+                        .chunks_exact_mut(depth.width_px.max(1) as usize)
+                    {
+                        row.reverse();
+                    }
                     self.sequence += 1;
                     return Ok(Some(SensorFrame {
                         stream: 0,

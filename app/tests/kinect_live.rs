@@ -9,6 +9,7 @@ use choreo_app::live_posture::kiosk_depth_frame;
 use choreo_core::capture::live::{LiveSettings, LiveTracker};
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions};
 use choreo_core::sensors::{Channel, FrameImage, FrameSource};
+use choreo_core::skeleton::{Joint, JointPositions};
 use freenect2::playback::{
     PlaybackConfig, SimulatedDevice, Unplug, ideal_calibration, write_config, write_depth,
 };
@@ -16,8 +17,9 @@ use freenect2::{DepthFrame, FrameStamp, Freenect2, Pipeline};
 
 const SERIAL: &str = "011054343347";
 
-/// The depth frames of a visitor holding 93_04 frame 72, as the kinect1 rig's Kinect sees them.
-fn visitor_depth() -> Vec<Vec<u16>> {
+/// The depth frames of a visitor holding 93_04 frame 72, as the kinect1 rig's Kinect sees them,
+/// and the true joints of the pose held.
+fn visitor_depth() -> (Vec<Vec<u16>>, JointPositions) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/choreo.sqlite");
     let db = choreo_app::user_data::open_read_only(&path).expect("the sample database");
     let clip = db
@@ -37,12 +39,13 @@ fn visitor_depth() -> Vec<Vec<u16>> {
             frames.push(depth_mm);
         }
     }
-    frames
+    let truth = *studio.truth().joint_positions_m.last().expect("truth");
+    (frames, truth)
 }
 
 #[test]
 fn an_unplugged_kinect_is_reported_and_tracking_resumes_when_it_returns() {
-    let depth = visitor_depth();
+    let (depth, truth) = visitor_depth();
     let dir = tempfile::tempdir().expect("a temporary folder");
     let unplug_at = 60;
     let config = PlaybackConfig {
@@ -59,10 +62,15 @@ fn an_unplugged_kinect_is_reported_and_tracking_resumes_when_it_returns() {
     };
     write_config(dir.path(), &config).expect("the playback folder");
     for (i, depth_mm) in depth.iter().enumerate() {
+        // A Kinect through libfreenect2 delivers its images mirrored; so does this one.
+        let mut mirrored = depth_mm.clone();
+        for row in mirrored.chunks_exact_mut(512) {
+            row.reverse();
+        }
         let frame = DepthFrame {
             width_px: 512,
             height_px: 424,
-            depth_mm: depth_mm.clone(),
+            depth_mm: mirrored,
             // The device clock counts 0.125 ms ticks: 30 fps is 267 ticks a frame.
             stamp: FrameStamp {
                 timestamp_ticks: 1000 + 267 * i as u32,
@@ -75,13 +83,13 @@ fn an_unplugged_kinect_is_reported_and_tracking_resumes_when_it_returns() {
     let mut source = Kinect2Frames::open_in(&context, None).expect("the simulated Kinect");
     let rig = source.rig();
     let mut live = LiveTracker::new(rig.clone(), LiveSettings::default());
-    let (mut frames, mut lost, mut held) = (0, 0, 0);
+    let (mut frames, mut lost, mut held) = (0, 0, Vec::new());
     while frames < depth.len() {
         match source.next_frame() {
             Ok(Some(frame)) => {
                 let depth = kiosk_depth_frame(frame, 0, rig.front).expect("a depth frame");
                 let time_s = frames as f64 / 30.0;
-                held += usize::from(live.push(depth, time_s).held.is_some());
+                held.extend(live.push(depth, time_s).held);
                 frames += 1;
             }
             Ok(None) => panic!("a Kinect never ends"),
@@ -95,7 +103,13 @@ fn an_unplugged_kinect_is_reported_and_tracking_resumes_when_it_returns() {
     }
     assert!(lost >= 1, "the unplug was reported");
     assert_eq!(
-        held, 1,
+        held.len(),
+        1,
         "the visitor's held pose, after the sensor came back"
     );
+    // Un-mirrored, the visitor's left is their left: each ankle lies near its own side.
+    for joint in [Joint::AnkleLeft, Joint::AnkleRight, Joint::Head] {
+        let error_m = held[0][joint.index()].distance(truth[joint.index()]);
+        assert!(error_m < 0.10, "{joint:?} {error_m:.3} m from the truth");
+    }
 }

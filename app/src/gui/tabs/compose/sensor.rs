@@ -248,11 +248,14 @@ fn prompt_ui(ui: &mut egui::Ui, view: &LiveView, kiosk: bool) {
             });
         }
     }
-    ui.label(
-        egui::RichText::new(format!("tracking at {:.0} fps", view.fps))
-            .small()
-            .color(ui.visuals().weak_text_color()),
-    );
+    // The rate says something only while frames come.
+    if view.status == SensorStatus::Streaming {
+        ui.label(
+            egui::RichText::new(format!("tracking at {:.0} fps", view.fps))
+                .small()
+                .color(ui.visuals().weak_text_color()),
+        );
+    }
 }
 
 /// A ring that fills as the hold goes on.
