@@ -98,39 +98,18 @@ impl PointGrid {
         radius_m: f32,
         accept: impl Fn(usize) -> bool,
     ) -> Option<(usize, f32)> {
-        let c = ((query_m - self.origin_m) / self.cell_m).floor();
-        let c = [c.x as i64, c.y as i64, c.z as i64];
         let mut best: Option<(usize, f32)> = None;
         let mut best_sq = radius_m * radius_m;
-        for dz in -1..=1 {
-            let z = c[2] + dz;
-            if z < 0 || z >= self.dims[2] as i64 {
-                continue;
-            }
-            for dy in -1..=1 {
-                let y = c[1] + dy;
-                if y < 0 || y >= self.dims[1] as i64 {
-                    continue;
-                }
-                let row = (z as usize * self.dims[1] + y as usize) * self.dims[0];
-                let x0 = (c[0] - 1).max(0);
-                let x1 = (c[0] + 1).min(self.dims[0] as i64 - 1);
-                if x0 > x1 {
-                    continue;
-                }
-                // Cells along x are contiguous: one run of point indices.
-                let start = self.starts[row + x0 as usize] as usize;
-                let end = self.starts[row + x1 as usize + 1] as usize;
-                for &index in &self.order[start..end] {
-                    let index = index as usize;
-                    let d_sq = points_m[index].distance_squared(query_m);
-                    if d_sq < best_sq && accept(index) {
-                        best_sq = d_sq;
-                        best = Some((index, d_sq));
-                    }
+        self.for_each_neighbour_run(query_m, |run| {
+            for &index in run {
+                let index = index as usize;
+                let d_sq = points_m[index].distance_squared(query_m);
+                if d_sq < best_sq && accept(index) {
+                    best_sq = d_sq;
+                    best = Some((index, d_sq));
                 }
             }
-        }
+        });
         best
     }
 
@@ -138,28 +117,32 @@ impl PointGrid {
     pub fn within(&self, points_m: &[Vec3], query_m: Vec3, radius_m: f32, found: &mut Vec<usize>) {
         found.clear();
         let radius_sq = radius_m * radius_m;
+        self.for_each_neighbour_run(query_m, |run| {
+            found.extend(
+                run.iter()
+                    .map(|&i| i as usize)
+                    .filter(|&i| points_m[i].distance_squared(query_m) <= radius_sq),
+            );
+        });
+    }
+
+    /// Calls `visit` with the point indices of the 3×3×3 cells around `query_m`'s cell, one run
+    /// per (y, z) row: cells along x are contiguous, so each row is one slice.
+    #[inline]
+    fn for_each_neighbour_run(&self, query_m: Vec3, mut visit: impl FnMut(&[u32])) {
         let c = ((query_m - self.origin_m) / self.cell_m).floor();
         let c = [c.x as i64, c.y as i64, c.z as i64];
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                let (y, z) = (c[1] + dy, c[2] + dz);
-                if y < 0 || y >= self.dims[1] as i64 || z < 0 || z >= self.dims[2] as i64 {
-                    continue;
-                }
+        let x0 = (c[0] - 1).max(0);
+        let x1 = (c[0] + 1).min(self.dims[0] as i64 - 1);
+        if x0 > x1 {
+            return;
+        }
+        for z in (c[2] - 1).max(0)..=(c[2] + 1).min(self.dims[2] as i64 - 1) {
+            for y in (c[1] - 1).max(0)..=(c[1] + 1).min(self.dims[1] as i64 - 1) {
                 let row = (z as usize * self.dims[1] + y as usize) * self.dims[0];
-                let x0 = (c[0] - 1).max(0);
-                let x1 = (c[0] + 1).min(self.dims[0] as i64 - 1);
-                if x0 > x1 {
-                    continue;
-                }
                 let start = self.starts[row + x0 as usize] as usize;
                 let end = self.starts[row + x1 as usize + 1] as usize;
-                found.extend(
-                    self.order[start..end]
-                        .iter()
-                        .map(|&i| i as usize)
-                        .filter(|&i| points_m[i].distance_squared(query_m) <= radius_sq),
-                );
+                visit(&self.order[start..end]);
             }
         }
     }
