@@ -23,7 +23,7 @@ use choreo_core::sensors::Channel;
 use clap::Args;
 use glam::Mat4;
 
-use super::{load_average, median};
+use super::{median, threads_and_load};
 use crate::cli::Cli;
 
 /// Options of `choreo bench icp`.
@@ -90,12 +90,7 @@ pub fn run(cli: &Cli, args: &IcpBenchArgs, out: &mut dyn Write) -> anyhow::Resul
         args.clip,
         points as f64 / problems.len() as f64
     )?;
-    writeln!(
-        out,
-        "rayon threads: {}; load average before: {}",
-        rayon::current_num_threads(),
-        load_average().unwrap_or_else(|| String::from("unknown"))
-    )?;
+    writeln!(out, "{}", threads_and_load())?;
     let start = mean_error(problems.iter().map(|p| p.start), &problems);
     writeln!(
         out,

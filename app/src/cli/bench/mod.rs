@@ -83,6 +83,15 @@ pub fn median(values: &mut [f64]) -> f64 {
     }
 }
 
+/// "rayon threads: N; load average before: …", the machine line of the CPU-bound benches.
+pub fn threads_and_load() -> String {
+    format!(
+        "rayon threads: {}; load average before: {}",
+        rayon::current_num_threads(),
+        load_average().unwrap_or_else(|| String::from("unknown"))
+    )
+}
+
 /// The 1-, 5- and 15-minute load averages (Linux), to judge how busy the machine was.
 pub fn load_average() -> Option<String> {
     let text = std::fs::read_to_string("/proc/loadavg").ok()?;

@@ -12,7 +12,7 @@ use choreo_core::synth::{Baker, ClipRef, Composition, FloorPath, PathParams, Pla
 use clap::Args;
 use glam::Vec2;
 
-use super::{Cli, load_average, median};
+use super::{Cli, load_average, median, threads_and_load};
 
 /// Options of `choreo bench synth`.
 #[derive(Debug, Args)]
@@ -58,12 +58,7 @@ pub fn run(cli: &Cli, args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<(
         composition.path().length_m(),
         composition.path().control_points_m().len()
     )?;
-    writeln!(
-        out,
-        "rayon threads: {}; load average before: {}",
-        rayon::current_num_threads(),
-        load_average().unwrap_or_else(|| String::from("unknown"))
-    )?;
+    writeln!(out, "{}", threads_and_load())?;
 
     // Warm up caches and the thread pool.
     for _ in 0..3 {
