@@ -28,7 +28,7 @@ use super::geometry::back_project;
 use super::rig::{Intrinsics, Rig, RigidTransform};
 use super::track::body::Pose;
 use super::track::fit::FitSettings;
-use super::track::tracker::percentile as quantile;
+use super::track::tracker::{MIN_PERSON_POINTS, percentile as quantile};
 use super::track::{ChoreoTracker, DepthFrame, DepthMoment, Tracked, TrackerSettings};
 use crate::skeleton::{Joint, JointPositions};
 
@@ -167,46 +167,56 @@ impl LiveTracker {
     }
 
     fn track(&mut self, moment: &DepthMoment, time_s: f64) -> LiveUpdate {
-        let points = match self.tracker.pose() {
-            Some(pose) => self.points(moment, pose.root_m),
-            None => {
-                // Whoever steps up may stand off the spot: look again around where they are.
-                let first = self.points(moment, self.entry_centre_m);
-                if first.len() >= MIN_VISITOR_POINTS {
-                    self.entry_centre_m = centroid(&first).with_y(0.0);
-                    self.tracker.look_for_person_at(self.entry_centre_m);
-                }
-                self.points(moment, self.entry_centre_m)
-            }
-        };
-        if points.len() >= MIN_VISITOR_POINTS {
-            self.last_person_s = time_s;
-        } else if time_s - self.last_person_s > self.settings.leave_after_s {
-            self.forget_visitor();
-        }
-        if self.state != LiveState::Tracking {
-            if points.len() < MIN_VISITOR_POINTS {
+        if self.state == LiveState::Tracking {
+            // The tracker segments the frame itself and sees nobody when too few points remain
+            // (the same threshold as here), so the frame is segmented once.
+            let Some(tracked) = self.tracker.track(moment) else {
+                self.note_absence(time_s);
                 return self.update(None, 0.0, None);
-            }
-            self.state = LiveState::AwaitingTPose;
-            let toward_sensor_m = self.sensor_position_m() - centroid(&points);
-            self.t_pose_seen = if is_t_pose(&points, toward_sensor_m) {
-                self.t_pose_seen + 1
-            } else {
-                0
             };
-            if self.t_pose_seen < self.settings.t_pose_frames {
-                return self.update(None, 0.0, None);
-            }
+            self.last_person_s = time_s;
+            return self.tracked(moment, time_s, tracked);
         }
-        let Some(mut tracked) = self.tracker.track(moment) else {
+        // Whoever steps up may stand off the spot: look again around where they are.
+        let first = self.points(moment, self.entry_centre_m);
+        if first.len() >= MIN_PERSON_POINTS {
+            self.entry_centre_m = centroid(&first).with_y(0.0);
+            self.tracker.look_for_person_at(self.entry_centre_m);
+        }
+        let points = self.points(moment, self.entry_centre_m);
+        if points.len() < MIN_PERSON_POINTS {
+            self.note_absence(time_s);
+            return self.update(None, 0.0, None);
+        }
+        self.last_person_s = time_s;
+        self.state = LiveState::AwaitingTPose;
+        let toward_sensor_m = self.sensor_position_m() - centroid(&points);
+        self.t_pose_seen = if is_t_pose(&points, toward_sensor_m) {
+            self.t_pose_seen + 1
+        } else {
+            0
+        };
+        if self.t_pose_seen < self.settings.t_pose_frames {
+            return self.update(None, 0.0, None);
+        }
+        let Some(tracked) = self.tracker.track(moment) else {
             return self.update(None, 0.0, None);
         };
-        if self.state != LiveState::Tracking {
-            // The registration T-pose is not a pose to search: a hold counts once they move.
-            self.hold_given = true;
-        }
+        // The registration T-pose is not a pose to search: a hold counts once they move.
+        self.hold_given = true;
         self.state = LiveState::Tracking;
+        self.tracked(moment, time_s, tracked)
+    }
+
+    /// A frame without anybody: after [`LiveSettings::leave_after_s`] of them the visitor left.
+    fn note_absence(&mut self, time_s: f64) {
+        if time_s - self.last_person_s > self.settings.leave_after_s {
+            self.forget_visitor();
+        }
+    }
+
+    /// A tracked frame: turned to face the sensor if it faced away, and followed for a hold.
+    fn tracked(&mut self, moment: &DepthMoment, time_s: f64, mut tracked: Tracked) -> LiveUpdate {
         if let Some(turned) = self.facing_start(&tracked)
             && let Some(better) = self.tracker.try_starts(moment, &[turned])
         {
@@ -418,9 +428,6 @@ fn fit_plane(points: &[Vec3]) -> Option<(Vec3, f32)> {
 const MIN_FLOOR_POINTS: usize = 500;
 
 const MAX_FLOOR_TILT_RAD: f32 = 10.0 * std::f32::consts::PI / 180.0;
-
-/// Fewest points in the interaction volume that count as a visitor.
-const MIN_VISITOR_POINTS: usize = 150;
 
 /// A torso facing farther than about 100° from the sensor faces away.
 const FACING_AWAY_COS: f32 = -0.17;

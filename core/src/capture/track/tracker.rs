@@ -91,7 +91,7 @@ pub struct ChoreoTracker {
 }
 
 /// Fewest foreground points over all views that count as a person.
-const MIN_PERSON_POINTS: usize = 150;
+pub(crate) const MIN_PERSON_POINTS: usize = 150;
 
 impl ChoreoTracker {
     pub fn new(rig: Rig, settings: TrackerSettings) -> Self {
