@@ -18,7 +18,8 @@ use choreo_core::db::{ClipId, MotionDb};
 use choreo_core::motion::Clip;
 use choreo_core::motion::features::PostureFeatures;
 use choreo_core::search::{
-    FeatureTable, Query, SearchHit, SearchOptions, SearchWeights, WindowCache, search,
+    Doubt, FeatureTable, Query, SearchHit, SearchOptions, SearchWeights, WindowCache, search,
+    search_doubting,
 };
 use choreo_core::sensors::{Channel, FrameImage, FrameSource, SensorFrame, StreamInfo};
 use choreo_core::skeleton::JointPositions;
@@ -68,6 +69,28 @@ impl PostureFinder {
         top_k: usize,
     ) -> anyhow::Result<Vec<SearchHit>> {
         self.search_weighted(posture_m, top_k, SearchWeights::default())
+    }
+
+    /// The `top_k` windows best matching a tracked posture, either hand of which may be wrong
+    /// ([`Doubt::one_hand`]): what the kiosk shows.
+    pub fn search_tracked(
+        &self,
+        posture_m: &JointPositions,
+        top_k: usize,
+    ) -> anyhow::Result<Vec<SearchHit>> {
+        let options = SearchOptions {
+            top_k,
+            ..SearchOptions::default()
+        };
+        let features = PostureFeatures::from_positions_measured(posture_m);
+        search_doubting(
+            &self.table,
+            &self.windows,
+            &features,
+            &options,
+            &Doubt::one_hand(),
+        )
+        .context("searching the posture")
     }
 
     fn search_weighted(

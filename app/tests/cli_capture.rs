@@ -456,12 +456,24 @@ fn kiosk_eval_tracks_simulated_visitors_and_searches_their_postures() {
         [
             "true posture (the search's bound)",
             "tracked, averaged over the hold",
-            "tracked + database pose proposals"
+            "tracked + database pose proposals",
+            "… searched doubting one hand (kiosk)"
         ]
     );
     for row in rows {
         assert_eq!(row["postures"], 2, "one visitor per clip: {row}");
     }
+    // Each visitor is listed with where their clip ranked as the kiosk searches.
+    let visitors = report["visitors"].as_array().expect("visitors");
+    let clips: Vec<&str> = visitors.iter().filter_map(|v| v["clip"].as_str()).collect();
+    assert_eq!(clips, ["93_04", "60_01"]);
+    for v in visitors {
+        assert!(
+            v["kiosk_rank"].as_u64().is_some_and(|r| r <= 5),
+            "an ideal sensor's visitor finds their clip: {v}"
+        );
+    }
+    assert_eq!(rows[3]["top5"], 2);
     // The true postures find their clips; the tracked ones are held and scored.
     assert_eq!(rows[0]["top5"], 2);
     assert_eq!(
@@ -473,4 +485,26 @@ fn kiosk_eval_tracks_simulated_visitors_and_searches_their_postures() {
             .as_f64()
             .is_some_and(|ms| ms > 0.0)
     );
+}
+
+#[test]
+fn kiosk_eval_replays_the_visitors_asked_for() {
+    let output = choreo(&[
+        "capture",
+        "kiosk-eval",
+        "--visitor",
+        "60_01:763",
+        "--realism",
+        "ideal",
+        "--json",
+    ]);
+    assert!(output.status.success(), "{}", text(&output));
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).expect("a JSON report");
+    let visitors = report["visitors"].as_array().expect("visitors");
+    assert_eq!(visitors.len(), 1, "{visitors:?}");
+    assert_eq!(visitors[0]["clip"], "60_01");
+    assert_eq!(visitors[0]["frame"], 763);
+    let bad = choreo(&["capture", "kiosk-eval", "--visitor", "60_01"]);
+    assert!(!bad.status.success());
+    assert!(text(&bad).contains("is not CLIP:FRAME"), "{}", text(&bad));
 }

@@ -16,6 +16,7 @@ use choreo_core::capture::eval::{REPORTED, THRESHOLDS_M};
 use choreo_core::capture::live::{LiveSettings, LiveTracker};
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions};
 use choreo_core::db::ClipId;
+use choreo_core::search::SearchHit;
 use choreo_core::sensors::{Channel, FrameSource};
 use choreo_core::skeleton::{JOINT_COUNT, JointPositions};
 use clap::Args;
@@ -34,6 +35,9 @@ pub struct KioskEvalArgs {
     /// Database clips the visitors take poses from, comma-separated (default: every clip).
     #[arg(long, value_delimiter = ',')]
     pub clips: Vec<String>,
+    /// Visitors as CLIP:FRAME, comma-separated, instead of frames drawn at random.
+    #[arg(long = "visitor", value_delimiter = ',')]
+    pub explicit: Vec<String>,
     /// Poses per clip (frames drawn at random, at least a second from either end).
     #[arg(long, default_value_t = 1)]
     pub poses: usize,
@@ -46,6 +50,27 @@ pub struct KioskEvalArgs {
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Also list every visitor: the pose, the worst wrist, ankle and head errors, and where the
+    /// source clip ranked.
+    #[arg(long)]
+    pub visitors: bool,
+}
+
+/// Results searched when ranking a visitor's source clip (the kiosk shows the first 5).
+const RANKED: usize = 20;
+
+/// One simulated visitor's outcome.
+#[derive(Clone, Debug, serde::Serialize)]
+struct Visitor {
+    clip: String,
+    frame: usize,
+    /// Worst error of each reported group (metres), of the refined posture.
+    worst_m: Option<[f32; 3]>,
+    /// Where the source clip ranked (1 = first) with the held and the refined posture, within
+    /// the first [`RANKED`].
+    held_rank: Option<usize>,
+    refined_rank: Option<usize>,
+    kiosk_rank: Option<usize>,
 }
 
 /// Seconds a visitor holds their pose (the kiosk needs [`LiveSettings::hold_s`] of stillness,
@@ -105,13 +130,28 @@ pub fn run(cli: &Cli, args: &KioskEvalArgs, out: &mut dyn Write) -> anyhow::Resu
     let db_path = cli.db_path()?;
     let db = super::open_read_only(&db_path)?;
     let mut finder = PostureFinder::open(&db_path)?;
-    let clips: Vec<(ClipId, String)> = if args.clips.is_empty() {
+    let explicit = args
+        .explicit
+        .iter()
+        .map(|v| {
+            v.rsplit_once(':')
+                .and_then(|(clip, frame)| Some((clip.to_owned(), frame.parse::<usize>().ok()?)))
+                .with_context(|| format!("--visitor {v:?} is not CLIP:FRAME"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut names = args.clips.clone();
+    for (clip, _) in &explicit {
+        if !names.contains(clip) {
+            names.push(clip.clone());
+        }
+    }
+    let clips: Vec<(ClipId, String)> = if names.is_empty() {
         db.clips()?
             .into_iter()
             .map(|c| (c.clip_id, c.name))
             .collect()
     } else {
-        args.clips
+        names
             .iter()
             .map(|name| {
                 let c = db
@@ -126,20 +166,39 @@ pub fn run(cli: &Cli, args: &KioskEvalArgs, out: &mut dyn Write) -> anyhow::Resu
     let mut truth_row = Row::new("true posture (the search's bound)");
     let mut held_row = Row::new("tracked, averaged over the hold");
     let mut refined_row = Row::new("tracked + database pose proposals");
+    let mut tracked_row = Row::new("… searched doubting one hand (kiosk)");
     let (mut track_s, mut frames) = (0.0, 0u32);
-    let progress = indicatif::ProgressBar::new((clips.len() * args.poses) as u64).with_style(
+    let mut visitors = Vec::new();
+    let visitor_count = if explicit.is_empty() {
+        clips.len() * args.poses
+    } else {
+        explicit.len()
+    };
+    let progress = indicatif::ProgressBar::new(visitor_count as u64).with_style(
         indicatif::ProgressStyle::with_template("visitors {bar:40} {pos}/{len} {elapsed}<{eta}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     for (clip_id, name) in &clips {
         let clip = db.load_clip(*clip_id)?;
         let margin = clip.fps as usize;
-        for _ in 0..args.poses {
+        // The visitors' frames: those asked for, or `--poses` drawn (None) as each comes.
+        let draws: Vec<Option<usize>> = if explicit.is_empty() {
+            vec![None; args.poses]
+        } else {
+            explicit
+                .iter()
+                .filter(|(c, _)| c == name)
+                .map(|(_, frame)| Some(*frame))
+                .collect()
+        };
+        for chosen in draws {
             progress.inc(1);
-            let Some(frame) = (clip.frame_count() > 2 * margin + 1)
-                .then(|| rng.random_range(margin..clip.frame_count() - margin))
-            else {
-                continue;
+            let frame = match chosen {
+                Some(frame) => frame,
+                None if clip.frame_count() > 2 * margin + 1 => {
+                    rng.random_range(margin..clip.frame_count() - margin)
+                }
+                None => continue,
             };
             let options = StudioOptions {
                 realism,
@@ -177,19 +236,39 @@ pub fn run(cli: &Cli, args: &KioskEvalArgs, out: &mut dyn Write) -> anyhow::Resu
                 Some(h) => Some(finder.refine(&mut live, h)?),
                 None => None,
             };
-            let is_top5 = |posture: Option<&JointPositions>| -> anyhow::Result<bool> {
+            let source_rank = |hits: Vec<SearchHit>| {
+                hits.iter()
+                    .position(|h| h.clip_id == *clip_id)
+                    .map(|i| i + 1)
+            };
+            let rank = |posture: Option<&JointPositions>| -> anyhow::Result<Option<usize>> {
                 Ok(match posture {
-                    Some(p) => finder.search(p, 5)?.iter().any(|h| h.clip_id == *clip_id),
-                    None => false,
+                    Some(p) => source_rank(finder.search(p, RANKED)?),
+                    None => None,
                 })
             };
-            truth_row.add(Some(&truth), &truth, is_top5(Some(&truth))?);
-            held_row.add(held.as_ref(), &truth, is_top5(held.as_ref())?);
-            refined_row.add(refined.as_ref(), &truth, is_top5(refined.as_ref())?);
+            let in_top5 = |rank: Option<usize>| rank.is_some_and(|r| r <= 5);
+            let (held_rank, refined_rank) = (rank(held.as_ref())?, rank(refined.as_ref())?);
+            let kiosk_rank = match &refined {
+                Some(joints_m) => source_rank(finder.search_tracked(joints_m, RANKED)?),
+                None => None,
+            };
+            truth_row.add(Some(&truth), &truth, in_top5(rank(Some(&truth))?));
+            held_row.add(held.as_ref(), &truth, in_top5(held_rank));
+            refined_row.add(refined.as_ref(), &truth, in_top5(refined_rank));
+            tracked_row.add(refined.as_ref(), &truth, in_top5(kiosk_rank));
+            visitors.push(Visitor {
+                clip: name.clone(),
+                frame,
+                worst_m: refined.map(|p| worst_errors_m(&p, &truth)),
+                held_rank,
+                refined_rank,
+                kiosk_rank,
+            });
         }
     }
     progress.finish_and_clear();
-    let rows = [truth_row, held_row, refined_row];
+    let rows = [truth_row, held_row, refined_row, tracked_row];
     let ms_per_frame = 1e3 * track_s / f64::from(frames.max(1));
     if args.json {
         let json = serde_json::json!({
@@ -197,6 +276,7 @@ pub fn run(cli: &Cli, args: &KioskEvalArgs, out: &mut dyn Write) -> anyhow::Resu
             "realism": args.realism,
             "seed": args.seed,
             "rows": rows,
+            "visitors": visitors,
             "tracking_ms_per_frame": ms_per_frame,
         });
         writeln!(out, "{}", serde_json::to_string_pretty(&json)?)?;
@@ -228,6 +308,34 @@ pub fn run(cli: &Cli, args: &KioskEvalArgs, out: &mut dyn Write) -> anyhow::Resu
             Row::pct(row.top5, row.postures),
         )?;
     }
+    if args.visitors {
+        writeln!(out)?;
+        writeln!(
+            out,
+            "{:<24} {:>6} {:>7} {:>7} {:>7} {:>5} {:>7} {:>5}",
+            "visitor", "frame", "wrist", "ankle", "head", "held", "refined", "kiosk"
+        )?;
+        let rank = |r: Option<usize>| r.map_or("-".to_owned(), |r| r.to_string());
+        for v in &visitors {
+            let errors = v.worst_m.map_or("not tracked".to_owned(), |[w, a, h]| {
+                format!(
+                    "{:>5.1}cm {:>5.1}cm {:>5.1}cm",
+                    100.0 * w,
+                    100.0 * a,
+                    100.0 * h
+                )
+            });
+            writeln!(
+                out,
+                "{:<24} {:>6} {errors:>23} {:>5} {:>7} {:>5}",
+                v.clip,
+                v.frame,
+                rank(v.held_rank),
+                rank(v.refined_rank),
+                rank(v.kiosk_rank)
+            )?;
+        }
+    }
     writeln!(
         out,
         "tracking: {ms_per_frame:.1} ms a frame = {:.0} fps = {:.2}× the sensor's 30 fps",
@@ -235,4 +343,15 @@ pub fn run(cli: &Cli, args: &KioskEvalArgs, out: &mut dyn Write) -> anyhow::Resu
         1e3 / ms_per_frame.max(1e-9) / 30.0
     )?;
     Ok(())
+}
+
+/// The worst error in each reported group (both sides).
+fn worst_errors_m(posture: &JointPositions, truth: &JointPositions) -> [f32; 3] {
+    std::array::from_fn(|g| {
+        REPORTED[g]
+            .1
+            .iter()
+            .map(|j| posture[j.index()].distance(truth[j.index()]))
+            .fold(0.0, f32::max)
+    })
 }

@@ -18,12 +18,16 @@
 //!   windows best-first under lower bounds (`best_first`: block summaries, then quantised scores,
 //!   for a posture; a few of the window's frames for a sequence) and scores exactly only what
 //!   the bounds cannot rule out, with the same result as scoring every window.
+//! - [`search_doubting`]: the same for a posture one of whose end effectors may be wrong (a hand
+//!   tracked from one view), each window judged with its worst-matching doubted effector
+//!   counting less ([`Doubt`]).
 //! - [`pose_json`]: the pose file format (21 joint positions in metres).
 //!
 //! [`PostureFeatures`]: crate::motion::features::PostureFeatures
 
 mod best_first;
 mod bounds;
+mod doubt;
 mod kernel;
 mod layout;
 pub mod pose_json;
@@ -42,6 +46,7 @@ use std::path::PathBuf;
 pub use crate::db::ClipId;
 
 pub use best_first::PruningStats;
+pub use doubt::{Doubt, search_doubting};
 pub use layout::WINDOW_DIMS;
 pub use query::{Mirror, Query, SearchHit, SearchOptions, search, search_with_stats};
 pub use score::{Align, Alignment, SearchWeights};

@@ -13,7 +13,7 @@ use super::*;
 use crate::db::{MotionDb, OpenMode};
 use crate::motion::features::{FEATURE_DIMS, PostureFeatures};
 use crate::motion::{Category, Clip, fk};
-use crate::skeleton::JOINT_COUNT;
+use crate::skeleton::{JOINT_COUNT, Joint};
 
 /// The committed sample database (every shared clip at 30 fps, by category).
 fn sample_db() -> MotionDb {
@@ -138,6 +138,20 @@ fn sensed_posture(
     noise_m: f32,
     height: Height,
 ) -> PostureFeatures {
+    let (positions, height_m) = sensed_positions(rng, clip, frame, noise_m);
+    match height {
+        Height::Measured => PostureFeatures::from_positions_measured(&positions),
+        Height::Known => PostureFeatures::from_positions(&positions, height_m),
+    }
+}
+
+/// The joints of [`sensed_posture`], and the body's true standing height.
+fn sensed_positions(
+    rng: &mut StdRng,
+    clip: &Clip,
+    frame: usize,
+    noise_m: f32,
+) -> ([Vec3; JOINT_COUNT], f32) {
     let body = clip.skeleton.scaled(rng.random_range(0.6..1.25));
     let mut positions = [Vec3::ZERO; JOINT_COUNT];
     fk::positions(
@@ -157,10 +171,7 @@ fn sensed_posture(
         );
         *p = turn * *p + shift + noise;
     }
-    match height {
-        Height::Measured => PostureFeatures::from_positions_measured(&positions),
-        Height::Known => PostureFeatures::from_positions(&positions, body.standing_height_m()),
-    }
+    (positions, body.standing_height_m())
 }
 
 #[test]
@@ -219,5 +230,63 @@ fn sensed_postures_find_their_source_window() {
     assert!(
         failures.is_empty(),
         "top-5 below 90 %: {failures:?}\n{report}"
+    );
+}
+
+/// One view can put a hidden hand anywhere: with one hand 35 cm off (and 3.5 cm noise on every
+/// joint), the plain search loses the source window; doubting the hands keeps it, and costs
+/// little when the hands are right.
+#[test]
+fn a_wrong_hand_is_doubted_not_trusted() {
+    let db = real_database();
+    let clips = real_clips();
+    let options = SearchOptions::default();
+    let half = options.window_frames as usize / 2;
+    let queries = 100;
+    let mut rng = StdRng::seed_from_u64(7);
+    let (mut plain, mut doubting, mut doubting_right_hands) = (0, 0, 0);
+    for _ in 0..queries {
+        let (clip_id, clip) = &clips[rng.random_range(0..clips.len())];
+        let frame = rng.random_range(half..clip.frame_count() - half);
+        let (mut positions, _) = sensed_positions(&mut rng, clip, frame, 0.035);
+        let right = PostureFeatures::from_positions_measured(&positions);
+        let hand = if rng.random_bool(0.5) {
+            Joint::HandRight
+        } else {
+            Joint::HandLeft
+        };
+        let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        positions[hand.index()] += Quat::from_rotation_y(yaw) * Vec3::new(0.35, 0.0, 0.0);
+        let wrong = PostureFeatures::from_positions_measured(&positions);
+        let in_top5 = |hits: Vec<SearchHit>| {
+            usize::from(hits.iter().take(5).any(|h| {
+                h.clip_id == *clip_id && (h.start_frame as usize + half).abs_diff(frame) <= half / 2
+            }))
+        };
+        let doubt = Doubt::one_hand();
+        plain += in_top5(search(&db.table, &db.windows, &Query::Posture(wrong), &options).unwrap());
+        doubting +=
+            in_top5(search_doubting(&db.table, &db.windows, &wrong, &options, &doubt).unwrap());
+        doubting_right_hands +=
+            in_top5(search_doubting(&db.table, &db.windows, &right, &options, &doubt).unwrap());
+    }
+    let pct = |n: usize| 100.0 * n as f64 / queries as f64;
+    println!(
+        "one hand 35 cm off, top-5: plain {:.0} %, doubting {:.0} %; hands right, doubting {:.0} %",
+        pct(plain),
+        pct(doubting),
+        pct(doubting_right_hands)
+    );
+    assert!(
+        pct(doubting) >= 85.0,
+        "doubting found {doubting} of {queries}"
+    );
+    assert!(
+        doubting >= plain + 15,
+        "doubting {doubting} vs plain {plain} of {queries}"
+    );
+    assert!(
+        pct(doubting_right_hands) >= 90.0,
+        "with the hands right, doubting found {doubting_right_hands} of {queries}"
     );
 }

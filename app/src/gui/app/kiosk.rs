@@ -195,6 +195,10 @@ pub fn apply_touch_style(ctx: &egui::Context) {
         style.spacing.interact_size = egui::vec2(64.0, 44.0);
         style.spacing.button_padding = egui::vec2(18.0, 12.0);
         style.spacing.item_spacing = egui::vec2(14.0, 12.0);
+        // Check boxes and radio buttons a finger can hit.
+        style.spacing.icon_width = 30.0;
+        style.spacing.icon_width_inner = 18.0;
+        style.spacing.icon_spacing = 10.0;
         for font in style.text_styles.values_mut() {
             font.size *= 1.35;
         }

@@ -15,6 +15,9 @@ pub struct DancersView<'a> {
     pub states: &'a [CharacterState],
     /// Offer "Load glTF character…" (not in kiosk mode: no file dialogs).
     pub file_dialogs: bool,
+    /// Height the dancers' rows may take; more rows scroll (touch-sized rows of eight dancers
+    /// would push the timing editor off a kiosk's screen).
+    pub rows_max_h: f32,
 }
 
 /// What the user asked for besides edits.
@@ -24,10 +27,16 @@ pub struct DancersOutput {
     pub load_character_for: Option<usize>,
 }
 
-/// Height the panel needs for `dancers` rows, in points.
-pub fn dancers_panel_height(dancers: usize) -> f32 {
-    24.0 + 22.0 * (dancers as f32 + 1.0)
+/// Height the panel's rows need for `dancers` (and the column headings) in `ui`'s style, in
+/// points; the title row is one more.
+pub fn dancers_rows_height(ui: &egui::Ui, dancers: usize) -> f32 {
+    let spacing = ui.spacing();
+    let heading_h = ui.text_style_height(&egui::TextStyle::Body) + ROW_GAP_PX;
+    heading_h + (spacing.interact_size.y + ROW_GAP_PX) * dancers as f32
 }
+
+/// Vertical gap between the panel's rows.
+const ROW_GAP_PX: f32 = 2.0;
 
 /// Draws the panel; pushes edits (drags of offsets and delays are `Ongoing` until released, so
 /// undo records one step per drag).
@@ -56,23 +65,28 @@ pub fn dancers_ui(
             edits.push(Edit::done(EditCommand::AddDancer { character }));
         }
     });
-    egui::Grid::new("dancers")
-        .num_columns(7)
-        .spacing([10.0, 2.0])
+    egui::ScrollArea::vertical()
+        .id_salt("dancers rows")
+        .max_height(view.rows_max_h)
         .show(ui, |ui| {
-            for header in ["", "Character", "x m", "z m", "Mirror", "Canon delay", ""] {
-                ui.weak(header);
-            }
-            ui.end_row();
-            for (index, dancer) in view.dancers.iter().enumerate() {
-                let state = view
-                    .states
-                    .get(index)
-                    .cloned()
-                    .unwrap_or(CharacterState::Ready);
-                row_ui(ui, view, index, dancer, &state, edits, &mut output);
-                ui.end_row();
-            }
+            egui::Grid::new("dancers")
+                .num_columns(7)
+                .spacing([10.0, ROW_GAP_PX])
+                .show(ui, |ui| {
+                    for header in ["", "Character", "x m", "z m", "Mirror", "Canon delay", ""] {
+                        ui.weak(header);
+                    }
+                    ui.end_row();
+                    for (index, dancer) in view.dancers.iter().enumerate() {
+                        let state = view
+                            .states
+                            .get(index)
+                            .cloned()
+                            .unwrap_or(CharacterState::Ready);
+                        row_ui(ui, view, index, dancer, &state, edits, &mut output);
+                        ui.end_row();
+                    }
+                });
         });
     output
 }
@@ -218,7 +232,7 @@ fn row_ui(
 
     if index > 0 {
         let response = ui
-            .small_button("Remove")
+            .button("Remove")
             .on_hover_text("Take this dancer off stage");
         response.widget_info(|| {
             egui::WidgetInfo::labeled(

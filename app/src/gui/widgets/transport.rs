@@ -65,7 +65,11 @@ pub fn transport_ui(ui: &mut Ui, playback: &mut Playback, duration_s: f32) -> Re
         if ui.button(label).clicked() {
             playback.playing = !playback.playing;
         }
-        let slider_width = (ui.available_width() - 190.0).max(60.0);
+        // Room for the time field and the speed menu after the slider, as large as the style's
+        // controls (touch-sized in a kiosk).
+        let spacing = ui.spacing();
+        let after_px = 4.5 * spacing.interact_size.x + 3.0 * spacing.item_spacing.x;
+        let slider_width = (ui.available_width() - after_px).max(60.0);
         ui.spacing_mut().slider_width = slider_width;
         ui.add(
             egui::Slider::new(&mut playback.time_s, 0.0..=duration_s.max(0.01))

@@ -11,7 +11,7 @@ use choreo_core::db::ClipId;
 use choreo_core::motion::Category;
 use choreo_core::motion::features::PostureFeatures;
 use choreo_core::search::pose_json::PoseFile;
-use choreo_core::search::{self, FeatureTable, Query, SearchOptions, WindowCache};
+use choreo_core::search::{self, Doubt, FeatureTable, Query, SearchOptions, WindowCache};
 use choreo_core::skeleton::JointPositions;
 
 use super::dbio;
@@ -22,6 +22,8 @@ use super::dbio::{Catalog, DbAccess};
 pub struct SearchRequest {
     pub posture_m: JointPositions,
     pub category: Option<Category>,
+    /// End effectors that may be wrong (a posture tracked from one depth sensor).
+    pub doubt: Option<Doubt>,
 }
 
 /// One search result as the Compose tab lists it.
@@ -114,8 +116,11 @@ fn run(
         categories: request.category.iter().cloned().collect(),
         ..SearchOptions::default()
     };
-    let hits =
-        search::search(table, windows, &Query::Posture(features), &options).context("searching")?;
+    let hits = match &request.doubt {
+        Some(doubt) => search::search_doubting(table, windows, &features, &options, doubt),
+        None => search::search(table, windows, &Query::Posture(features), &options),
+    }
+    .context("searching")?;
     Ok(hits
         .into_iter()
         .filter_map(|hit| {

@@ -93,6 +93,10 @@ pub struct ChoreoTracker {
 /// Fewest foreground points over all views that count as a person.
 pub(crate) const MIN_PERSON_POINTS: usize = 150;
 
+/// How far a proposal's fit may move the hips or the head from the tracked pose (a torso turned
+/// to face the sensor moves the head about 10 cm).
+const START_MAX_SHIFT_M: f32 = 0.25;
+
 impl ChoreoTracker {
     pub fn new(rig: Rig, settings: TrackerSettings) -> Self {
         Self {
@@ -221,7 +225,9 @@ impl ChoreoTracker {
     /// views better than the tracked pose does. `None` when no start did.
     ///
     /// Each start is fitted with weak priors (a proposal is not a prediction to stay near), and
-    /// so is the tracked pose, so all energies are measured alike.
+    /// so is the tracked pose, so all energies are measured alike. A start may re-pose the body,
+    /// not move it: a fit whose hips or head end farther than [`START_MAX_SHIFT_M`] from the
+    /// tracked pose's has folded the body onto another part of the cloud, whatever its energy.
     pub fn try_starts(&mut self, moment: &DepthMoment, starts: &[Pose]) -> Option<Tracked> {
         let model = self.model.clone()?;
         let current = self.pose?;
@@ -234,9 +240,20 @@ impl ChoreoTracker {
         };
         let started = Instant::now();
         let baseline = fit(&model, &current, &current, None, &views, &settings);
+        let anchors = |pose: &Pose| {
+            let joints_m = pose.positions(&model.skeleton);
+            [Joint::ROOT, Joint::Head].map(|j| joints_m[j.index()])
+        };
+        let current_anchors = anchors(&current);
         let best = starts
             .iter()
             .map(|start| fit(&model, start, start, None, &views, &settings))
+            .filter(|f| {
+                anchors(&f.pose)
+                    .iter()
+                    .zip(&current_anchors)
+                    .all(|(a, b)| a.distance(*b) < START_MAX_SHIFT_M)
+            })
             .min_by(|a, b| a.energy.total_cmp(&b.energy));
         self.times.recovery_s += started.elapsed().as_secs_f64();
         best.filter(|b| b.energy < baseline.energy)

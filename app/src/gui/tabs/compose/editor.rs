@@ -7,7 +7,7 @@ use super::ComposeTab;
 use crate::gui::model::{AppAction, Edit, EditCommand, ProjectSession};
 use crate::gui::tabs::TabContext;
 use crate::gui::widgets::dance_plot::dance_plot_ui;
-use crate::gui::widgets::dancers::{DancersView, dancers_panel_height, dancers_ui};
+use crate::gui::widgets::dancers::{DancersView, dancers_rows_height, dancers_ui};
 use crate::gui::widgets::path_canvas::{PathView, path_canvas_ui};
 use crate::gui::widgets::stage::{self, StageDancer, TINTS};
 use crate::gui::widgets::timeline::{TimelineBlock, TimelineView, timeline_ui};
@@ -16,8 +16,9 @@ use crate::gui::widgets::transport::transport_ui;
 /// Heights of the editor's fixed rows, in points.
 const TIMELINE_H: f32 = 150.0;
 const PLOT_H: f32 = 90.0;
-/// The transport and tool rows, and spacing.
-const ROWS_H: f32 = 30.0;
+
+/// Share of the editor's height the dancers' rows may take before they scroll.
+const DANCERS_MAX_SHARE: f32 = 0.2;
 
 impl ComposeTab {
     pub(super) fn editor_ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
@@ -31,8 +32,17 @@ impl ComposeTab {
             ui.ctx().request_repaint_after(Duration::from_millis(16));
         }
         let mut edits = Vec::new();
-        let dancers_h = dancers_panel_height(project.doc.formation.dancers().len());
-        let top_h = (ui.available_height() - TIMELINE_H - PLOT_H - dancers_h - ROWS_H).max(200.0);
+        // The rows of buttons (transport, dancers' title, tools) are as tall as the style's
+        // controls: touch-sized in a kiosk.
+        let row_h = ui.spacing().interact_size.y + ui.spacing().item_spacing.y;
+        let rows_max_h = DANCERS_MAX_SHARE * ui.available_height();
+        let dancers_h = dancers_rows_height(ui, project.doc.formation.dancers().len())
+            .min(rows_max_h)
+            + ui.spacing().item_spacing.y;
+        // A kiosk's visitors have no use for the root-speed plot; the stage gets its room.
+        let plot_h = if ctx.kiosk { 0.0 } else { PLOT_H };
+        let top_h =
+            (ui.available_height() - TIMELINE_H - plot_h - dancers_h - 3.0 * row_h).max(200.0);
         ui.horizontal(|ui| self.path_and_stage_ui(ui, ctx, top_h, &mut edits));
         ui.horizontal(|ui| {
             transport_ui(ui, &mut self.playback, duration_s);
@@ -52,6 +62,7 @@ impl ComposeTab {
                 choices: &choices,
                 states: &states,
                 file_dialogs: !ctx.kiosk,
+                rows_max_h,
             },
             &mut edits,
         );
@@ -60,8 +71,10 @@ impl ComposeTab {
         }
         self.tools_ui(ui, ctx, &mut edits);
         self.timing_ui(ui, project, &mut edits);
-        if let Some(baked) = &self.baked {
-            dance_plot_ui(ui, baked, self.playback.time_s, PLOT_H);
+        if let Some(baked) = &self.baked
+            && !ctx.kiosk
+        {
+            dance_plot_ui(ui, baked, self.playback.time_s, plot_h);
         }
         // Delete removes the selected clip, Space plays and pauses, when no text field has focus.
         let unfocused = ui.ctx().memory(|m| m.focused().is_none());

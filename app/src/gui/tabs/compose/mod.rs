@@ -13,6 +13,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 use choreo_core::motion::Category;
+use choreo_core::search::Doubt;
 
 use super::{Tab, TabContext};
 use crate::gui::model::ProjectSession;
@@ -162,6 +163,8 @@ impl ComposeTab {
                     let request = SearchRequest {
                         posture_m: sample.positions_m,
                         category: self.settings.category.as_deref().map(Category::parse),
+                        // One view places a hidden hand anywhere.
+                        doubt: (kind == PostureKind::Sensor).then(Doubt::one_hand),
                     };
                     self.start_search(ctx, services, request);
                 } else {
