@@ -67,7 +67,7 @@ pub(crate) fn f32_down(x: f64) -> f32 {
 }
 
 /// The smallest `f32` at least `x`.
-fn f32_up(x: f64) -> f32 {
+pub(crate) fn f32_up(x: f64) -> f32 {
     let f = x as f32;
     if f64::from(f) < x { f.next_up() } else { f }
 }

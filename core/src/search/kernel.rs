@@ -181,12 +181,14 @@ fn aligned_score<const ALIGN: u8>(
 
 /// One frame of the subset of a sequence query that bounds its window scores: the window offset
 /// `j`, per slot (5 vectors, 2 normals) `[cos·x, cos·z, sin·x, sin·z, vertical·y]` with the taper
-/// folded in, and the taper weight `τ_j`.
+/// folded in, the taper weight `τ_j`, and the coefficient of the database's spread column (0 for
+/// frames; negative for box means, see `query::sequence`).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct SubsetFrame {
     pub offset: usize,
     pub slot: [[f32; 5]; 7],
     pub taper: f32,
+    pub spread: f32,
 }
 
 /// What the subset bound adds to every window: the query's constant (with every correction and
@@ -198,9 +200,14 @@ pub(crate) struct SubsetTotals {
     pub inv_vector_total: f32,
 }
 
-/// Per-frame database values the subset bound needs besides the 21 features: `Σ_i w_i |v_i|²` and
-/// the weighted x–z centroid `Σ_i w_i v_i`.
-pub(crate) type FrameExtras<'a> = [&'a [f32]; 3];
+/// Per-frame database values the subset bound needs besides the 21 features: `Σ_i w_i |v_i|²`,
+/// the weighted x–z centroid `Σ_i w_i v_i` and, for box means, the spread (`None` for frames).
+#[derive(Clone, Copy)]
+pub(crate) struct FrameExtras<'a> {
+    pub energy: &'a [f32],
+    pub centroid: [&'a [f32]; 2],
+    pub spread: Option<&'a [f32]>,
+}
 
 /// Fills the per-frame extras of `frames` frames (`Σ_i w_i |v_i|²`, `Σ_i w_i v_i` x and z) into
 /// `out`, each as long as the columns (zero past `frames`).
@@ -318,7 +325,11 @@ fn subset_blocks<const ALIGN: u8>(scan: SubsetScan<'_>) {
         out,
         ..
     } = scan;
-    let [energy, centroid_x, centroid_z] = *extras;
+    let FrameExtras {
+        energy,
+        centroid: [centroid_x, centroid_z],
+        spread,
+    } = *extras;
     for (block, out) in out.chunks_exact_mut(SEQUENCE_BLOCK).enumerate() {
         let t0 = block * SEQUENCE_BLOCK;
         let mut kappa: Block = [totals.constant; SEQUENCE_BLOCK];
@@ -342,6 +353,12 @@ fn subset_blocks<const ALIGN: u8>(scan: SubsetScan<'_>) {
             let e = &energy[f0..f0 + SEQUENCE_BLOCK];
             for l in 0..SEQUENCE_BLOCK {
                 kappa[l] = frame.taper.mul_add(e[l], kappa[l]);
+            }
+            if let Some(spread) = spread {
+                let a = &spread[f0..f0 + SEQUENCE_BLOCK];
+                for l in 0..SEQUENCE_BLOCK {
+                    kappa[l] = frame.spread.mul_add(a[l], kappa[l]);
+                }
             }
             if ALIGN == 2 {
                 let cx = &centroid_x[f0..f0 + SEQUENCE_BLOCK];

@@ -16,14 +16,16 @@
 //! - [`search`]: top-k windows that do not overlap each other by more than a set fraction, ties
 //!   broken by (clip id, start frame), optionally by category and also mirrored. It evaluates
 //!   windows best-first under lower bounds (`best_first`: block summaries, then quantised scores,
-//!   for a posture; a few of the window's frames for a sequence) and scores exactly only what
-//!   the bounds cannot rule out, with the same result as scoring every window.
+//!   for a posture; box means of the window's frames (`boxes`), then all its frames in `f32`, for
+//!   a sequence) and scores exactly only what the bounds cannot rule out, with the same result as
+//!   scoring every window.
 //! - [`pose_json`]: the pose file format (21 joint positions in metres).
 //!
 //! [`PostureFeatures`]: crate::motion::features::PostureFeatures
 
 mod best_first;
 mod bounds;
+mod boxes;
 mod kernel;
 mod layout;
 pub mod pose_json;

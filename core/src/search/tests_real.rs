@@ -8,7 +8,8 @@ use rand::rngs::StdRng;
 use rand::{Rng as _, SeedableRng as _};
 use rand_distr::{Distribution as _, Normal};
 
-use super::tests::{Database, RefClip, assert_same_hits, reference_search};
+use super::score::{facing_yaw_rad, mirrored_about_yaw};
+use super::tests::{Database, RefClip, assert_same_hits, reference_search, reference_window_score};
 use super::*;
 use crate::db::{MotionDb, OpenMode};
 use crate::motion::features::{FEATURE_DIMS, PostureFeatures};
@@ -220,4 +221,176 @@ fn sensed_postures_find_their_source_window() {
         failures.is_empty(),
         "top-5 below 90 %: {failures:?}\n{report}"
     );
+}
+
+/// The sample database without every fourth clip (by id), and those clips held out as the
+/// source of queries: no query has a near-copy in the table, as on a real archive of distinct
+/// takes (the benchmark's replicated table has near-copies of every window), so the bounds must
+/// separate windows that all score well above 0.
+fn held_out_database() -> &'static (Database, Vec<RefClip>) {
+    static DB: OnceLock<(Database, Vec<RefClip>)> = OnceLock::new();
+    DB.get_or_init(|| {
+        let full = real_database();
+        let held = |id: ClipId| id.0 % 4 == 0;
+        let stored: Vec<_> = sample_db()
+            .feature_columns()
+            .unwrap()
+            .into_iter()
+            .filter(|s| !held(s.clip_id))
+            .collect();
+        let frames = |c: &RefClip| RefClip {
+            clip_id: c.clip_id,
+            category: c.category.clone(),
+            frames: c.frames.clone(),
+        };
+        let kept: Vec<RefClip> = full
+            .clips
+            .iter()
+            .filter(|c| !held(c.clip_id))
+            .map(frames)
+            .collect();
+        let out: Vec<RefClip> = full
+            .clips
+            .iter()
+            .filter(|c| held(c.clip_id))
+            .map(frames)
+            .collect();
+        assert!(out.len() >= 10, "{} clips held out", out.len());
+        let table = FeatureTable::from_stored(stored).unwrap();
+        assert_eq!(table.clips().len(), kept.len());
+        (
+            Database {
+                table,
+                windows: WindowCache::default(),
+                clips: kept,
+            },
+            out,
+        )
+    })
+}
+
+/// A stretch of `n` frames of a held-out clip as a sensor sees a dancer: turned to another facing
+/// and each vector jittered by up to 1 cm per component (in standing heights).
+fn held_out_sequence(rng: &mut StdRng, clips: &[RefClip], n: usize) -> Vec<PostureFeatures> {
+    let long: Vec<&RefClip> = clips.iter().filter(|c| c.frames.len() >= n).collect();
+    let source = long[rng.random_range(0..long.len())];
+    let start = rng.random_range(0..=source.frames.len() - n);
+    let turn = Quat::from_rotation_y(rng.random_range(-3.1..3.1));
+    source.frames[start..start + n]
+        .iter()
+        .map(|p| PostureFeatures {
+            vectors: p.vectors.map(|v| {
+                let jitter = Vec3::new(
+                    rng.random_range(-0.01..0.01),
+                    rng.random_range(-0.01..0.01),
+                    rng.random_range(-0.01..0.01),
+                );
+                turn * (v + jitter)
+            }),
+            normals: p.normals.map(|m| turn * m),
+        })
+        .collect()
+}
+
+#[test]
+fn fast_search_equals_the_reference_without_near_copies_in_the_table() {
+    let (db, held_out) = held_out_database();
+    let mut rng = StdRng::seed_from_u64(7);
+    let mut skipped = 0;
+    for round in 0..6 {
+        let options = SearchOptions {
+            mirror: if round % 2 == 0 {
+                Mirror::Off
+            } else {
+                Mirror::Both
+            },
+            align: [Align::Yaw, Align::YawShift, Align::Off][round % 3],
+            categories: if round == 4 {
+                vec![Category::Latin]
+            } else {
+                Vec::new()
+            },
+            ..SearchOptions::default()
+        };
+        let sequence = held_out_sequence(&mut rng, held_out, options.window_frames as usize);
+        let posture = sequence[sequence.len() / 2];
+        for query in [Query::Sequence(sequence), Query::Posture(posture)] {
+            let (fast, stats) =
+                search_with_stats(&db.table, &db.windows, &query, &options).unwrap();
+            let reference = reference_search(&db.clips, &query, &options);
+            let is_sequence = matches!(query, Query::Sequence(_));
+            assert_same_hits(
+                &fast,
+                &reference,
+                &format!("held-out round {round}, sequence {is_sequence}"),
+            );
+            assert_eq!(fast.len(), options.top_k);
+            skipped += usize::from(stats.windows_exact * 4 < stats.windows);
+        }
+    }
+    // Far from every window, the bounds still rule most of them out for most queries.
+    assert!(
+        skipped >= 8,
+        "{skipped} of 12 queries scored under a quarter"
+    );
+}
+
+#[test]
+fn every_sequence_bound_is_at_most_its_window_score_without_near_copies() {
+    let (db, held_out) = held_out_database();
+    let mut rng = StdRng::seed_from_u64(11);
+    let mut checked = 0usize;
+    for (round, align) in [Align::Yaw, Align::YawShift, Align::Off]
+        .into_iter()
+        .enumerate()
+    {
+        let options = SearchOptions {
+            window_frames: [60, 37, 60][round],
+            mirror: if round == 1 {
+                Mirror::Both
+            } else {
+                Mirror::Off
+            },
+            align,
+            categories: vec![[Category::Latin, Category::Ballet, Category::Modern][round].clone()],
+            ..SearchOptions::default()
+        };
+        let n = options.window_frames as usize;
+        let sequence = held_out_sequence(&mut rng, held_out, n);
+        let mut variants = vec![sequence.clone()];
+        if options.mirror == Mirror::Both {
+            let yaw = facing_yaw_rad(&sequence[n / 2]);
+            variants.push(
+                sequence
+                    .iter()
+                    .map(|p| mirrored_about_yaw(p, yaw))
+                    .collect(),
+            );
+        }
+        let query = Query::Sequence(sequence);
+        let bounds = query::window_lower_bounds(&db.table, &db.windows, &query, &options).unwrap();
+        for (index, bounds) in bounds {
+            let clip = &db.clips[index];
+            for (t, &bound) in bounds.iter().enumerate() {
+                let score = variants
+                    .iter()
+                    .map(|q| {
+                        reference_window_score(
+                            q,
+                            &clip.frames[t..t + n],
+                            options.sequence_taper(),
+                            &options.weights,
+                            align,
+                        )
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    f64::from(bound) <= score,
+                    "{align:?}: clip {index} window {t} bound {bound} > score {score}"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 5_000, "{checked} windows checked");
 }

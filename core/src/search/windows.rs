@@ -19,6 +19,7 @@ use parking_lot::Mutex;
 use super::SearchError;
 use super::best_first::BlockSpan;
 use super::bounds::{BlockSummaries, summarise_clip};
+use super::boxes::BoxTable;
 use super::kernel::{self, FoldedTerms};
 use super::layout::{BLOCK_WINDOWS, ENERGY_DIM, WINDOW_DIMS};
 use super::score::{Align, PostureTerms, QueryTotals, SearchWeights, Taper};
@@ -395,6 +396,8 @@ fn quantise(features: &[f64], offset: &[f64; WINDOW_DIMS], step: &[f64; WINDOW_D
 #[derive(Debug, Default)]
 pub struct WindowCache {
     tables: Mutex<Vec<Arc<WindowTable>>>,
+    /// The box means of the sequence search, one per set of weights.
+    boxes: Mutex<Vec<Arc<BoxTable>>>,
 }
 
 impl WindowCache {
@@ -422,6 +425,26 @@ impl WindowCache {
             return Ok(Arc::clone(existing));
         }
         tables.push(Arc::clone(&built));
+        Ok(built)
+    }
+
+    /// The box means of `table` for these weights (the sequence search's first bound), built on
+    /// first use and kept for later queries.
+    pub(crate) fn box_table(
+        &self,
+        table: &FeatureTable,
+        weights: &SearchWeights,
+    ) -> Result<Arc<BoxTable>, SearchError> {
+        if let Some(built) = self.boxes.lock().iter().find(|b| b.matches(weights)) {
+            return Ok(Arc::clone(built));
+        }
+        // Built outside the lock, as the window tables are.
+        let built = Arc::new(BoxTable::build(table, weights)?);
+        let mut boxes = self.boxes.lock();
+        if let Some(existing) = boxes.iter().find(|b| b.matches(weights)) {
+            return Ok(Arc::clone(existing));
+        }
+        boxes.push(Arc::clone(&built));
         Ok(built)
     }
 }

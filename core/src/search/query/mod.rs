@@ -2,7 +2,7 @@
 //! frames, over all clips or some categories, optionally also mirrored.
 //!
 //! - [`posture`]: a single posture, bounded by blocks of the quantised window table.
-//! - [`sequence`]: a sequence, bounded per window by a few of its frames.
+//! - [`sequence`]: a sequence, bounded per window by the box means of its frames.
 
 mod posture;
 mod sequence;
@@ -160,7 +160,7 @@ pub fn search_with_stats(
     let variants = query_variants(query, options)?;
     let (picks, stats) = match query {
         Query::Posture(_) => search_posture(table, windows, &variants, options)?,
-        Query::Sequence(_) => search_sequence(table, &variants, options)?,
+        Query::Sequence(_) => search_sequence(table, windows, &variants, options)?,
     };
     let hits = picks
         .into_iter()
@@ -285,16 +285,12 @@ pub(super) fn window_lower_bounds(
     let clips = eligible_clips(table, options);
     match query {
         Query::Sequence(_) => {
-            // An opened block's windows get the larger of the two subset bounds.
-            let frame_counts = [
-                sequence::SEQUENCE_BOUND_FRAMES,
-                options.window_frames as usize,
-            ];
-            let [coarse, whole] = frame_counts.map(|frames| {
-                let subsets = sequence::subset_queries(table, &variants, options, frames);
-                sequence::sequence_bounds(table, &clips, &subsets, options)
-            });
-            let bounds = coarse?.into_iter().zip(whole?).map(|(coarse, whole)| {
+            // An opened block's windows get the larger of the box and the frame bounds.
+            let boxes = windows.box_table(table, &options.weights)?;
+            let coarse = sequence::box_bounds(table, &boxes, &clips, &variants, options);
+            let frames = sequence::frame_queries(table, &variants, options);
+            let whole = sequence::frame_bounds(table, &clips, &frames, options)?;
+            let bounds = coarse.into_iter().zip(whole).map(|(coarse, whole)| {
                 coarse.iter().zip(&whole).map(|(&c, &w)| c.max(w)).collect()
             });
             Ok(clips.iter().map(|c| c.0).zip(bounds).collect())

@@ -1,105 +1,254 @@
-//! A sequence query: every window bounded below by the score of a few of its heaviest frames, an
-//! opened block's windows by all their frames in `f32`, then exact scores of the windows reached.
+//! A sequence query: every window bounded below from the box means of its frames, an opened
+//! block's windows by all their frames in `f32`, then exact scores of the windows reached.
+//!
+//! # The box bound
+//!
+//! Cut the window into groups `G` of [`BOX_FRAMES`] consecutive frames that are whole boxes of
+//! the clip ([`BoxTable`]); `ū`, `v̄` are a group's query and database means and `δu`, `δv` the
+//! frames' deviations from them. For any rotation `R` (and shift `s`) the group's cross terms
+//! split into means and deviations, and Cauchy–Schwarz bounds the deviations' part:
+//!
+//! ```text
+//! Σ_j∈G [Σ_i 2 w_i u_ij·R v_ij + Σ_k ω_k m_kj·R n_kj] ≤ L [Σ_i 2 w_i ū_i·R v̄_i + Σ_k ω_k m̄_k·R n̄_k] + A_q A_w
+//! ```
+//!
+//! with `A² = Σ_j∈G (Σ_i 2 w_i |δ·_ij|² + Σ_k ω_k |δ·_kj|²)` of the query and of the window (the
+//! box's spread). So the group's score `Σ_j∈G f_j` is at least that of one "frame" of weight `L`
+//! with the means (the exact energies `Σ_j Σ_i w_i |·|²` kept), less `A_q A_w`, and the window's
+//! score at least `Σ_G τ_G (group score)` with `τ_G = min_j∈G τ_j`, aligned on its own: each
+//! frame's term is at least 0 (at least `ω (1 − |m| max |n|)` for normals longer than 1, as for
+//! the frame bound below), so the weight left over and the frames in no group add at least that.
+//! That is the frame kernel run over box means, four or five boxes a window at `N_f = 60`.
+//!
+//! Windows starting `r` frames before a box boundary share the query's grouping (`r` in
+//! `0..BOX_FRAMES`), so each phase `r` is one kernel pass over consecutive boxes.
 
 use rayon::prelude::*;
 
 use super::super::SearchError;
 use super::super::best_first::{BlockSpan, PruningStats, WindowSource, best_first, push_blocks};
-use super::super::bounds::f32_down;
+use super::super::bounds::{f32_down, f32_up};
+use super::super::boxes::{
+    BOX_CENTROID_X, BOX_CENTROID_Z, BOX_ENERGY, BOX_FRAMES, BOX_SPREAD, BoxTable,
+};
 use super::super::kernel::{self, FrameExtras, SubsetFrame, SubsetTotals};
 use super::super::layout::BLOCK_WINDOWS;
 use super::super::score::{PostureTerms, SearchWeights, WindowSums};
 use super::super::table::{COLUMN_PAD_FRAMES, ClipColumns, FeatureTable};
 use super::super::topk::Candidate;
+use super::super::windows::WindowCache;
 use super::{SearchOptions, Variant, best_candidate, eligible_clips};
-use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
+use crate::motion::features::{FEATURE_DIMS, PostureFeatures, VECTOR_COUNT};
 
-/// Query frames whose partial score bounds a sequence window's score: the largest taper weights.
-/// More frames bound tighter and cost more per window (all windows get this bound). Windows of an
-/// opened block then get the bound of all the frames, in `f32`: on real dance, without
-/// near-copies of the query in the table, the first bound alone leaves most windows in reach of
-/// the k-th score.
-pub(super) const SEQUENCE_BOUND_FRAMES: usize = 10;
+/// What bounds the rounding of the `f32` kernels: the table's longest normal and the largest
+/// length of a window's five vectors (stacked), and for boxes the largest spread.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Norms {
+    max_normal: f64,
+    vector_max: f64,
+    spread_max: f64,
+}
 
-/// The subset query of a sequence variant that bounds its window scores below.
-///
-/// Every frame's term of the score is at least 0 for any alignment (a squared distance, and
-/// `ω (1 − m · R n) ≥ ω (1 − |m| |n|)` with unit normals), so the score of the window's frames
-/// `J` alone, aligned on their own, is at most the window's score: the frames left out add at
-/// least 0, and the window's own alignment is one the subset could have chosen. Normals longer
-/// than 1 could make a left-out term negative; the table's longest normal bounds by how much,
-/// and that is subtracted. So is the worst rounding of the `f32` kernel.
-fn subset_bound(
+impl Norms {
+    fn new(table: &FeatureTable, spread_max: f64) -> Self {
+        let vector_max = table.ranges()[..3 * VECTOR_COUNT]
+            .iter()
+            .map(|[lo, hi]| f64::from(lo.abs().max(hi.abs())).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        Self {
+            max_normal: f64::from(table.max_normal_norm()),
+            vector_max,
+            spread_max,
+        }
+    }
+}
+
+/// The largest value one query posture's term of weight 1 can take (for rounding margins).
+fn term_magnitude(p: &PostureFeatures, weights: &SearchWeights, norms: &Norms) -> f64 {
+    let vectors: f64 = p
+        .vectors
+        .iter()
+        .zip(weights.vectors)
+        .map(|(u, w)| f64::from(w) * (f64::from(u.length()) + norms.vector_max).powi(2))
+        .sum();
+    let normals: f64 = p
+        .normals
+        .iter()
+        .zip(weights.normals)
+        .map(|(m, w)| f64::from(w) * (1.0 + f64::from(m.length()) * norms.max_normal))
+        .sum();
+    2.0 * (vectors + normals)
+}
+
+/// How far below 0 query frame `j`'s term can go: `Σ_k ω_k min(0, 1 − |m_kj| max |n|)`.
+fn frame_floor(p: &PostureFeatures, weights: &SearchWeights, norms: &Norms) -> f64 {
+    p.normals
+        .iter()
+        .zip(weights.normals)
+        .map(|(m, w)| f64::from(w) * (1.0 - f64::from(m.length()) * norms.max_normal).min(0.0))
+        .sum()
+}
+
+/// The `f32` kernel's frame of query terms `t` at database offset `offset`.
+fn kernel_frame(t: &PostureTerms, offset: usize, taper: f64, spread: f32) -> SubsetFrame {
+    SubsetFrame {
+        offset,
+        slot: std::array::from_fn(|slot| {
+            let (x, y, z) = (3 * slot, 3 * slot + 1, 3 * slot + 2);
+            [t.cos[x], t.cos[z], t.sin[x], t.sin[z], t.vertical[y]]
+        }),
+        taper: taper as f32,
+        spread,
+    }
+}
+
+/// A query whose kernel score bounds the window scores below: its frames and its totals, with
+/// `constant` its query constant in `f64` before the rounding margin, `magnitude` the size of
+/// what the kernel adds up and `roundings` how many roundings of that size it may make.
+struct KernelQuery {
+    frames: Vec<SubsetFrame>,
+    constant: f64,
+    centroid_xz: [f64; 2],
+    taper_total: f64,
+    magnitude: f64,
+    roundings: f64,
+}
+
+impl KernelQuery {
+    fn new() -> Self {
+        Self {
+            frames: Vec::new(),
+            constant: 0.0,
+            centroid_xz: [0.0; 2],
+            taper_total: 0.0,
+            magnitude: 0.0,
+            roundings: 64.0,
+        }
+    }
+
+    /// Adds a kernel frame of terms `t` (weight `taper`).
+    fn push(&mut self, t: &PostureTerms, offset: usize, taper: f64, spread: f32) {
+        self.frames.push(kernel_frame(t, offset, taper, spread));
+        self.constant += t.constant;
+        self.centroid_xz[0] += t.centroid_xz[0];
+        self.centroid_xz[1] += t.centroid_xz[1];
+        self.taper_total += taper;
+    }
+
+    /// The kernel's query, its constant lowered by the worst rounding.
+    fn finish(self, weights: &SearchWeights) -> SubsetQuery {
+        let margin = self.roundings * f64::from(f32::EPSILON) * 0.5 * self.magnitude;
+        // With no frame there is nothing to align; the bound is the constant.
+        let inv_vector_total = if self.taper_total > 0.0 {
+            (1.0 / (self.taper_total * weights.vector_total())) as f32
+        } else {
+            0.0
+        };
+        let totals = SubsetTotals {
+            constant: f32_down(self.constant - margin),
+            centroid: self.centroid_xz.map(|c| c as f32),
+            inv_vector_total,
+        };
+        (self.frames, totals)
+    }
+}
+
+/// The frame query of a sequence variant: all its frames, so its kernel score is the window's
+/// score in `f32`, lowered by the worst rounding (each sum has at most 16 roundings per frame,
+/// plus the final steps).
+fn frame_bound(
     variant: &Variant,
     taper: &[f64],
     weights: &SearchWeights,
-    [max_normal_norm, vector_max_norm]: [f64; 2],
-    frame_count: usize,
-) -> (Vec<SubsetFrame>, SubsetTotals) {
-    let mut order: Vec<usize> = (0..taper.len()).filter(|&j| taper[j] > 0.0).collect();
-    order.sort_by(|&a, &b| taper[b].total_cmp(&taper[a]).then(a.cmp(&b)));
-    let chosen = &order[..frame_count.min(order.len())];
-    let mut frames = Vec::with_capacity(chosen.len());
-    let (mut constant, mut hx, mut hz, mut taper_sum, mut magnitude) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for &j in chosen {
-        let t = &variant.terms[j];
-        frames.push(SubsetFrame {
-            offset: j,
-            slot: std::array::from_fn(|slot| {
-                let (x, y, z) = (3 * slot, 3 * slot + 1, 3 * slot + 2);
-                [t.cos[x], t.cos[z], t.sin[x], t.sin[z], t.vertical[y]]
-            }),
-            taper: taper[j] as f32,
-        });
-        constant += t.constant;
-        hx += t.centroid_xz[0];
-        hz += t.centroid_xz[1];
-        taper_sum += taper[j];
-        let p = &variant.postures[j];
-        let vectors: f64 = p
-            .vectors
-            .iter()
-            .zip(weights.vectors)
-            .map(|(u, w)| f64::from(w) * (f64::from(u.length()) + vector_max_norm).powi(2))
-            .sum();
-        let normals: f64 = p
-            .normals
-            .iter()
-            .zip(weights.normals)
-            .map(|(m, w)| f64::from(w) * (1.0 + f64::from(m.length()) * max_normal_norm))
-            .sum();
-        magnitude += taper[j] * 2.0 * (vectors + normals);
+    norms: &Norms,
+) -> SubsetQuery {
+    let mut query = KernelQuery::new();
+    for (j, &tau) in taper.iter().enumerate().filter(|(_, tau)| **tau > 0.0) {
+        query.push(&variant.terms[j], j, tau, 0.0);
+        query.magnitude += tau * term_magnitude(&variant.postures[j], weights, norms);
+        query.roundings += 16.0;
     }
-    // The left-out frames' normal terms are at least ω (1 − |m| max |n|).
-    let mut left_out = 0.0;
-    for j in (0..taper.len()).filter(|j| taper[*j] > 0.0 && !chosen.contains(j)) {
-        for (m, w) in variant.postures[j].normals.iter().zip(weights.normals) {
-            left_out +=
-                taper[j] * f64::from(w) * (1.0 - f64::from(m.length()) * max_normal_norm).min(0.0);
-        }
-    }
-    // Each sum has at most 16 roundings of 2^-24 per subset frame, plus the final steps.
-    let roundings = 16.0 * chosen.len() as f64 + 64.0;
-    let margin = roundings * f64::from(f32::EPSILON) * 0.5 * magnitude;
-    let totals = SubsetTotals {
-        constant: f32_down(constant + left_out - margin),
-        centroid: [hx as f32, hz as f32],
-        inv_vector_total: (1.0 / (taper_sum * weights.vector_total())) as f32,
-    };
-    (frames, totals)
+    query.finish(weights)
 }
 
-/// A sequence: a bound for every window from the subset query, then exact scores of the windows
+/// The box query of a sequence variant for windows whose first whole box starts `phase` frames
+/// in (see the module docs): kernel frame `g` is the group of query frames
+/// `phase + g L .. phase + (g + 1) L`, compared with the window's `g`-th whole box.
+fn box_bound(
+    variant: &Variant,
+    taper: &[f64],
+    weights: &SearchWeights,
+    norms: &Norms,
+    phase: usize,
+) -> SubsetQuery {
+    let mut query = KernelQuery::new();
+    let mut covered = vec![0.0; taper.len()];
+    let groups = (taper.len().saturating_sub(phase)) / BOX_FRAMES;
+    for g in 0..groups {
+        let frames = phase + g * BOX_FRAMES..phase + (g + 1) * BOX_FRAMES;
+        let tau = taper[frames.clone()]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        if tau <= 0.0 {
+            continue;
+        }
+        let postures = &variant.postures[frames.clone()];
+        let mut mean = [0.0f64; FEATURE_DIMS];
+        for p in postures {
+            for (m, x) in mean.iter_mut().zip(p.to_array()) {
+                *m += f64::from(x);
+            }
+        }
+        mean = mean.map(|m| m / BOX_FRAMES as f64);
+        // The query's deviations: `Σ_j Σ_i w_i |δu_ij|²` and the spread `A_q`.
+        let (mut vector_deviation, mut spread) = (0.0, 0.0);
+        for p in postures {
+            for (d, (x, m)) in p.to_array().into_iter().zip(mean).enumerate() {
+                let delta = f64::from(x) - m;
+                let slot = d / 3;
+                if slot < VECTOR_COUNT {
+                    let w = f64::from(weights.vectors[slot]);
+                    vector_deviation += w * delta * delta;
+                    spread += 2.0 * w * delta * delta;
+                } else {
+                    spread += f64::from(weights.normals[slot - VECTOR_COUNT]) * delta * delta;
+                }
+            }
+        }
+        let mean_posture = PostureFeatures::from_array(&mean.map(|m| m as f32));
+        let weight = tau * BOX_FRAMES as f64;
+        let terms = PostureTerms::new(&mean_posture, weights, weight);
+        let spread = f64::from(f32_up(spread.sqrt()));
+        query.push(&terms, g, weight, f32_down(-tau * spread));
+        query.constant += tau * vector_deviation;
+        query.magnitude += weight * term_magnitude(&mean_posture, weights, norms)
+            + 2.0 * tau * spread * norms.spread_max;
+        // The means are rounded to `f32` too, and the database boxes were.
+        query.roundings += 20.0;
+        for c in &mut covered[frames] {
+            *c = tau;
+        }
+    }
+    for (j, &tau) in taper.iter().enumerate() {
+        query.constant += (tau - covered[j]) * frame_floor(&variant.postures[j], weights, norms);
+    }
+    query.finish(weights)
+}
+
+/// A sequence: a bound for every window from the box means, then exact scores of the windows
 /// reached (see [`super::best_first`]).
 pub(super) fn search_sequence(
     table: &FeatureTable,
+    windows: &WindowCache,
     variants: &[Variant],
     options: &SearchOptions,
 ) -> Result<(Vec<Candidate>, PruningStats), SearchError> {
     let taper = options.sequence_taper().weights();
     let clips = eligible_clips(table, options);
-    let first_subsets = subset_queries(table, variants, options, SEQUENCE_BOUND_FRAMES);
-    let clip_bounds = sequence_bounds(table, &clips, &first_subsets, options)?;
+    let boxes = windows.box_table(table, &options.weights)?;
+    let clip_bounds = box_bounds(table, &boxes, &clips, variants, options);
     let mut window_bounds = vec![Vec::new(); table.clips().len()];
     let mut blocks = Vec::new();
     let mut block_bounds = Vec::new();
@@ -116,7 +265,7 @@ pub(super) fn search_sequence(
     let source = SequenceWindows {
         table,
         window_bounds,
-        whole_subsets: subset_queries(table, variants, options, taper.len()),
+        whole_subsets: frame_queries(table, variants, options),
         variants,
         taper: &taper,
         options,
@@ -130,42 +279,97 @@ pub(super) fn search_sequence(
     )
 }
 
-/// The subset bounds of every window of each of `clips` (index, windows), in that order.
-pub(super) fn sequence_bounds(
+/// The box bounds of every window of each of `clips` (index, windows), in that order (the
+/// smallest over the variants).
+pub(super) fn box_bounds(
+    table: &FeatureTable,
+    boxes: &BoxTable,
+    clips: &[(usize, usize)],
+    variants: &[Variant],
+    options: &SearchOptions,
+) -> Vec<Vec<f32>> {
+    let taper = options.sequence_taper().weights();
+    let norms = Norms::new(table, boxes.spread_max());
+    let phases: Vec<Vec<SubsetQuery>> = variants
+        .iter()
+        .map(|v| {
+            (0..BOX_FRAMES)
+                .map(|phase| box_bound(v, &taper, &options.weights, &norms, phase))
+                .collect()
+        })
+        .collect();
+    clips
+        .par_iter()
+        .map_init(Vec::new, |scores, &(index, windows)| {
+            let mut bounds = vec![f32::INFINITY; windows];
+            for variant in &phases {
+                for (phase, (frames, totals)) in variant.iter().enumerate() {
+                    // Windows `t = b L − phase` whose first whole box `b` starts at or after 0.
+                    let first_box = usize::from(phase > 0);
+                    let first_window = first_box * BOX_FRAMES - phase;
+                    if first_window >= windows {
+                        continue;
+                    }
+                    let count = (windows - 1 - first_window) / BOX_FRAMES + 1;
+                    let columns = boxes.clip_columns(index, first_box);
+                    let extras = FrameExtras {
+                        energy: columns[BOX_ENERGY],
+                        centroid: [columns[BOX_CENTROID_X], columns[BOX_CENTROID_Z]],
+                        spread: Some(columns[BOX_SPREAD]),
+                    };
+                    let features: [&[f32]; FEATURE_DIMS] = std::array::from_fn(|d| columns[d]);
+                    kernel::subset_scores(
+                        &features,
+                        &extras,
+                        count,
+                        frames,
+                        totals,
+                        options.align,
+                        scores,
+                    );
+                    for (i, &s) in scores.iter().enumerate() {
+                        let t = first_window + i * BOX_FRAMES;
+                        bounds[t] = bounds[t].min(s);
+                    }
+                }
+            }
+            bounds
+        })
+        .collect()
+}
+
+/// The frame query of each variant (all its frames).
+pub(super) fn frame_queries(
+    table: &FeatureTable,
+    variants: &[Variant],
+    options: &SearchOptions,
+) -> Vec<SubsetQuery> {
+    let taper = options.sequence_taper().weights();
+    let norms = Norms::new(table, 0.0);
+    variants
+        .iter()
+        .map(|v| frame_bound(v, &taper, &options.weights, &norms))
+        .collect()
+}
+
+/// The frame bounds of every window of each of `clips` (index, windows), in that order.
+#[cfg(test)]
+pub(super) fn frame_bounds(
     table: &FeatureTable,
     clips: &[(usize, usize)],
     subsets: &[SubsetQuery],
     options: &SearchOptions,
 ) -> Result<Vec<Vec<f32>>, SearchError> {
     clips
-        .par_iter()
-        .map_init(SequenceScratch::default, |scratch, &(index, windows)| {
-            sequence_window_bounds(table, index, 0, windows, subsets, options, scratch)
+        .iter()
+        .map(|&(index, windows)| {
+            let mut scratch = SequenceScratch::default();
+            sequence_window_bounds(table, index, 0, windows, subsets, options, &mut scratch)
         })
         .collect()
 }
 
-/// The subset query of each variant with the `frame_count` heaviest frames.
-pub(super) fn subset_queries(
-    table: &FeatureTable,
-    variants: &[Variant],
-    options: &SearchOptions,
-    frame_count: usize,
-) -> Vec<SubsetQuery> {
-    let taper = options.sequence_taper().weights();
-    let vector_max_norm = table.ranges()[..3 * VECTOR_COUNT]
-        .iter()
-        .map(|[lo, hi]| f64::from(lo.abs().max(hi.abs())).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let norms = [f64::from(table.max_normal_norm()), vector_max_norm];
-    variants
-        .iter()
-        .map(|v| subset_bound(v, &taper, &options.weights, norms, frame_count))
-        .collect()
-}
-
-/// Buffers of one worker of the sequence bound pass.
+/// Buffers of one worker of the frame bound pass.
 #[derive(Default)]
 struct SequenceScratch {
     frames: Vec<f32>,
@@ -173,10 +377,10 @@ struct SequenceScratch {
     scores: Vec<f32>,
 }
 
-/// A sequence variant's subset query: its frames and totals.
+/// A sequence variant's kernel query: its frames and totals.
 pub(super) type SubsetQuery = (Vec<SubsetFrame>, SubsetTotals);
 
-/// The subset bounds of `windows` windows of clip `index` from window `first` (the smallest over
+/// The frame bounds of `windows` windows of clip `index` from window `first` (the smallest over
 /// the variants).
 fn sequence_window_bounds(
     table: &FeatureTable,
@@ -205,7 +409,11 @@ fn sequence_window_bounds(
         extras,
     );
     let [energy, centroid_x, centroid_z] = &*extras;
-    let extras: FrameExtras<'_> = [energy, centroid_x, centroid_z];
+    let extras = FrameExtras {
+        energy,
+        centroid: [centroid_x, centroid_z],
+        spread: None,
+    };
     let mut bounds = vec![f32::INFINITY; windows];
     for (frames, totals) in subsets {
         kernel::subset_scores(
