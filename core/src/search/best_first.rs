@@ -42,10 +42,13 @@ pub(crate) trait WindowSource: Sync {
     /// Per-worker buffers.
     type Scratch: Default + Send;
 
-    /// Lower bounds of the scores of the block's windows, one per window, into `out`.
+    /// Lower bounds of the scores of the block's windows, one per window, into `out`. Windows
+    /// whose bound is found above `cut` (the score the search needs to beat now) may keep a
+    /// cheaper, looser bound.
     fn open(
         &self,
         block: &BlockSpan,
+        cut: f64,
         scratch: &mut Self::Scratch,
         out: &mut Vec<f32>,
     ) -> Result<(), SearchError>;
@@ -156,7 +159,7 @@ pub(crate) fn best_first<S: WindowSource>(
                     Some(bounds) => bounds,
                     None => {
                         let mut bounds = Vec::with_capacity(block.windows as usize);
-                        source.open(block, scratch, &mut bounds)?;
+                        source.open(block, cut, scratch, &mut bounds)?;
                         debug_assert_eq!(bounds.len(), block.windows as usize);
                         for bound in &mut bounds {
                             *bound = usable_bound(*bound);
@@ -325,6 +328,7 @@ mod tests {
         fn open(
             &self,
             block: &BlockSpan,
+            _: f64,
             _: &mut (),
             out: &mut Vec<f32>,
         ) -> Result<(), SearchError> {

@@ -1,8 +1,9 @@
 //! Box means of the frame features: the query-independent half of the sequence search's first
 //! bound.
 //!
-//! Each clip's frames are cut into boxes of [`BOX_FRAMES`] consecutive frames from its first
-//! frame (a short tail is left out). Per box [`BoxTable`] keeps the mean of each of the 21
+//! Each clip's frames are cut into boxes of consecutive frames from its first frame (a short
+//! tail is left out): [`COARSE_BOX_FRAMES`] for the bound of every window, [`FINE_BOX_FRAMES`]
+//! for the windows of the blocks the search opens. Per box [`BoxTable`] keeps the mean of each of the 21
 //! features, the mean of `Σ_i w_i |v_i|²`, the mean vector centroid `Σ_i w_i v_i` (x, z) and the
 //! spread `A = √(Σ_j Σ_i 2 w_i |δv_ij|² + Σ_j Σ_k ω_k |δn_kj|²)` of the frames about the box
 //! means. A 60-frame window holds four or five whole boxes, so a bound over box means reads a
@@ -16,11 +17,14 @@ use super::score::SearchWeights;
 use super::table::FeatureTable;
 use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
 
-/// Frames per box. Shorter boxes bound tighter (less of each window's motion is averaged away)
-/// and cost more per window (more boxes per window): on the Bandai-Namco archive (sequences of
-/// its own clips, turned and jittered), 12 frames leave about 1 % of the blocks to open, 6
-/// frames about as many at twice the first pass.
-pub(crate) const BOX_FRAMES: usize = 12;
+/// Frames per box of the bound of every window. Shorter boxes bound tighter (less of each
+/// window's motion is averaged away) and cost more per window (more boxes per window): on the
+/// Bandai-Namco archive (sequences of its own clips, turned and jittered), 12 frames leave 1–6 %
+/// of the blocks to open, 6 frames about 1 % at twice the cost.
+pub(crate) const COARSE_BOX_FRAMES: usize = 12;
+
+/// Frames per box of the bound of an opened block's windows.
+pub(crate) const FINE_BOX_FRAMES: usize = 6;
 
 /// Index of the mean energy column, then the centroid x and z columns, then the spread.
 pub(crate) const BOX_ENERGY: usize = FEATURE_DIMS;
@@ -32,6 +36,7 @@ const BOX_COLUMNS: usize = FEATURE_DIMS + 4;
 
 /// The box means of a [`FeatureTable`] for one set of weights.
 pub(crate) struct BoxTable {
+    box_frames: usize,
     weights: SearchWeights,
     /// First box of each clip (and the total at the end).
     clip_first_box: Vec<usize>,
@@ -52,10 +57,11 @@ impl std::fmt::Debug for BoxTable {
 }
 
 impl BoxTable {
-    /// Computes the box means of every clip.
+    /// Computes the box means of every clip, `box_frames` frames a box.
     pub(crate) fn build(
         table: &FeatureTable,
         weights: &SearchWeights,
+        box_frames: usize,
     ) -> Result<Self, SearchError> {
         use rayon::prelude::*;
         let clips = table.clips();
@@ -63,7 +69,7 @@ impl BoxTable {
         let mut total = 0;
         for clip in clips {
             clip_first_box.push(total);
-            total += clip.frame_count as usize / BOX_FRAMES;
+            total += clip.frame_count as usize / box_frames;
         }
         clip_first_box.push(total);
         let stride = total + SEQUENCE_BLOCK;
@@ -71,9 +77,9 @@ impl BoxTable {
             .into_par_iter()
             .map_init(Vec::new, |scratch, index| {
                 let columns = table.clip_columns(index, scratch)?;
-                let boxes = clips[index].frame_count as usize / BOX_FRAMES;
+                let boxes = clips[index].frame_count as usize / box_frames;
                 Ok((0..boxes)
-                    .map(|b| box_values(&columns, b * BOX_FRAMES, weights))
+                    .map(|b| box_values(&columns, b * box_frames..(b + 1) * box_frames, weights))
                     .collect())
             })
             .collect::<Result<_, SearchError>>()?;
@@ -86,6 +92,7 @@ impl BoxTable {
             spread_max = spread_max.max(f64::from(values[BOX_SPREAD]));
         }
         Ok(Self {
+            box_frames,
             weights: *weights,
             clip_first_box,
             columns,
@@ -94,8 +101,13 @@ impl BoxTable {
         })
     }
 
-    /// Whether this table serves queries with these weights.
-    pub(crate) fn matches(&self, weights: &SearchWeights) -> bool {
+    /// Frames per box.
+    pub(crate) fn box_frames(&self) -> usize {
+        self.box_frames
+    }
+
+    /// Whether this table has boxes of `box_frames` for these weights.
+    pub(crate) fn matches(&self, weights: &SearchWeights, box_frames: usize) -> bool {
         let bits = |w: &SearchWeights| {
             w.vectors
                 .iter()
@@ -103,7 +115,7 @@ impl BoxTable {
                 .map(|x| x.to_bits())
                 .collect::<Vec<_>>()
         };
-        bits(&self.weights) == bits(weights)
+        self.box_frames == box_frames && bits(&self.weights) == bits(weights)
     }
 
     /// The largest spread of any box.
@@ -119,14 +131,13 @@ impl BoxTable {
     }
 }
 
-/// The column values of the box of frames `first..first + BOX_FRAMES`, in `f64` and rounded to
-/// `f32` (the spread upwards: the bound subtracts it).
+/// The column values of the box of `frames`, in `f64` and rounded to `f32` (the spread upwards:
+/// the bound subtracts it).
 fn box_values(
     columns: &[&[f32]; FEATURE_DIMS],
-    first: usize,
+    frames: std::ops::Range<usize>,
     weights: &SearchWeights,
 ) -> [f32; BOX_COLUMNS] {
-    let frames = first..first + BOX_FRAMES;
     let mut mean = [0.0f64; FEATURE_DIMS];
     let mut energy = 0.0;
     for f in frames.clone() {
@@ -138,7 +149,7 @@ fn box_values(
             }
         }
     }
-    let inv = 1.0 / BOX_FRAMES as f64;
+    let inv = 1.0 / frames.len() as f64;
     mean = mean.map(|m| m * inv);
     let mut spread = 0.0;
     for f in frames {

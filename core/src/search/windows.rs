@@ -396,7 +396,7 @@ fn quantise(features: &[f64], offset: &[f64; WINDOW_DIMS], step: &[f64; WINDOW_D
 #[derive(Debug, Default)]
 pub struct WindowCache {
     tables: Mutex<Vec<Arc<WindowTable>>>,
-    /// The box means of the sequence search, one per set of weights.
+    /// The box means of the sequence search, one per box length and set of weights.
     boxes: Mutex<Vec<Arc<BoxTable>>>,
 }
 
@@ -428,20 +428,22 @@ impl WindowCache {
         Ok(built)
     }
 
-    /// The box means of `table` for these weights (the sequence search's first bound), built on
-    /// first use and kept for later queries.
+    /// The box means of `table` for these weights, `box_frames` frames a box (the sequence
+    /// search's bounds), built on first use and kept for later queries.
     pub(crate) fn box_table(
         &self,
         table: &FeatureTable,
         weights: &SearchWeights,
+        box_frames: usize,
     ) -> Result<Arc<BoxTable>, SearchError> {
-        if let Some(built) = self.boxes.lock().iter().find(|b| b.matches(weights)) {
+        let matches = |b: &&Arc<BoxTable>| b.matches(weights, box_frames);
+        if let Some(built) = self.boxes.lock().iter().find(matches) {
             return Ok(Arc::clone(built));
         }
         // Built outside the lock, as the window tables are.
-        let built = Arc::new(BoxTable::build(table, weights)?);
+        let built = Arc::new(BoxTable::build(table, weights, box_frames)?);
         let mut boxes = self.boxes.lock();
-        if let Some(existing) = boxes.iter().find(|b| b.matches(weights)) {
+        if let Some(existing) = boxes.iter().find(matches) {
             return Ok(Arc::clone(existing));
         }
         boxes.push(Arc::clone(&built));

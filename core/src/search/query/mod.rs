@@ -285,14 +285,29 @@ pub(super) fn window_lower_bounds(
     let clips = eligible_clips(table, options);
     match query {
         Query::Sequence(_) => {
-            // An opened block's windows get the larger of the box and the frame bounds.
-            let boxes = windows.box_table(table, &options.weights)?;
-            let coarse = sequence::box_bounds(table, &boxes, &clips, &variants, options);
+            // An opened block's windows get the largest of the coarse and fine box bounds and the
+            // frame bound.
+            let mut scores = Vec::new();
+            let mut bounds: Vec<Vec<f32>> = Vec::new();
+            for box_frames in [
+                super::boxes::COARSE_BOX_FRAMES,
+                super::boxes::FINE_BOX_FRAMES,
+            ] {
+                let boxes = windows.box_table(table, &options.weights, box_frames)?;
+                let queries = sequence::BoxQueries::new(table, boxes, &variants, options);
+                for (i, &(index, windows)) in clips.iter().enumerate() {
+                    let b = queries.bounds(index, 0..windows, options.align, &mut scores);
+                    match bounds.get_mut(i) {
+                        Some(kept) => kept.iter_mut().zip(b).for_each(|(k, b)| *k = k.max(b)),
+                        None => bounds.push(b),
+                    }
+                }
+            }
             let frames = sequence::frame_queries(table, &variants, options);
             let whole = sequence::frame_bounds(table, &clips, &frames, options)?;
-            let bounds = coarse.into_iter().zip(whole).map(|(coarse, whole)| {
-                coarse.iter().zip(&whole).map(|(&c, &w)| c.max(w)).collect()
-            });
+            for (kept, whole) in bounds.iter_mut().zip(whole) {
+                kept.iter_mut().zip(whole).for_each(|(k, w)| *k = k.max(w));
+            }
             Ok(clips.iter().map(|c| c.0).zip(bounds).collect())
         }
         Query::Posture(_) => {

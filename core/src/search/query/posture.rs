@@ -112,6 +112,7 @@ impl WindowSource for PostureWindows<'_> {
     fn open(
         &self,
         block: &BlockSpan,
+        _: f64,
         (quantised, _): &mut Self::Scratch,
         out: &mut Vec<f32>,
     ) -> Result<(), SearchError> {

@@ -1,10 +1,11 @@
 //! A sequence query: every window bounded below from the box means of its frames, an opened
-//! block's windows by all their frames in `f32`, then exact scores of the windows reached.
+//! block's windows by shorter boxes and then all their frames in `f32`, then exact scores of the
+//! windows reached.
 //!
 //! # The box bound
 //!
-//! Cut the window into groups `G` of [`BOX_FRAMES`] consecutive frames that are whole boxes of
-//! the clip ([`BoxTable`]); `ū`, `v̄` are a group's query and database means and `δu`, `δv` the
+//! Cut the window into groups `G` of `L` consecutive frames that are whole boxes of the clip
+//! ([`BoxTable`]); `ū`, `v̄` are a group's query and database means and `δu`, `δv` the
 //! frames' deviations from them. For any rotation `R` (and shift `s`) the group's cross terms
 //! split into means and deviations, and Cauchy–Schwarz bounds the deviations' part:
 //!
@@ -18,22 +19,25 @@
 //! score at least `Σ_G τ_G (group score)` with `τ_G = min_j∈G τ_j`, aligned on its own: each
 //! frame's term is at least 0 (at least `ω (1 − |m| max |n|)` for normals longer than 1, as for
 //! the frame bound below), so the weight left over and the frames in no group add at least that.
-//! That is the frame kernel run over box means, four or five boxes a window at `N_f = 60`.
+//! That is the frame kernel run over box means, `N_f / L` boxes a window.
 //!
 //! Windows starting `r` frames before a box boundary share the query's grouping (`r` in
-//! `0..BOX_FRAMES`), so each phase `r` is one kernel pass over consecutive boxes.
+//! `0..L`), so each phase `r` is one kernel pass over consecutive boxes. Every window gets the
+//! bound of [`COARSE_BOX_FRAMES`]; the windows of an opened block that of [`FINE_BOX_FRAMES`]
+//! and, where that does not rule them out, that of all their frames in `f32`.
+
+use std::sync::Arc;
 
 use rayon::prelude::*;
 
 use super::super::SearchError;
 use super::super::best_first::{BlockSpan, PruningStats, WindowSource, best_first, push_blocks};
 use super::super::bounds::{f32_down, f32_up};
-use super::super::boxes::{
-    BOX_CENTROID_X, BOX_CENTROID_Z, BOX_ENERGY, BOX_FRAMES, BOX_SPREAD, BoxTable,
-};
+use super::super::boxes::{BOX_CENTROID_X, BOX_CENTROID_Z, BOX_ENERGY, BOX_SPREAD, BoxTable};
+pub(super) use super::super::boxes::{COARSE_BOX_FRAMES, FINE_BOX_FRAMES};
 use super::super::kernel::{self, FrameExtras, SubsetFrame, SubsetTotals};
 use super::super::layout::BLOCK_WINDOWS;
-use super::super::score::{PostureTerms, SearchWeights, WindowSums};
+use super::super::score::{Align, PostureTerms, SearchWeights, WindowSums};
 use super::super::table::{COLUMN_PAD_FRAMES, ClipColumns, FeatureTable};
 use super::super::topk::Candidate;
 use super::super::windows::WindowCache;
@@ -180,13 +184,14 @@ fn box_bound(
     taper: &[f64],
     weights: &SearchWeights,
     norms: &Norms,
+    box_frames: usize,
     phase: usize,
 ) -> SubsetQuery {
     let mut query = KernelQuery::new();
     let mut covered = vec![0.0; taper.len()];
-    let groups = (taper.len().saturating_sub(phase)) / BOX_FRAMES;
+    let groups = (taper.len().saturating_sub(phase)) / box_frames;
     for g in 0..groups {
-        let frames = phase + g * BOX_FRAMES..phase + (g + 1) * BOX_FRAMES;
+        let frames = phase + g * box_frames..phase + (g + 1) * box_frames;
         let tau = taper[frames.clone()]
             .iter()
             .copied()
@@ -201,7 +206,7 @@ fn box_bound(
                 *m += f64::from(x);
             }
         }
-        mean = mean.map(|m| m / BOX_FRAMES as f64);
+        mean = mean.map(|m| m / box_frames as f64);
         // The query's deviations: `Σ_j Σ_i w_i |δu_ij|²` and the spread `A_q`.
         let (mut vector_deviation, mut spread) = (0.0, 0.0);
         for p in postures {
@@ -218,7 +223,7 @@ fn box_bound(
             }
         }
         let mean_posture = PostureFeatures::from_array(&mean.map(|m| m as f32));
-        let weight = tau * BOX_FRAMES as f64;
+        let weight = tau * box_frames as f64;
         let terms = PostureTerms::new(&mean_posture, weights, weight);
         let spread = f64::from(f32_up(spread.sqrt()));
         query.push(&terms, g, weight, f32_down(-tau * spread));
@@ -237,8 +242,8 @@ fn box_bound(
     query.finish(weights)
 }
 
-/// A sequence: a bound for every window from the box means, then exact scores of the windows
-/// reached (see [`super::best_first`]).
+/// A sequence: a bound for every window from the coarse box means, then exact scores of the
+/// windows reached (see [`super::best_first`]).
 pub(super) fn search_sequence(
     table: &FeatureTable,
     windows: &WindowCache,
@@ -247,8 +252,18 @@ pub(super) fn search_sequence(
 ) -> Result<(Vec<Candidate>, PruningStats), SearchError> {
     let taper = options.sequence_taper().weights();
     let clips = eligible_clips(table, options);
-    let boxes = windows.box_table(table, &options.weights)?;
-    let clip_bounds = box_bounds(table, &boxes, &clips, variants, options);
+    let coarse = BoxQueries::new(
+        table,
+        windows.box_table(table, &options.weights, COARSE_BOX_FRAMES)?,
+        variants,
+        options,
+    );
+    let clip_bounds: Vec<Vec<f32>> = clips
+        .par_iter()
+        .map_init(Vec::new, |scores, &(index, windows)| {
+            coarse.bounds(index, 0..windows, options.align, scores)
+        })
+        .collect();
     let mut window_bounds = vec![Vec::new(); table.clips().len()];
     let mut blocks = Vec::new();
     let mut block_bounds = Vec::new();
@@ -265,6 +280,12 @@ pub(super) fn search_sequence(
     let source = SequenceWindows {
         table,
         window_bounds,
+        fine: BoxQueries::new(
+            table,
+            windows.box_table(table, &options.weights, FINE_BOX_FRAMES)?,
+            variants,
+            options,
+        ),
         whole_subsets: frame_queries(table, variants, options),
         variants,
         taper: &taper,
@@ -279,63 +300,69 @@ pub(super) fn search_sequence(
     )
 }
 
-/// The box bounds of every window of each of `clips` (index, windows), in that order (the
-/// smallest over the variants).
-pub(super) fn box_bounds(
-    table: &FeatureTable,
-    boxes: &BoxTable,
-    clips: &[(usize, usize)],
-    variants: &[Variant],
-    options: &SearchOptions,
-) -> Vec<Vec<f32>> {
-    let taper = options.sequence_taper().weights();
-    let norms = Norms::new(table, boxes.spread_max());
-    let phases: Vec<Vec<SubsetQuery>> = variants
-        .iter()
-        .map(|v| {
-            (0..BOX_FRAMES)
-                .map(|phase| box_bound(v, &taper, &options.weights, &norms, phase))
-                .collect()
-        })
-        .collect();
-    clips
-        .par_iter()
-        .map_init(Vec::new, |scores, &(index, windows)| {
-            let mut bounds = vec![f32::INFINITY; windows];
-            for variant in &phases {
-                for (phase, (frames, totals)) in variant.iter().enumerate() {
-                    // Windows `t = b L − phase` whose first whole box `b` starts at or after 0.
-                    let first_box = usize::from(phase > 0);
-                    let first_window = first_box * BOX_FRAMES - phase;
-                    if first_window >= windows {
-                        continue;
-                    }
-                    let count = (windows - 1 - first_window) / BOX_FRAMES + 1;
-                    let columns = boxes.clip_columns(index, first_box);
-                    let extras = FrameExtras {
-                        energy: columns[BOX_ENERGY],
-                        centroid: [columns[BOX_CENTROID_X], columns[BOX_CENTROID_Z]],
-                        spread: Some(columns[BOX_SPREAD]),
-                    };
-                    let features: [&[f32]; FEATURE_DIMS] = std::array::from_fn(|d| columns[d]);
-                    kernel::subset_scores(
-                        &features,
-                        &extras,
-                        count,
-                        frames,
-                        totals,
-                        options.align,
-                        scores,
-                    );
-                    for (i, &s) in scores.iter().enumerate() {
-                        let t = first_window + i * BOX_FRAMES;
-                        bounds[t] = bounds[t].min(s);
-                    }
+/// The box queries of every variant and phase over one box table.
+pub(super) struct BoxQueries {
+    boxes: Arc<BoxTable>,
+    /// Per variant, per phase.
+    phases: Vec<Vec<SubsetQuery>>,
+}
+
+impl BoxQueries {
+    pub(super) fn new(
+        table: &FeatureTable,
+        boxes: Arc<BoxTable>,
+        variants: &[Variant],
+        options: &SearchOptions,
+    ) -> Self {
+        let taper = options.sequence_taper().weights();
+        let norms = Norms::new(table, boxes.spread_max());
+        let box_frames = boxes.box_frames();
+        let phases = variants
+            .iter()
+            .map(|v| {
+                (0..box_frames)
+                    .map(|phase| box_bound(v, &taper, &options.weights, &norms, box_frames, phase))
+                    .collect()
+            })
+            .collect();
+        Self { boxes, phases }
+    }
+
+    /// The box bounds of clip `index`'s windows `windows` (the smallest over the variants).
+    pub(super) fn bounds(
+        &self,
+        index: usize,
+        windows: std::ops::Range<usize>,
+        align: Align,
+        scores: &mut Vec<f32>,
+    ) -> Vec<f32> {
+        let box_frames = self.boxes.box_frames();
+        let mut bounds = vec![f32::INFINITY; windows.len()];
+        for variant in &self.phases {
+            for (phase, (frames, totals)) in variant.iter().enumerate() {
+                // Windows `t = b L − phase` from the first at or after `windows.start`.
+                let first_box = (windows.start + phase).div_ceil(box_frames);
+                let first_window = first_box * box_frames - phase;
+                if first_window >= windows.end {
+                    continue;
+                }
+                let count = (windows.end - 1 - first_window) / box_frames + 1;
+                let columns = self.boxes.clip_columns(index, first_box);
+                let extras = FrameExtras {
+                    energy: columns[BOX_ENERGY],
+                    centroid: [columns[BOX_CENTROID_X], columns[BOX_CENTROID_Z]],
+                    spread: Some(columns[BOX_SPREAD]),
+                };
+                let features: [&[f32]; FEATURE_DIMS] = std::array::from_fn(|d| columns[d]);
+                kernel::subset_scores(&features, &extras, count, frames, totals, align, scores);
+                for (i, &s) in scores.iter().enumerate() {
+                    let t = first_window + i * box_frames - windows.start;
+                    bounds[t] = bounds[t].min(s);
                 }
             }
-            bounds
-        })
-        .collect()
+        }
+        bounds
+    }
 }
 
 /// The frame query of each variant (all its frames).
@@ -435,6 +462,8 @@ fn sequence_window_bounds(
 /// The windows of a sequence query.
 struct SequenceWindows<'a> {
     table: &'a FeatureTable,
+    /// The fine box bounds of an opened block's windows.
+    fine: BoxQueries,
     /// Per clip index: the subset bound of each window (empty for clips not searched).
     window_bounds: Vec<Vec<f32>>,
     /// The subset queries of all frames: the bound of an opened block's windows.
@@ -450,23 +479,40 @@ impl WindowSource for SequenceWindows<'_> {
     fn open(
         &self,
         block: &BlockSpan,
+        cut: f64,
         scratch: &mut Self::Scratch,
         out: &mut Vec<f32>,
     ) -> Result<(), SearchError> {
+        let index = block.clip_index as usize;
         let first = block.first_window as usize;
         let windows = block.windows as usize;
+        let fine = self.fine.bounds(
+            index,
+            first..first + windows,
+            self.options.align,
+            &mut scratch.scores,
+        );
+        let coarse = &self.window_bounds[index][first..first + windows];
+        out.clear();
+        out.extend(coarse.iter().zip(&fine).map(|(&c, &f)| c.max(f)));
+        // All the frames (ten times the fine boxes' work) only where the boxes do not rule the
+        // window out.
+        let reached = |o: &usize| f64::from(out[*o]) <= cut;
+        let (Some(lo), Some(hi)) = ((0..windows).find(reached), (0..windows).rfind(reached)) else {
+            return Ok(());
+        };
         let whole = sequence_window_bounds(
             self.table,
-            block.clip_index as usize,
-            first,
-            windows,
+            index,
+            first + lo,
+            hi - lo + 1,
             &self.whole_subsets,
             self.options,
             scratch,
         )?;
-        let coarse = &self.window_bounds[block.clip_index as usize][first..first + windows];
-        out.clear();
-        out.extend(coarse.iter().zip(&whole).map(|(&c, &w)| c.max(w)));
+        for (bound, &w) in out[lo..=hi].iter_mut().zip(&whole) {
+            *bound = bound.max(w);
+        }
         Ok(())
     }
 
