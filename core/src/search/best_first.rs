@@ -43,12 +43,12 @@ pub(crate) trait WindowSource: Sync {
     type Scratch: Default + Send;
 
     /// Lower bounds of the scores of the block's windows, one per window, into `out`. Windows
-    /// whose bound is found above `cut` (the score the search needs to beat now) may keep a
-    /// cheaper, looser bound.
+    /// whose bound is found above `threshold` (the k-th score so far) may keep a cheaper, looser
+    /// bound.
     fn open(
         &self,
         block: &BlockSpan,
-        cut: f64,
+        threshold: f64,
         scratch: &mut Self::Scratch,
         out: &mut Vec<f32>,
     ) -> Result<(), SearchError>;
@@ -159,7 +159,7 @@ pub(crate) fn best_first<S: WindowSource>(
                     Some(bounds) => bounds,
                     None => {
                         let mut bounds = Vec::with_capacity(block.windows as usize);
-                        source.open(block, cut, scratch, &mut bounds)?;
+                        source.open(block, threshold, scratch, &mut bounds)?;
                         debug_assert_eq!(bounds.len(), block.windows as usize);
                         for bound in &mut bounds {
                             *bound = usable_bound(*bound);

@@ -479,7 +479,7 @@ impl WindowSource for SequenceWindows<'_> {
     fn open(
         &self,
         block: &BlockSpan,
-        cut: f64,
+        threshold: f64,
         scratch: &mut Self::Scratch,
         out: &mut Vec<f32>,
     ) -> Result<(), SearchError> {
@@ -495,9 +495,9 @@ impl WindowSource for SequenceWindows<'_> {
         let coarse = &self.window_bounds[index][first..first + windows];
         out.clear();
         out.extend(coarse.iter().zip(&fine).map(|(&c, &f)| c.max(f)));
-        // All the frames (ten times the fine boxes' work) only where the boxes do not rule the
-        // window out.
-        let reached = |o: &usize| f64::from(out[*o]) <= cut;
+        // All the frames (ten times the fine boxes' work) only where the boxes leave the window
+        // in reach of the k-th score.
+        let reached = |o: &usize| f64::from(out[*o]) <= threshold;
         let (Some(lo), Some(hi)) = ((0..windows).find(reached), (0..windows).rfind(reached)) else {
             return Ok(());
         };
@@ -529,40 +529,51 @@ impl WindowSource for SequenceWindows<'_> {
         let columns =
             self.table
                 .frame_columns(block.clip_index as usize, span, &mut scratch.frames)?;
-        // The sums of every window from the first to the last one asked for, in one pass.
-        let (Some(&lo), Some(&hi)) = (offsets.iter().min(), offsets.iter().max()) else {
-            return Ok(());
-        };
-        let (lo, count) = (lo as usize, (hi - lo) as usize + 1);
-        let sums: Vec<Vec<WindowSums>> = self
-            .variants
-            .iter()
-            .map(|v| {
-                exact_sequence_sums(
-                    &columns,
-                    lo,
-                    count,
-                    &v.terms,
-                    self.taper,
-                    &self.options.weights,
-                )
-            })
-            .collect();
-        for &offset in offsets {
-            let i = offset as usize - lo;
-            out.push(best_candidate(
-                self.variants,
-                clip.clip_id,
-                block.first_window + offset,
-                self.variants
-                    .iter()
-                    .zip(&sums)
-                    .map(|(v, s)| s[i].score(&v.totals, self.options.align)),
-            ));
+        // The sums of each run of windows asked for in one pass (offsets rise): a pass has lanes
+        // over windows, so a few windows not asked for inside a run cost less than a new pass,
+        // while the windows between scattered ones (most of a block) are not worth scoring.
+        let mut rest = offsets;
+        while let Some(&lo) = rest.first() {
+            let run = rest
+                .windows(2)
+                .position(|w| w[1] - w[0] > EXACT_RUN_GAP)
+                .map_or(rest.len(), |p| p + 1);
+            let (taken, left) = rest.split_at(run);
+            rest = left;
+            let (lo, count) = (lo as usize, (taken[run - 1] as usize) - lo as usize + 1);
+            let sums: Vec<Vec<WindowSums>> = self
+                .variants
+                .iter()
+                .map(|v| {
+                    exact_sequence_sums(
+                        &columns,
+                        lo,
+                        count,
+                        &v.terms,
+                        self.taper,
+                        &self.options.weights,
+                    )
+                })
+                .collect();
+            for &offset in taken {
+                let i = offset as usize - lo;
+                out.push(best_candidate(
+                    self.variants,
+                    clip.clip_id,
+                    block.first_window + offset,
+                    self.variants
+                        .iter()
+                        .zip(&sums)
+                        .map(|(v, s)| s[i].score(&v.totals, self.options.align)),
+                ));
+            }
         }
         Ok(())
     }
 }
+
+/// The largest step between two windows scored exactly in one pass.
+const EXACT_RUN_GAP: u32 = 4;
 
 /// The exact (`f64`) sums of a sequence query against the `count` windows from window `first` of
 /// `columns`. Lanes run over windows, so the inner loops vectorise.
