@@ -16,8 +16,9 @@
 //! - [`search`]: top-k windows that do not overlap each other by more than a set fraction, ties
 //!   broken by (clip id, start frame), optionally by category and also mirrored. It evaluates
 //!   windows best-first under lower bounds (`best_first`: block summaries, then quantised scores,
-//!   for a posture; a few of the window's frames for a sequence) and scores exactly only what
-//!   the bounds cannot rule out, with the same result as scoring every window.
+//!   for a posture; box means of the window's frames (`boxes`), then all its frames in `f32`, for
+//!   a sequence) and scores exactly only what the bounds cannot rule out, with the same result as
+//!   scoring every window.
 //! - [`search_doubting`]: the same for a posture one of whose end effectors may be wrong (a hand
 //!   tracked from one view), each window judged with its worst-matching doubted effector
 //!   counting less ([`Doubt`]).
@@ -27,6 +28,7 @@
 
 mod best_first;
 mod bounds;
+mod boxes;
 mod doubt;
 mod kernel;
 mod layout;

@@ -2,7 +2,7 @@
 //! frames, over all clips or some categories, optionally also mirrored.
 //!
 //! - [`posture`]: a single posture, bounded by blocks of the quantised window table.
-//! - [`sequence`]: a sequence, bounded per window by a few of its frames.
+//! - [`sequence`]: a sequence, bounded per window by the box means of its frames.
 
 mod posture;
 mod sequence;
@@ -160,7 +160,7 @@ pub fn search_with_stats(
     let variants = query_variants(query, options)?;
     let (picks, stats) = match query {
         Query::Posture(_) => search_posture(table, windows, &variants, options)?,
-        Query::Sequence(_) => search_sequence(table, &variants, options)?,
+        Query::Sequence(_) => search_sequence(table, windows, &variants, options)?,
     };
     let hits = picks
         .into_iter()
@@ -285,18 +285,29 @@ pub(super) fn window_lower_bounds(
     let clips = eligible_clips(table, options);
     match query {
         Query::Sequence(_) => {
-            // An opened block's windows get the larger of the two subset bounds.
-            let frame_counts = [
-                sequence::SEQUENCE_BOUND_FRAMES,
-                options.window_frames as usize,
-            ];
-            let [coarse, whole] = frame_counts.map(|frames| {
-                let subsets = sequence::subset_queries(table, &variants, options, frames);
-                sequence::sequence_bounds(table, &clips, &subsets, options)
-            });
-            let bounds = coarse?.into_iter().zip(whole?).map(|(coarse, whole)| {
-                coarse.iter().zip(&whole).map(|(&c, &w)| c.max(w)).collect()
-            });
+            // An opened block's windows get the largest of the coarse and fine box bounds and the
+            // frame bound.
+            let mut scores = Vec::new();
+            let mut bounds: Vec<Vec<f32>> = Vec::new();
+            for box_frames in [
+                super::boxes::COARSE_BOX_FRAMES,
+                super::boxes::FINE_BOX_FRAMES,
+            ] {
+                let boxes = windows.box_table(table, &options.weights, box_frames)?;
+                let queries = sequence::BoxQueries::new(table, boxes, &variants, options);
+                for (i, &(index, windows)) in clips.iter().enumerate() {
+                    let b = queries.bounds(index, 0..windows, options.align, &mut scores);
+                    match bounds.get_mut(i) {
+                        Some(kept) => kept.iter_mut().zip(b).for_each(|(k, b)| *k = k.max(b)),
+                        None => bounds.push(b),
+                    }
+                }
+            }
+            let frames = sequence::frame_queries(table, &variants, options);
+            let whole = sequence::frame_bounds(table, &clips, &frames, options)?;
+            for (kept, whole) in bounds.iter_mut().zip(whole) {
+                kept.iter_mut().zip(whole).for_each(|(k, w)| *k = k.max(w));
+            }
             Ok(clips.iter().map(|c| c.0).zip(bounds).collect())
         }
         Query::Posture(_) => {
