@@ -51,6 +51,29 @@ pub fn positions_and_rotations(
     }
 }
 
+/// The world position of one joint: [`positions`] along the joint's ancestors only, with the
+/// same operations in the same order, so it equals `positions(..)[joint]` exactly (foot contact
+/// detection reads two ankles of every frame of a clip, not 21 joints).
+pub fn joint_position(skeleton: &Skeleton, root_m: Vec3, local: &[Quat], joint: Joint) -> Vec3 {
+    debug_assert_eq!(local.len(), JOINT_COUNT, "one rotation per joint");
+    // Ancestors from the joint up to the root; the hierarchy is at most this deep.
+    let mut chain = [joint; JOINT_COUNT];
+    let mut depth = 1;
+    while let Some(parent) = chain[depth - 1].parent() {
+        chain[depth] = parent;
+        depth += 1;
+    }
+    let mut position_m = root_m;
+    let mut world = local[chain[depth - 1].index()];
+    for (k, &child) in chain[..depth - 1].iter().rev().enumerate() {
+        position_m += world * skeleton.offset_m(child);
+        if k + 2 < depth {
+            world *= local[child.index()];
+        }
+    }
+    position_m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -71,5 +94,23 @@ mod tests {
         positions(&skeleton, Vec3::ZERO, &local, &mut p);
         let arm = p[Joint::HandLeft.index()] - p[Joint::ShoulderLeft.index()];
         assert!(arm.x.abs() < 1e-5 && arm.y > 0.6, "{arm}");
+    }
+
+    #[test]
+    fn one_joint_equals_the_full_pass_exactly() {
+        let skeleton = Skeleton::default();
+        let local: Vec<Quat> = (0..JOINT_COUNT)
+            .map(|j| Quat::from_euler(glam::EulerRot::YXZ, 0.3 * j as f32, 0.2, -0.1 * j as f32))
+            .collect();
+        let root_m = Vec3::new(0.4, 0.9, -1.2);
+        let mut p = [Vec3::ZERO; JOINT_COUNT];
+        positions(&skeleton, root_m, &local, &mut p);
+        for joint in Joint::ALL {
+            assert_eq!(
+                joint_position(&skeleton, root_m, &local, joint),
+                p[joint.index()],
+                "{joint}"
+            );
+        }
     }
 }

@@ -74,7 +74,11 @@ impl TwoBoneChain {
             .or_else(|| upper.cross(pole_hint).try_normalize())
             .or_else(|| upper.any_orthonormal_vector().try_normalize())
             .unwrap_or(Vec3::X);
-        let (half_bend_sin, half_bend_cos) = (0.5 * to_start.angle_between(lower)).sin_cos();
+        // Half the bend from its cosine by the half-angle identities (the bend is in [0, π]),
+        // without an arccosine and a sine and cosine per chain.
+        let cos_bend = (to_start.dot(lower) / (a * b)).clamp(-1.0, 1.0);
+        let half_bend_cos = (0.5 * (1.0 + cos_bend)).sqrt();
+        let half_bend_sin = (0.5 * (1.0 - cos_bend)).sqrt();
         Some(Self {
             start_m,
             mid_m,

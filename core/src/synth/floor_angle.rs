@@ -27,6 +27,11 @@ pub fn rotate_to(v: Vec2, direction: Vec2) -> Vec2 {
 
 /// The angle in (−π, π] equal to `angle_rad` modulo 2π.
 pub fn wrap_angle(angle_rad: f32) -> f32 {
+    // Most angles met (differences of nearby headings) are in range already: they are returned
+    // as they are, without the remainder (a software `fmodf`, costly per frame).
+    if -std::f32::consts::PI < angle_rad && angle_rad <= std::f32::consts::PI {
+        return angle_rad;
+    }
     let wrapped =
         (angle_rad + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
     if wrapped <= -std::f32::consts::PI {

@@ -4,8 +4,8 @@
 use glam::{Quat, Vec2, Vec3};
 use rayon::prelude::*;
 
-use crate::motion::Clip;
 use crate::motion::two_bone_ik_job::{TwoBoneChain, TwoBoneIkJob};
+use crate::motion::{Clip, fk};
 use crate::skeleton::{JOINT_COUNT, Joint, Skeleton};
 
 /// The two leg chains, left then right: hip, knee, ankle.
@@ -50,19 +50,34 @@ pub const RELEASE_FRAMES: usize = 6;
 /// Per-frame contact flags of the two feet, `[left, right]`.
 pub fn detect(clip: &Clip, params: &ContactParams) -> Vec<[bool; 2]> {
     let frames = clip.frame_count();
-    let positions = clip.all_joint_positions();
     let mut planted = vec![[false; 2]; frames];
     for (side, leg) in LEGS.iter().enumerate() {
-        let ankle = leg[2].index();
-        let mut heights: Vec<f32> = positions.iter().map(|p| p[ankle].y).collect();
-        heights.sort_by(f32::total_cmp);
-        let standing_m = heights.get(frames / 20).copied().unwrap_or(0.0);
+        let ankle = leg[2];
+        let positions: Vec<Vec3> = (0..frames)
+            .map(|f| {
+                fk::joint_position(
+                    &clip.skeleton,
+                    clip.root_positions_m[f],
+                    clip.pose(f),
+                    ankle,
+                )
+            })
+            .collect();
+        let mut heights: Vec<f32> = positions.iter().map(|p| p.y).collect();
+        // The 5th percentile: selecting it gives the value a full sort would.
+        let standing_m = if heights.is_empty() {
+            0.0
+        } else {
+            *heights
+                .select_nth_unstable_by(frames / 20, f32::total_cmp)
+                .1
+        };
         let mut flags: Vec<bool> = (0..frames)
             .map(|f| {
-                let here = positions[f][ankle];
+                let here = positions[f];
                 let (a, b) = (f.saturating_sub(1), (f + 1).min(frames - 1));
                 let span_s = (b - a).max(1) as f32 / clip.fps;
-                let speed = floor(positions[b][ankle] - positions[a][ankle]).length() / span_s;
+                let speed = floor(positions[b] - positions[a]).length() / span_s;
                 here.y - standing_m <= params.max_lift_m && speed <= params.max_speed_m_per_s
             })
             .collect();

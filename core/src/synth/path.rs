@@ -384,14 +384,26 @@ pub(super) fn gaussian_filter(points: &[Vec2], sigma: f32, radius: usize) -> Vec
         .map(|k| (-0.5 * (k as f32 / sigma).powi(2)).exp())
         .collect();
     let total: f32 = weights.iter().sum();
-    let mut out: Vec<Vec2> = (0..=end)
-        .map(|i| {
-            (-radius..=radius)
-                .zip(&weights)
-                .fold(Vec2::ZERO, |sum, (k, &w)| sum + at(i + k) * w)
-                / total
-        })
-        .collect();
+    // The reflected track laid out once (plus a block of slack at the end), so each output is a
+    // plain dot product over a window. Outputs are summed a block at a time: the block's sums are
+    // independent, so they run side by side, while each still adds its taps in order (the same
+    // result as one sum at a time).
+    const BLOCK: usize = 8;
+    let count = points.len();
+    let mut padded: Vec<Vec2> = (-radius..=end + radius).map(at).collect();
+    padded.resize(padded.len() + BLOCK, Vec2::ZERO);
+    let mut out: Vec<Vec2> = Vec::with_capacity(count + BLOCK);
+    for block_start in (0..count).step_by(BLOCK) {
+        let mut sums = [Vec2::ZERO; BLOCK];
+        for (k, &w) in weights.iter().enumerate() {
+            let window = &padded[block_start + k..block_start + k + BLOCK];
+            for (sum, &p) in sums.iter_mut().zip(window) {
+                *sum += p * w;
+            }
+        }
+        out.extend(sums.iter().map(|&sum| sum / total));
+    }
+    out.truncate(count);
     // Equal by symmetry of the reflection; set exactly so rounding cannot move the ends.
     out[0] = first;
     out[end as usize] = last;
@@ -411,6 +423,39 @@ mod tests {
                 Vec2::new(4.0 * a.cos(), 4.0 * a.sin()) * (1.0 + jitter / 4.0)
             })
             .collect()
+    }
+
+    #[test]
+    fn blocked_gaussian_filter_equals_one_sum_per_point() {
+        // The plain per-point sum, taps in order, reflecting through the end points.
+        let points = jittered_arc(37);
+        let (sigma, radius) = (2.5, 8isize);
+        let end = points.len() as isize - 1;
+        let at = |j: isize| {
+            if j < 0 {
+                2.0 * points[0] - points[(-j).min(end) as usize]
+            } else if j > end {
+                2.0 * points[end as usize] - points[(2 * end - j).max(0) as usize]
+            } else {
+                points[j as usize]
+            }
+        };
+        let weights: Vec<f32> = (-radius..=radius)
+            .map(|k| (-0.5 * (k as f32 / sigma).powi(2)).exp())
+            .collect();
+        let total: f32 = weights.iter().sum();
+        let mut expected: Vec<Vec2> = (0..=end)
+            .map(|i| {
+                (-radius..=radius)
+                    .zip(&weights)
+                    .fold(Vec2::ZERO, |sum, (k, &w)| sum + at(i + k) * w)
+                    / total
+            })
+            .collect();
+        expected[0] = points[0];
+        expected[end as usize] = points[end as usize];
+        // Bit for bit: blocking changes the order of work, not of any sum.
+        assert_eq!(gaussian_filter(&points, sigma, radius as usize), expected);
     }
 
     #[test]

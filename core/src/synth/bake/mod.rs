@@ -166,6 +166,15 @@ impl Baker {
 
     /// Bakes a composition, reusing what the last bake computed where the composition is the same.
     pub fn bake(&mut self, composition: &Composition) -> Result<&Bake, ComposeError> {
+        // The whole bake is handed to the thread pool once, so its parallel steps start on a pool
+        // thread rather than each waking one from the caller's (a round trip each, which a busy
+        // machine makes long).
+        let baked = rayon::scope(|_| self.bake_in_pool(composition))?;
+        Ok(&self.last.insert(baked).bake)
+    }
+
+    /// [`Self::bake`] on the calling thread (taking the last bake to reuse).
+    fn bake_in_pool(&mut self, composition: &Composition) -> Result<Baked, ComposeError> {
         let timeline = Timeline::new(composition)?;
         let clips = composition.clips();
         let analyses = self.analyses(composition);
@@ -231,12 +240,11 @@ impl Baker {
             &mut bake,
         );
         bake.mixes = timeline.mixes;
-        let baked = self.last.insert(Baked {
+        Ok(Baked {
             bake,
             composition: composition.clone(),
             placements,
-        });
-        Ok(&baked.bake)
+        })
     }
 }
 
