@@ -4,7 +4,8 @@
 //! pixel fill and read-back that any window pays).
 //!
 //! Beside the whole app it times the Compose tab's parts drawn alone on the example's data — the
-//! path canvas, the timing editor, the plot and the search results' stick figures — so the report
+//! path canvas, the timing editor, the plot, the search results' stick figures and the 3D stage
+//! view — so the report
 //! says which part costs what, and it counts how often the paused app asks to be redrawn while
 //! nothing changes (which should be never). Scenes take turns every few frames so load changes
 //! on a shared machine hit all of them alike; medians are reported.
@@ -16,6 +17,7 @@ use std::sync::Arc;
 use anyhow::Context as _;
 use choreo_core::db::ClipId;
 use choreo_core::synth::{Baker, Project, project};
+use choreo_stage::{CharacterId, DancerPose, Markers};
 use choreo_stage_harness::{FrameTiming, OffscreenEgui};
 use eframe::App as _;
 
@@ -25,10 +27,12 @@ use crate::gui::model::AppAction;
 use crate::gui::tabs::compose::ComposeTab;
 use crate::gui::widgets::dance_plot::dance_plot_ui;
 use crate::gui::widgets::path_canvas::{PathView, path_canvas_ui};
+use crate::gui::widgets::stage;
 use crate::gui::widgets::stick_figure::{FigureView, stick_figure_ui};
 use crate::gui::widgets::timeline::{TimelineBlock, TimelineView, timeline_ui};
 use crate::gui::workers::bake::{Baked, baked_of, sample_curve};
 use crate::gui::{ChoreoApp, LaunchOptions, Mode};
+use crate::stage_bridge::{StageView, register_stage, stage_sized_ui};
 use crate::user_data;
 
 /// Options of `choreo bench gui`.
@@ -49,7 +53,7 @@ pub struct GuiArgs {
 }
 
 /// The scenes, in report order.
-const SCENES: [&str; 7] = [
+const SCENES: [&str; 8] = [
     "empty egui window",
     "app: Compose, example playing",
     "app: Compose, example paused",
@@ -57,6 +61,7 @@ const SCENES: [&str; 7] = [
     "timing editor alone",
     "plot alone",
     "10 result stick figures alone",
+    "stage view alone",
 ];
 
 /// Runs the benchmark and prints its report.
@@ -73,6 +78,11 @@ pub fn run(args: &GuiArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let paused_data = tempfile::tempdir().context("a data folder for the app")?;
     let mut paused = open_example_app(&mut windows[2], paused_data.path(), false)?;
     let parts = ExampleParts::load(data.path())?;
+    register_stage(windows[7].render_state(), windows[7].egui_pass())?;
+    let mut stage_view = StageView {
+        preset: stage::parse_preset(&parts.project.stage),
+        ..StageView::default()
+    };
 
     writeln!(
         out,
@@ -110,9 +120,9 @@ pub fn run(args: &GuiArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut paused_frame = eframe::Frame::_new_kittest();
     // Each part alone plays the dance by its window's own clock.
     let time_of = |ui: &egui::Ui| (ui.input(|i| i.time) as f32) % parts.baked.duration_s();
-    let mut rounds: Vec<[SceneMedians; 7]> = Vec::new();
+    let mut rounds: Vec<[SceneMedians; 8]> = Vec::new();
     for _ in 0..args.rounds.max(1) {
-        let [w0, w1, w2, w3, w4, w5, w6] = &mut windows[..] else {
+        let [w0, w1, w2, w3, w4, w5, w6, w7] = &mut windows[..] else {
             anyhow::bail!("one window per scene");
         };
         let medians = measure_in_turns(
@@ -137,6 +147,9 @@ pub fn run(args: &GuiArgs, out: &mut dyn Write) -> anyhow::Result<()> {
                 (w5, &mut |ui: &mut egui::Ui| parts.plot_ui(ui, time_of(ui))),
                 (w6, &mut |ui: &mut egui::Ui| {
                     parts.results_ui(ui, time_of(ui))
+                }),
+                (w7, &mut |ui: &mut egui::Ui| {
+                    parts.stage_ui(ui, &mut stage_view, time_of(ui))
                 }),
             ],
             args.frames,
@@ -291,6 +304,35 @@ impl ExampleParts {
 
     fn plot_ui(&self, ui: &mut egui::Ui, time_s: f32) {
         egui::CentralPanel::default().show(ui, |ui| dance_plot_ui(ui, &self.baked, time_s, 90.0));
+    }
+
+    /// The dance on the 3D stage at the size the Compose tab gives it in this window.
+    fn stage_ui(&self, ui: &mut egui::Ui, view: &mut StageView, time_s: f32) {
+        egui::CentralPanel::default().show(ui, |ui| {
+            let dancers = self
+                .baked
+                .clip
+                .as_ref()
+                .zip(self.baked.frame_at(time_s))
+                .map(|(clip, frame)| {
+                    DancerPose::from_clip(
+                        CharacterId::MANNEQUIN,
+                        clip,
+                        frame,
+                        glam::Vec3::ZERO,
+                        stage::TINTS[0],
+                    )
+                })
+                .into_iter()
+                .collect();
+            stage_sized_ui(
+                ui,
+                view,
+                dancers,
+                Markers::default(),
+                egui::vec2(640.0, 400.0),
+            );
+        });
     }
 
     fn results_ui(&self, ui: &mut egui::Ui, time_s: f32) {

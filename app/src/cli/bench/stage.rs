@@ -99,13 +99,18 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut empty_window = OffscreenEgui::new(size_px, None)?;
     let mut plain = OffscreenEgui::new(size_px, None)?;
     let mut deep = OffscreenEgui::new(size_px, Some(wgpu::TextureFormat::Depth32Float))?;
+    // The set alone (no dancers, so an empty shadow pass), drawn into egui's pass: what the set
+    // (and its mirror) cost, and by difference what the dancers and their shadows cost.
+    let mut set_window = OffscreenEgui::new(size_px, Some(wgpu::TextureFormat::Depth32Float))?;
     let robot_path = data.join("characters/RobotExpressive.glb");
     let robot_joints = register(&plain, &robot_path)?;
     register(&deep, &robot_path)?;
+    register(&set_window, &robot_path)?;
 
     let preset = StagePreset::from(args.preset);
     let mut offscreen_stage = StageFrame::new(&clips, preset);
     let mut direct_stage = StageFrame::new(&clips, preset);
+    let mut set_stage = StageFrame::new(&[], preset);
     let mut empty_frame = |ui: &mut egui::Ui| {
         egui::CentralPanel::default().show(ui, |ui| {
             ui.label("empty egui window");
@@ -137,33 +142,38 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     writeln!(out)?;
     writeln!(
         out,
-        "round  empty ms  direct ms  ratio  offscreen ms  ratio  direct CPU ms  prepare ms"
+        "round  empty ms  direct ms  ratio  offscreen ms  ratio  set alone ms  ratio  direct CPU ms  \
+         prepare ms"
     )?;
 
-    let mut rounds: Vec<[SceneMedians; 3]> = Vec::new();
+    let mut rounds: Vec<[SceneMedians; 4]> = Vec::new();
     for round in 1..=args.rounds.max(1) {
-        let [empty, direct, offscreen] = measure_in_turns(
+        let [empty, direct, offscreen, set] = measure_in_turns(
             &mut [
                 (&mut empty_window, &mut empty_frame),
                 (&mut deep, &mut |ui| direct_stage.ui(ui)),
                 (&mut plain, &mut |ui| offscreen_stage.ui(ui)),
+                (&mut set_window, &mut |ui| set_stage.ui(ui)),
             ],
             args.frames,
         )?;
         writeln!(
             out,
-            "{round:>5}  {:>8.2}  {:>9.2}  {:>5.2}  {:>12.2}  {:>5.2}  {:>13.2}  {:>10.2}",
+            "{round:>5}  {:>8.2}  {:>9.2}  {:>5.2}  {:>12.2}  {:>5.2}  {:>12.2}  {:>5.2}  \
+             {:>13.2}  {:>10.2}",
             empty.frame_s * 1e3,
             direct.frame_s * 1e3,
             direct.frame_s / empty.frame_s,
             offscreen.frame_s * 1e3,
             offscreen.frame_s / empty.frame_s,
+            set.frame_s * 1e3,
+            set.frame_s / empty.frame_s,
             direct.cpu_s * 1e3,
             direct.prepare_s * 1e3,
         )?;
-        rounds.push([empty, direct, offscreen]);
+        rounds.push([empty, direct, offscreen, set]);
     }
-    let pick = |f: &dyn Fn(&[SceneMedians; 3]) -> f64| {
+    let pick = |f: &dyn Fn(&[SceneMedians; 4]) -> f64| {
         median(&mut rounds.iter().map(f).collect::<Vec<_>>())
     };
     let empty_ms = pick(&|r| r[0].frame_s) * 1e3;
@@ -171,6 +181,8 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let offscreen_ms = pick(&|r| r[2].frame_s) * 1e3;
     let direct_ratio = pick(&|r| r[1].frame_s / r[0].frame_s);
     let offscreen_ratio = pick(&|r| r[2].frame_s / r[0].frame_s);
+    let set_ms = pick(&|r| r[3].frame_s) * 1e3;
+    let set_ratio = pick(&|r| r[3].frame_s / r[0].frame_s);
     let fast_direct_ratio = pick(&|r| r[1].fast_frame_s / r[0].fast_frame_s);
     let fast_offscreen_ratio = pick(&|r| r[2].fast_frame_s / r[0].fast_frame_s);
     let cpu_ms = pick(&|r| r[1].cpu_s) * 1e3;
@@ -178,7 +190,8 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     writeln!(
         out,
         "median {empty_ms:>8.2}  {direct_ms:>9.2}  {direct_ratio:>5.2}  {offscreen_ms:>12.2}  \
-         {offscreen_ratio:>5.2}  {cpu_ms:>13.2}  {prepare_ms:>10.2}"
+         {offscreen_ratio:>5.2}  {set_ms:>12.2}  {set_ratio:>5.2}  {cpu_ms:>13.2}  \
+         {prepare_ms:>10.2}"
     )?;
     writeln!(out)?;
     writeln!(
@@ -190,6 +203,19 @@ pub fn run(args: &StageArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         out,
         "  the same from each scene's fastest 10 % of frames: {fast_direct_ratio:.2}× drawn \
          into egui's pass, {fast_offscreen_ratio:.2}× offscreen + copy"
+    )?;
+    writeln!(
+        out,
+        "  the set alone (floor, scenery, sky{}, no dancers) {:.2}× the empty window; the \
+         dancers and their shadow pass add {:.2}×, the offscreen target and its copy {:.2}×",
+        if preset == StagePreset::Studio {
+            ", the mirror's reflection"
+        } else {
+            ""
+        },
+        set_ratio,
+        direct_ratio - set_ratio,
+        offscreen_ratio - direct_ratio
     )?;
     writeln!(
         out,
