@@ -50,6 +50,11 @@ pub struct TwoBoneChain {
     lower_m: Vec3,
     upper_length_m: f32,
     lower_length_m: f32,
+    /// `a² + b²` and `2ab` of the bone lengths (the law of cosines' constant parts). A division,
+    /// not a reciprocal's product: at a straight knee the bend's half-angle square root turns one
+    /// ulp of its cosine into 10⁻⁴ rad.
+    length_sq_sum_m2: f32,
+    two_ab_m2: f32,
     /// The bend axis: the chain's plane, or the pole hint's when the chain is straight.
     axis: Vec3,
     /// Cosine and sine of half the current angle at the middle joint between its two bones.
@@ -86,6 +91,8 @@ impl TwoBoneChain {
             lower_m: lower,
             upper_length_m: a,
             lower_length_m: b,
+            length_sq_sum_m2: a * a + b * b,
+            two_ab_m2: 2.0 * a * b,
             axis,
             half_bend_cos_sin: (half_bend_cos, half_bend_sin),
         })
@@ -106,6 +113,8 @@ impl TwoBoneChain {
             lower_m,
             upper_length_m: a,
             lower_length_m: b,
+            length_sq_sum_m2,
+            two_ab_m2,
             axis,
             half_bend_cos_sin: (cos_b, sin_b),
             ..
@@ -114,7 +123,8 @@ impl TwoBoneChain {
             return TwoBoneIkCorrection::NONE;
         }
         let to_target = target_m - start_m;
-        let wanted = to_target.length();
+        let wanted_sq = to_target.length_squared();
+        let wanted = wanted_sq.sqrt();
         let min_reach = (a - b).abs() * 1.001;
         let max_reach = (a + b) * max_reach_ratio.clamp(0.5, 1.0);
         // Within a millimetre counts as reached: a straight leg asked to stay straight is fine.
@@ -122,7 +132,7 @@ impl TwoBoneChain {
         let d = wanted.clamp(min_reach, max_reach);
         // The bend that gives the reach (law of cosines), and the turn from the current bend to
         // it about the bend axis, from half-angle identities (both angles lie in [0, π]).
-        let cos_desired = ((a * a + b * b - d * d) / (2.0 * a * b)).clamp(-1.0, 1.0);
+        let cos_desired = ((length_sq_sum_m2 - d * d) / two_ab_m2).clamp(-1.0, 1.0);
         let cos_d = (0.5 * (1.0 + cos_desired)).sqrt();
         let sin_d = (0.5 * (1.0 - cos_desired)).sqrt();
         let half_turn_sin = sin_d * cos_b - cos_d * sin_b;
@@ -134,18 +144,29 @@ impl TwoBoneChain {
             half_turn_cos,
         );
         let new_end = mid_m + mid_rotation * lower_m;
-        let start_rotation = match (
-            (new_end - start_m).try_normalize(),
-            (wanted > 1e-9).then(|| to_target / wanted),
-        ) {
-            (Some(from), Some(to)) => Quat::from_rotation_arc(from, to),
-            _ => Quat::IDENTITY,
-        };
         TwoBoneIkCorrection {
-            start_rotation,
+            start_rotation: rotation_between(new_end - start_m, to_target, wanted_sq),
             mid_rotation,
             reached,
         }
+    }
+}
+
+/// The shortest rotation turning the direction of `from` into that of `to` (`to_sq` is
+/// `|to|²`), identity if either is zero. From the unnormalised vectors, `(from × to,
+/// |from| |to| + from · to)` is that rotation scaled, so one square root gives both lengths and
+/// one normalisation the quaternion (where normalising each vector first costs three).
+fn rotation_between(from: Vec3, to: Vec3, to_sq: f32) -> Quat {
+    let lengths = (from.length_squared() * to_sq).sqrt();
+    let w = lengths + from.dot(to);
+    if w > 1e-6 * lengths {
+        let axis = from.cross(to);
+        return Quat::from_xyzw(axis.x, axis.y, axis.z, w).normalize();
+    }
+    // Opposite directions (or a zero vector): any half turn will do.
+    match (from.try_normalize(), to.try_normalize()) {
+        (Some(from), Some(to)) => Quat::from_rotation_arc(from, to),
+        _ => Quat::IDENTITY,
     }
 }
 
@@ -182,9 +203,11 @@ impl TwoBoneIkJob {
         let [start, mid, end] = chain;
         let start_world = correction.start_rotation * chain_world[0];
         let mid_world = correction.start_rotation * correction.mid_rotation * chain_world[1];
-        local[start.index()] = (parent_world.inverse() * start_world).normalize();
-        local[mid.index()] = (start_world.inverse() * mid_world).normalize();
-        local[end.index()] = (mid_world.inverse() * chain_world[2]).normalize();
+        // Products of unit quaternions are unit to a few ulps; each is computed afresh from the
+        // unchanged pose, so no error accumulates and none is renormalised.
+        local[start.index()] = parent_world.inverse() * start_world;
+        local[mid.index()] = start_world.inverse() * mid_world;
+        local[end.index()] = mid_world.inverse() * chain_world[2];
     }
 }
 

@@ -254,7 +254,6 @@ impl FloorPath {
             })
             .unwrap_or(Vec2::Y);
         let overshoot = arc_m - clamped;
-        let near = self.arc.heading_near_u(u);
         PathSample {
             position_m: position_m
                 + tangent
@@ -264,7 +263,7 @@ impl FloorPath {
                         0.0
                     },
             tangent,
-            heading_rad: near + super::floor_angle::wrap_angle(tangent.x.atan2(tangent.y) - near),
+            heading_rad: self.arc.unwrapped_heading_rad(u, tangent),
         }
     }
 

@@ -346,6 +346,8 @@ pub struct ArcLengthTable {
     /// The same unwrapped along the curve so it has no 2π jumps: a curve that loops twice ends
     /// 4π from where it started.
     chord_heading_rad: Vec<f32>,
+    /// The same as unit floor directions (`sin`, `cos` of the heading).
+    chord_direction: Vec<Vec2>,
 }
 
 impl ArcLengthTable {
@@ -357,6 +359,7 @@ impl ArcLengthTable {
             arc_m: vec![0.0; chords + 1],
             chord_heading_raw_rad: vec![0.0; chords],
             chord_heading_rad: vec![0.0; chords],
+            chord_direction: vec![Vec2::Y; chords],
         };
         table.update(spline, 0..spline.span_count());
         table
@@ -374,12 +377,18 @@ impl ArcLengthTable {
             let step = next - previous;
             self.chord_lengths_m[chord] = step.length();
             // Zero-length chords take their predecessor's heading.
-            self.chord_heading_raw_rad[chord] = if step.length() > 1e-7 {
-                step.x.atan2(step.y)
+            (
+                self.chord_heading_raw_rad[chord],
+                self.chord_direction[chord],
+            ) = if step.length() > 1e-7 {
+                (step.x.atan2(step.y), step / step.length())
             } else if chord > 0 {
-                self.chord_heading_raw_rad[chord - 1]
+                (
+                    self.chord_heading_raw_rad[chord - 1],
+                    self.chord_direction[chord - 1],
+                )
             } else {
-                0.0
+                (0.0, Vec2::Y)
             };
             previous = next;
         }
@@ -396,11 +405,27 @@ impl ArcLengthTable {
         }
     }
 
-    /// The unwrapped heading near parameter `u`: the heading of the chord containing it.
-    pub fn heading_near_u(&self, u: f32) -> f32 {
+    /// The unwrapped heading of the unit `tangent` at parameter `u`: the heading of the chord
+    /// containing `u` plus the small turn from that chord to the tangent. The turn's tangent
+    /// `x` is at most 1/8 on a smooth curve, where `atan x` is its odd series to `x¹¹` (the next
+    /// term is under 10⁻¹³ of it); sharper turns (cusps) take `atan2`.
+    pub fn unwrapped_heading_rad(&self, u: f32, tangent: Vec2) -> f32 {
         let chords = self.chord_heading_rad.len();
         let chord = ((u.clamp(0.0, 1.0) * chords as f32) as usize).min(chords - 1);
-        self.chord_heading_rad[chord]
+        let near = self.chord_heading_rad[chord];
+        let direction = self.chord_direction[chord];
+        // Sine and cosine of the turn from the chord's heading to the tangent's.
+        let sin = tangent.x * direction.y - tangent.y * direction.x;
+        let cos = tangent.dot(direction);
+        if cos > 0.0 && sin.abs() <= 0.125 * cos {
+            let x = sin / cos;
+            let x2 = x * x;
+            let series = 1.0
+                + x2 * (-1.0 / 3.0
+                    + x2 * (1.0 / 5.0 + x2 * (-1.0 / 7.0 + x2 * (1.0 / 9.0 - x2 / 11.0))));
+            return near + x * series;
+        }
+        near + super::floor_angle::wrap_angle(tangent.x.atan2(tangent.y) - near)
     }
 
     /// Total arc length in metres.
