@@ -768,6 +768,25 @@ fn replicated_database(rng: &mut StdRng, clips: usize, copies: usize) -> Databas
     }
 }
 
+/// The options of an exactness round: the three alignments in turn, the mirror on odd rounds,
+/// and a category filter on round 4.
+pub(super) fn varied_options(round: usize) -> SearchOptions {
+    SearchOptions {
+        align: [Align::Yaw, Align::YawShift, Align::Off][round % 3],
+        mirror: if round % 2 == 1 {
+            Mirror::Both
+        } else {
+            Mirror::Off
+        },
+        categories: if round == 4 {
+            vec![Category::Latin]
+        } else {
+            Vec::new()
+        },
+        ..SearchOptions::default()
+    }
+}
+
 #[test]
 fn bounded_search_equals_the_reference_on_a_replicated_database_and_skips_most_of_it() {
     let mut rng = StdRng::seed_from_u64(21);
@@ -776,20 +795,9 @@ fn bounded_search_equals_the_reference_on_a_replicated_database_and_skips_most_o
     let mut skipped_sequence = 0;
     for round in 0..6 {
         let options = SearchOptions {
-            align: [Align::Yaw, Align::YawShift, Align::Off][round % 3],
-            mirror: if round % 2 == 1 {
-                Mirror::Both
-            } else {
-                Mirror::Off
-            },
-            categories: if round == 4 {
-                vec![Category::Latin]
-            } else {
-                Vec::new()
-            },
             // Fewer than the copies of each clip: the best windows are near twins.
             top_k: 5,
-            ..SearchOptions::default()
+            ..varied_options(round)
         };
         let source = &db.clips[rng.random_range(0..db.clips.len())];
         let frame = rng.random_range(0..source.frames.len() - 60);

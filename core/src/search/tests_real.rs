@@ -9,7 +9,9 @@ use rand::{Rng as _, SeedableRng as _};
 use rand_distr::{Distribution as _, Normal};
 
 use super::score::{facing_yaw_rad, mirrored_about_yaw};
-use super::tests::{Database, RefClip, assert_same_hits, reference_search, reference_window_score};
+use super::tests::{
+    Database, RefClip, assert_same_hits, reference_search, reference_window_score, varied_options,
+};
 use super::*;
 use crate::db::{MotionDb, OpenMode};
 use crate::motion::features::{FEATURE_DIMS, PostureFeatures};
@@ -82,18 +84,7 @@ fn fast_search_equals_the_reference_on_the_real_clips() {
     for round in 0..8 {
         let options = SearchOptions {
             window_frames: if round < 6 { 60 } else { 20 },
-            mirror: if round % 2 == 0 {
-                Mirror::Off
-            } else {
-                Mirror::Both
-            },
-            align: [Align::Yaw, Align::YawShift, Align::Off][round % 3],
-            categories: if round == 4 {
-                vec![Category::Latin]
-            } else {
-                Vec::new()
-            },
-            ..SearchOptions::default()
+            ..varied_options(round)
         };
         let source = &db.clips[rng.random_range(0..db.clips.len())];
         let frame = rng.random_range(0..source.frames.len());
@@ -367,20 +358,7 @@ fn fast_search_equals_the_reference_without_near_copies_in_the_table() {
     let mut rng = StdRng::seed_from_u64(7);
     let mut skipped = 0;
     for round in 0..6 {
-        let options = SearchOptions {
-            mirror: if round % 2 == 0 {
-                Mirror::Off
-            } else {
-                Mirror::Both
-            },
-            align: [Align::Yaw, Align::YawShift, Align::Off][round % 3],
-            categories: if round == 4 {
-                vec![Category::Latin]
-            } else {
-                Vec::new()
-            },
-            ..SearchOptions::default()
-        };
+        let options = varied_options(round);
         let sequence = held_out_sequence(&mut rng, held_out, options.window_frames as usize);
         let posture = sequence[sequence.len() / 2];
         for query in [Query::Sequence(sequence), Query::Posture(posture)] {
