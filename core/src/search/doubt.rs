@@ -45,6 +45,9 @@ pub fn search_doubting(
             "doubted end effector {bad} is not one of the {VECTOR_COUNT}"
         )));
     }
+    if doubt.effectors.is_empty() {
+        return search(table, windows, &Query::Posture(*posture), options);
+    }
     let mut hits = Vec::new();
     for &effector in &doubt.effectors {
         let mut doubting = options.clone();
@@ -55,9 +58,6 @@ pub fn search_doubting(
             &Query::Posture(*posture),
             &doubting,
         )?);
-    }
-    if doubt.effectors.is_empty() {
-        hits = search(table, windows, &Query::Posture(*posture), options)?;
     }
     let mut candidates: Vec<Candidate> = hits
         .iter()

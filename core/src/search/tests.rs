@@ -768,6 +768,21 @@ fn replicated_database(rng: &mut StdRng, clips: usize, copies: usize) -> Databas
     }
 }
 
+/// Searches `db` fast and by the reference, asserts the same `options.top_k` hits, and gives
+/// the fast search's pruning.
+pub(super) fn searched_as_the_reference(
+    db: &Database,
+    query: &Query,
+    options: &SearchOptions,
+    label: &str,
+) -> PruningStats {
+    let (fast, stats) = search_with_stats(&db.table, &db.windows, query, options).unwrap();
+    let reference = reference_search(&db.clips, query, options);
+    assert_same_hits(&fast, &reference, label);
+    assert_eq!(fast.len(), options.top_k, "{label}");
+    stats
+}
+
 /// The options of an exactness round: the three alignments in turn, the mirror on odd rounds,
 /// and a category filter on round 4.
 pub(super) fn varied_options(round: usize) -> SearchOptions {
@@ -823,16 +838,13 @@ fn bounded_search_equals_the_reference_on_a_replicated_database_and_skips_most_o
                 .collect(),
         );
         for query in [posture, sequence] {
-            let (fast, stats) =
-                search_with_stats(&db.table, &db.windows, &query, &options).unwrap();
-            let reference = reference_search(&db.clips, &query, &options);
             let is_sequence = matches!(query, Query::Sequence(_));
-            assert_same_hits(
-                &fast,
-                &reference,
+            let stats = searched_as_the_reference(
+                &db,
+                &query,
+                &options,
                 &format!("round {round}, sequence {is_sequence}"),
             );
-            assert_eq!(fast.len(), options.top_k);
             if stats.windows_exact * 4 < stats.windows {
                 if is_sequence {
                     skipped_sequence += 1;

@@ -10,7 +10,8 @@ use rand_distr::{Distribution as _, Normal};
 
 use super::score::{facing_yaw_rad, mirrored_about_yaw};
 use super::tests::{
-    Database, RefClip, assert_same_hits, reference_search, reference_window_score, varied_options,
+    Database, RefClip, assert_same_hits, reference_search, reference_window_score,
+    searched_as_the_reference, varied_options,
 };
 use super::*;
 use crate::db::{MotionDb, OpenMode};
@@ -362,16 +363,13 @@ fn fast_search_equals_the_reference_without_near_copies_in_the_table() {
         let sequence = held_out_sequence(&mut rng, held_out, options.window_frames as usize);
         let posture = sequence[sequence.len() / 2];
         for query in [Query::Sequence(sequence), Query::Posture(posture)] {
-            let (fast, stats) =
-                search_with_stats(&db.table, &db.windows, &query, &options).unwrap();
-            let reference = reference_search(&db.clips, &query, &options);
             let is_sequence = matches!(query, Query::Sequence(_));
-            assert_same_hits(
-                &fast,
-                &reference,
+            let stats = searched_as_the_reference(
+                db,
+                &query,
+                &options,
                 &format!("held-out round {round}, sequence {is_sequence}"),
             );
-            assert_eq!(fast.len(), options.top_k);
             skipped += usize::from(stats.windows_exact * 4 < stats.windows);
         }
     }
