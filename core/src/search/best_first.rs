@@ -17,6 +17,11 @@
 //! can displace a pick (it overlaps it and comes first) and so raise `s_k`. So the loop re-runs the
 //! greedy after every round and stops only when nothing pending is bounded at or below the current
 //! `s_k`, rather than fixing a threshold once.
+//!
+//! A query opens thousands of blocks and scores a few windows of each, so the per-block work
+//! around the kernels matters as much as they do: a round's blocks keep their window bounds in
+//! one buffer, the workers reuse their buffers across blocks, and an opened block's bounds stay
+//! in one arena ([`OpenedBounds`]) between rounds.
 
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
@@ -113,7 +118,8 @@ pub(crate) fn best_first<S: WindowSource>(
     // priority only changes while it is out of the frontier.
     let mut priority = block_bounds;
     let mut frontier = Frontier::new(&priority);
-    let mut window_bounds: HashMap<u32, Vec<f32>> = HashMap::new();
+    let mut opened = OpenedBounds::default();
+    let mut round_buffer = Vec::new();
     let mut scored: Vec<Candidate> = Vec::new();
     let mut batch = FIRST_BATCH_PER_RESULT * k;
     loop {
@@ -146,54 +152,121 @@ pub(crate) fn best_first<S: WindowSource>(
         let cut = frontier.peek(&priority).map_or(threshold, |b| {
             threshold.min(f64::from(priority[b as usize]))
         });
-        let jobs: Vec<(u32, Option<Vec<f32>>)> = round
-            .iter()
-            .map(|&b| (b, window_bounds.remove(&b)))
-            .collect();
-        stats.blocks_opened += jobs.iter().filter(|(_, bounds)| bounds.is_none()).count();
-        let done: Vec<(u32, Vec<f32>, Vec<Candidate>)> = jobs
-            .into_par_iter()
-            .map_init(S::Scratch::default, |scratch, (b, bounds)| {
-                let block = &blocks[b as usize];
-                let mut bounds = match bounds {
-                    Some(bounds) => bounds,
-                    None => {
-                        let mut bounds = Vec::with_capacity(block.windows as usize);
-                        source.open(block, threshold, scratch, &mut bounds)?;
-                        debug_assert_eq!(bounds.len(), block.windows as usize);
-                        for bound in &mut bounds {
-                            *bound = usable_bound(*bound);
+        let mut jobs = round_jobs(&round, blocks, &opened, &mut round_buffer);
+        stats.blocks_opened += jobs.iter().filter(|job| !job.opened).count();
+        let evaluated: Vec<Vec<Candidate>> = jobs
+            .par_iter_mut()
+            .try_fold(
+                || (S::Scratch::default(), Vec::new(), Vec::new(), Vec::new()),
+                |(mut scratch, mut fresh, mut offsets, mut out), job| {
+                    let block = &blocks[job.block as usize];
+                    if !job.opened {
+                        source.open(block, threshold, &mut scratch, &mut fresh)?;
+                        debug_assert_eq!(fresh.len(), block.windows as usize);
+                        for (bound, &fresh) in job.bounds.iter_mut().zip(&fresh) {
+                            *bound = usable_bound(fresh);
                         }
-                        bounds
                     }
-                };
-                let offsets: Vec<u32> = (0..bounds.len() as u32)
-                    .filter(|&o| {
-                        let bound = bounds[o as usize];
+                    offsets.clear();
+                    offsets.extend((0..job.bounds.len() as u32).filter(|&o| {
+                        let bound = job.bounds[o as usize];
                         bound < f32::INFINITY && f64::from(bound) <= cut
-                    })
-                    .collect();
-                let mut out = Vec::with_capacity(offsets.len());
-                if !offsets.is_empty() {
-                    source.exact(block, &offsets, scratch, &mut out)?;
-                }
-                for &o in &offsets {
-                    bounds[o as usize] = f32::INFINITY;
-                }
-                Ok((b, bounds, out))
-            })
+                    }));
+                    if !offsets.is_empty() {
+                        source.exact(block, &offsets, &mut scratch, &mut out)?;
+                    }
+                    for &o in &offsets {
+                        job.bounds[o as usize] = f32::INFINITY;
+                    }
+                    Ok::<_, SearchError>((scratch, fresh, offsets, out))
+                },
+            )
+            .map(|folded| folded.map(|(_, _, _, out)| out))
             .collect::<Result<_, SearchError>>()?;
-        for (b, bounds, candidates) in done {
-            stats.windows_exact += candidates.len();
-            let lowest = bounds.iter().copied().fold(f32::INFINITY, f32::min);
-            priority[b as usize] = lowest;
+        for job in &jobs {
+            let lowest = job.bounds.iter().copied().fold(f32::INFINITY, f32::min);
+            priority[job.block as usize] = lowest;
             if lowest < f32::INFINITY {
-                window_bounds.insert(b, bounds);
-                frontier.push(b, lowest);
+                opened.keep(job.block, job.bounds);
+                frontier.push(job.block, lowest);
             }
+        }
+        for candidates in evaluated {
+            stats.windows_exact += candidates.len();
             scored.extend(candidates);
         }
     }
+}
+
+/// The per-window bounds of the opened blocks that still have windows left to evaluate, in one
+/// buffer (a block is opened once, so its windows take the same place all along).
+#[derive(Default)]
+struct OpenedBounds {
+    /// Block number → where its windows' bounds start in `bounds`.
+    start: HashMap<u32, usize>,
+    bounds: Vec<f32>,
+}
+
+impl OpenedBounds {
+    /// The bounds of an opened block's windows, if it was opened.
+    fn get(&self, block: u32, windows: usize) -> Option<&[f32]> {
+        let &start = self.start.get(&block)?;
+        Some(&self.bounds[start..start + windows])
+    }
+
+    /// Keeps (or updates) an opened block's window bounds.
+    fn keep(&mut self, block: u32, bounds: &[f32]) {
+        match self.start.get(&block) {
+            Some(&start) => self.bounds[start..start + bounds.len()].copy_from_slice(bounds),
+            None => {
+                self.start.insert(block, self.bounds.len());
+                self.bounds.extend_from_slice(bounds);
+            }
+        }
+    }
+}
+
+/// One block of a round, with its windows' bounds (a slice of one buffer per round, so that the
+/// workers allocate nothing per block).
+struct RoundJob<'a> {
+    block: u32,
+    /// Whether `bounds` holds the block's window bounds already (else it is to be opened).
+    opened: bool,
+    bounds: &'a mut [f32],
+}
+
+/// The jobs of a round's blocks, their bounds in `buffer`.
+fn round_jobs<'a>(
+    round: &[u32],
+    blocks: &[BlockSpan],
+    opened: &OpenedBounds,
+    buffer: &'a mut Vec<f32>,
+) -> Vec<RoundJob<'a>> {
+    buffer.clear();
+    buffer.resize(
+        round
+            .iter()
+            .map(|&b| blocks[b as usize].windows as usize)
+            .sum(),
+        f32::NEG_INFINITY,
+    );
+    let mut rest: &mut [f32] = buffer;
+    let mut jobs = Vec::with_capacity(round.len());
+    for &block in round {
+        let windows = blocks[block as usize].windows as usize;
+        let (bounds, tail) = std::mem::take(&mut rest).split_at_mut(windows);
+        rest = tail;
+        let known = opened.get(block, windows);
+        if let Some(known) = known {
+            bounds.copy_from_slice(known);
+        }
+        jobs.push(RoundJob {
+            block,
+            opened: known.is_some(),
+            bounds,
+        });
+    }
+    jobs
 }
 
 /// The blocks not yet done, smallest priority first: a heap of the best ones and an unsorted
@@ -239,15 +312,18 @@ impl Frontier {
             self.tier = *sample.select_nth_unstable_by(nth, f32::total_cmp).1;
         }
         let tier = self.tier;
-        let heap = &mut self.heap;
+        let mut moved = Vec::new();
         self.rest.retain(|&b| {
             let p = priority[b as usize];
-            let moved = p <= tier;
-            if moved {
-                heap.push(Reverse((sortable(p), b)));
+            let keep = p > tier;
+            if !keep {
+                moved.push(Reverse((sortable(p), b)));
             }
-            !moved
+            keep
         });
+        // Extending by a `Vec` rebuilds the heap in linear time where that beats pushing one by
+        // one (the first slice is thousands of blocks).
+        self.heap.extend(moved);
     }
 
     /// The block with the smallest priority, left in the frontier.
@@ -372,9 +448,22 @@ mod tests {
 
     #[test]
     fn best_first_equals_the_full_greedy_with_loose_bounds() {
-        let mut rng = StdRng::seed_from_u64(17);
-        for trial in 0..400 {
-            let block_count = rng.random_range(1..40);
+        equals_the_full_greedy(17, 400, 1..40);
+    }
+
+    /// More blocks than the frontier's first slice, so that it refills from the rest and rounds
+    /// take blocks opened in earlier rounds again.
+    #[test]
+    fn best_first_equals_the_full_greedy_over_many_blocks() {
+        equals_the_full_greedy(23, 4, 3 * TIER_BLOCKS..4 * TIER_BLOCKS);
+    }
+
+    /// Random trials of scripted blocks (`block_counts` of them), best-first against the full
+    /// greedy.
+    fn equals_the_full_greedy(seed: u64, trials: usize, block_counts: std::ops::Range<usize>) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        for trial in 0..trials {
+            let block_count = rng.random_range(block_counts.clone());
             let mut blocks = Vec::new();
             let mut windows = Vec::new();
             let mut block_bounds = Vec::new();
