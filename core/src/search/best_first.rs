@@ -455,13 +455,22 @@ mod tests {
     /// take blocks opened in earlier rounds again.
     #[test]
     fn best_first_equals_the_full_greedy_over_many_blocks() {
-        equals_the_full_greedy(23, 4, 3 * TIER_BLOCKS..4 * TIER_BLOCKS);
+        let most_opened = equals_the_full_greedy(23, 4, 3 * TIER_BLOCKS..4 * TIER_BLOCKS);
+        assert!(
+            most_opened > TIER_BLOCKS,
+            "at most {most_opened} blocks opened: the frontier never refilled"
+        );
     }
 
     /// Random trials of scripted blocks (`block_counts` of them), best-first against the full
-    /// greedy.
-    fn equals_the_full_greedy(seed: u64, trials: usize, block_counts: std::ops::Range<usize>) {
+    /// greedy; the most blocks a trial opened.
+    fn equals_the_full_greedy(
+        seed: u64,
+        trials: usize,
+        block_counts: std::ops::Range<usize>,
+    ) -> usize {
         let mut rng = StdRng::seed_from_u64(seed);
+        let mut most_opened = 0;
         for trial in 0..trials {
             let block_count = rng.random_range(block_counts.clone());
             let mut blocks = Vec::new();
@@ -515,6 +524,8 @@ mod tests {
             );
             assert!(stats.windows_exact <= stats.windows);
             assert!(stats.blocks_opened <= stats.blocks);
+            most_opened = most_opened.max(stats.blocks_opened);
         }
+        most_opened
     }
 }
