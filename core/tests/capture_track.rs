@@ -2,13 +2,15 @@
 
 use std::path::Path;
 
-use choreo_core::capture::eval::{REPORTED, Variant, evaluate};
+use choreo_core::capture::archive::{SensorFits, track_source};
+use choreo_core::capture::eval::{REPORTED, Variant, evaluate, score_take};
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions};
 use choreo_core::capture::track::{MomentSync, TrackerSettings};
 use choreo_core::db::{MotionDb, OpenMode};
 use choreo_core::motion::Clip;
 use choreo_core::sensors::{Channel, FrameSource};
+use choreo_core::skeleton::Joint;
 
 fn clip(name: &str) -> Clip {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/choreo.sqlite");
@@ -86,4 +88,75 @@ fn choreo_tracks_a_real_clip_and_six_sensors_beat_the_front_one() {
         head.frames as usize,
         "one plot point per scored moment"
     );
+}
+
+#[test]
+fn a_take_tracked_per_sensor_once_scores_as_the_harness_tracking_it_again() {
+    let rig = Rig::preset("hex6").unwrap();
+    let studio = studio(&rig, "93_04", Realism::FULL, 0.4);
+    let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
+    let take = track_source(
+        &mut source,
+        &rig,
+        &TrackerSettings::default(),
+        SensorFits::AlsoPerSensor,
+        &mut |_| {},
+    )
+    .expect("a tracked take");
+    let per_sensor = take.per_sensor.as_ref().expect("tracked per sensor");
+    let depth_sensors: Vec<usize> = (0..rig.sensors.len())
+        .filter(|&i| rig.sensors[i].depth.is_some())
+        .collect();
+    assert_eq!(per_sensor.sensors, depth_sensors, "the six ToF sensors");
+    assert_eq!(per_sensor.moments.len(), take.moments.len());
+    // Every sensor registers from the T-pose; after that each has its own skeleton, and the
+    // fusion stands within reach of the one fit.
+    let last = per_sensor.moments.last().expect("moments");
+    assert!(
+        last.observations.iter().all(Option::is_some),
+        "{:?}",
+        last.observations
+            .iter()
+            .map(Option::is_some)
+            .collect::<Vec<_>>()
+    );
+    let (Some(fused), Some(one_fit)) = (last.fused, &take.moments.last().unwrap().tracked) else {
+        panic!("the last moment is fused and fitted");
+    };
+    let hips_apart_m =
+        fused[Joint::SpineBase.index()].distance(one_fit.joints_m[Joint::SpineBase.index()]);
+    assert!(
+        hips_apart_m < 0.15,
+        "fused hips {hips_apart_m} m from the one fit's"
+    );
+
+    // Scored once from what was tracked, exactly as the harness scores tracking the take itself.
+    let scored = score_take(&take, &rig, studio.truth()).expect("scores");
+    let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
+    let harness = evaluate(
+        &mut source,
+        &rig,
+        studio.truth(),
+        &[Variant::Choreo, Variant::Fused],
+        &TrackerSettings::default(),
+        &mut |_| {},
+    )
+    .expect("an evaluation");
+    assert_eq!(scored.len(), 2);
+    for (once, again) in scored.iter().zip(&harness) {
+        assert_eq!(once.variant, again.variant);
+        assert_eq!(
+            once.scores.joints, again.scores.joints,
+            "{:?}",
+            once.variant
+        );
+        assert_eq!(once.scores.moments, again.scores.moments);
+        assert_eq!(
+            format!("{:?}", once.errors),
+            format!("{:?}", again.errors),
+            "the same curves (NaN where lost)"
+        );
+    }
+    let head = scored[0].scores.group(REPORTED[2].1);
+    assert!((11..=13).contains(&head.frames), "{} frames", head.frames);
 }

@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
-use choreo_core::capture::archive::{to_clip, track_source};
+use choreo_core::capture::archive::{SensorFits, to_clip, track_source};
 use choreo_core::capture::take::TakeReplay;
 use choreo_core::capture::track::TrackerSettings;
 use choreo_core::db::{ImportOutcome, MotionDb};
@@ -59,7 +59,8 @@ pub fn run(cli: &Cli, args: &TrackArgs, out: &mut dyn Write) -> anyhow::Result<(
         indicatif::ProgressStyle::with_template("tracking {bar:40} {elapsed}<{eta}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let tracked = track_source(&mut replay, &rig, &TrackerSettings::default(), &mut |t| {
+    let settings = TrackerSettings::default();
+    let tracked = track_source(&mut replay, &rig, &settings, SensorFits::OneFit, &mut |t| {
         bar.set_position((t * 10.0) as u64);
     })
     .with_context(|| format!("tracking {}", args.take.display()))?;

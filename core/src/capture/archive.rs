@@ -1,34 +1,132 @@
-//! From a tracked take to an archived clip (paper eqs. 9–10): the tracker's joints resampled to
-//! 30 fps and turned into rotations with the registered (fixed) bone lengths.
+//! A take tracked, and archived as a clip (paper eqs. 9–10).
+//!
+//! [`track_source`] runs Choreo's tracker over every moment of a source: one fit over every
+//! sensor, and when asked, also one tracker per depth sensor ([`PerSensorTracker`]) whose
+//! skeletons are fused by eq. 8 — the paper's structure, shown beside the one fit. [`to_clip`]
+//! resamples the one fit's joints to 30 fps and turns them into rotations with the registered
+//! (fixed) bone lengths.
 
 use glam::Quat;
 
+use super::fusion::{Fusion, FusionRule, Observation};
 use super::rig::Rig;
 use super::track::{
-    ChoreoTracker, MomentChannels, MomentError, Tracked, TrackerSettings, for_each_moment,
+    ChoreoTracker, DepthMoment, MomentChannels, MomentError, Tracked, TrackerSettings,
+    for_each_moment,
 };
 use crate::motion::ik::{self, IkError, IkResidual, RotationHints};
 use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
 use crate::sensors::FrameSource;
 use crate::skeleton::{JointPositions, Skeleton};
 
+/// One moment of a take as the tracker saw it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackedMoment {
+    /// Seconds from the first moment (the front sensor's arrival clock).
+    pub time_s: f64,
+    /// The front depth frame's sequence number (the truth's capture times are indexed by it).
+    pub front_sequence: u64,
+    /// The one fit over every sensor; `None` while no dancer was registered or seen.
+    pub tracked: Option<Tracked>,
+}
+
 /// Every moment of a take as the tracker saw it.
 #[derive(Clone, Debug)]
 pub struct TrackedTake {
-    /// Per moment: seconds from the first moment (the front sensor's arrival clock), and the
-    /// tracked skeleton (`None` while no dancer was registered or seen).
-    pub moments: Vec<(f64, Option<Tracked>)>,
+    pub moments: Vec<TrackedMoment>,
     /// The registered body's bone lengths, when a dancer was registered.
     pub skeleton: Option<Skeleton>,
-    /// Tracker time, seconds.
+    /// Tracker time of the one fit, seconds.
     pub tracker_s: f64,
+    /// The per-sensor trackers' view of the same moments, when asked for.
+    pub per_sensor: Option<PerSensorTake>,
 }
 
 impl TrackedTake {
     /// Moments with a skeleton.
     pub fn tracked(&self) -> usize {
-        self.moments.iter().filter(|(_, t)| t.is_some()).count()
+        self.moments.iter().filter(|m| m.tracked.is_some()).count()
     }
+}
+
+/// A take tracked by one tracker per depth sensor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PerSensorTake {
+    /// The sensors tracked (rig indices, rig order).
+    pub sensors: Vec<usize>,
+    /// Per moment, in the order of [`TrackedTake::moments`].
+    pub moments: Vec<SensorSkeletons>,
+    /// Tracker and fusion time, seconds.
+    pub tracker_s: f64,
+}
+
+/// Each sensor's skeleton at one moment, and their fusion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorSkeletons {
+    /// Per tracked sensor, in the order of [`PerSensorTracker::sensors`]: its skeleton (world),
+    /// `None` while it has none.
+    pub observations: Vec<Option<Observation>>,
+    pub fused: Option<JointPositions>,
+}
+
+/// One Choreo tracker per depth sensor, each registering and tracking from its own view, their
+/// skeletons fused by a [`FusionRule`] (the harness's `fused` and `average` variants).
+pub struct PerSensorTracker {
+    trackers: Vec<(usize, ChoreoTracker)>,
+    fusion: Fusion,
+}
+
+impl PerSensorTracker {
+    /// A tracker for each depth sensor of `rig`, with `settings` but that sensor alone.
+    pub fn new(rig: &Rig, settings: &TrackerSettings, rule: FusionRule) -> Self {
+        let trackers = (0..rig.sensors.len())
+            .filter(|&i| rig.sensors[i].depth.is_some())
+            .map(|i| {
+                let settings = TrackerSettings {
+                    sensors: Some(vec![i]),
+                    ..settings.clone()
+                };
+                (i, ChoreoTracker::new(rig.clone(), settings))
+            })
+            .collect();
+        Self {
+            trackers,
+            fusion: Fusion::new(rule),
+        }
+    }
+
+    /// The sensors tracked (rig indices, rig order).
+    pub fn sensors(&self) -> Vec<usize> {
+        self.trackers.iter().map(|(i, _)| *i).collect()
+    }
+
+    /// Tracks one moment with every sensor's tracker and fuses what they saw.
+    pub fn track(&mut self, moment: &DepthMoment) -> SensorSkeletons {
+        let observations: Vec<Option<Observation>> = self
+            .trackers
+            .iter_mut()
+            .map(|(_, tracker)| {
+                tracker.track(moment).map(|t| Observation {
+                    joints_m: t.joints_m,
+                    confidence: t.confidence,
+                })
+            })
+            .collect();
+        let seen: Vec<Observation> = observations.iter().flatten().copied().collect();
+        SensorSkeletons {
+            fused: self.fusion.next_frame(&seen),
+            observations,
+        }
+    }
+}
+
+/// Which trackers [`track_source`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SensorFits {
+    /// One fit over every sensor.
+    OneFit,
+    /// That, and one tracker per depth sensor fused by eq. 8 (about twice the time or more).
+    AlsoPerSensor,
 }
 
 /// Why a take could not be archived.
@@ -44,14 +142,28 @@ pub enum ArchiveError {
     Ik(#[from] IkError),
 }
 
-/// Runs Choreo's tracker over every moment of `source`; `progress(seconds)` after each.
+/// Runs Choreo's tracker over every moment of `source` (and the per-sensor trackers when `fits`
+/// asks); `progress(seconds)` after each moment.
 pub fn track_source(
     source: &mut dyn FrameSource,
     rig: &Rig,
     settings: &TrackerSettings,
+    fits: SensorFits,
     progress: &mut dyn FnMut(f64),
 ) -> Result<TrackedTake, ArchiveError> {
     let mut tracker = ChoreoTracker::new(rig.clone(), settings.clone());
+    let mut per_sensor = match fits {
+        SensorFits::OneFit => None,
+        SensorFits::AlsoPerSensor => {
+            let trackers = PerSensorTracker::new(rig, settings, FusionRule::EQ8);
+            let take = PerSensorTake {
+                sensors: trackers.sensors(),
+                moments: Vec::new(),
+                tracker_s: 0.0,
+            };
+            Some((trackers, take))
+        }
+    };
     let mut moments = Vec::new();
     let mut first_ns = None;
     let mut tracker_s = 0.0;
@@ -61,13 +173,23 @@ pub fn track_source(
         let started = std::time::Instant::now();
         let tracked = tracker.track(&moment);
         tracker_s += started.elapsed().as_secs_f64();
-        moments.push((time_s, tracked));
+        if let Some((trackers, take)) = &mut per_sensor {
+            let started = std::time::Instant::now();
+            take.moments.push(trackers.track(&moment));
+            take.tracker_s += started.elapsed().as_secs_f64();
+        }
+        moments.push(TrackedMoment {
+            time_s,
+            front_sequence: moment.front().sequence,
+            tracked,
+        });
         progress(time_s);
     })?;
     Ok(TrackedTake {
         moments,
         skeleton: tracker.model().map(|m| m.skeleton.clone()),
         tracker_s,
+        per_sensor: per_sensor.map(|(_, take)| take),
     })
 }
 
@@ -83,8 +205,8 @@ pub fn to_clip(
     let tracked: Vec<(f64, &Tracked)> = take
         .moments
         .iter()
-        .filter(|(t, _)| *t >= start_s)
-        .filter_map(|(t, tracked)| tracked.as_ref().map(|k| (*t, k)))
+        .filter(|m| m.time_s >= start_s)
+        .filter_map(|m| m.tracked.as_ref().map(|k| (m.time_s, k)))
         .collect();
     let (Some(first), Some(last)) = (tracked.first(), tracked.last()) else {
         return Err(ArchiveError::TooShort { start_s });

@@ -18,7 +18,8 @@
 
 use std::time::Instant;
 
-use super::fusion::{FusionRule, Observation, fuse};
+use super::archive::{PerSensorTracker, TrackedTake};
+use super::fusion::{Fusion, FusionRule};
 use super::rig::Rig;
 use super::studio::Truth;
 use super::track::{
@@ -233,19 +234,82 @@ pub fn truth_at(truth: &Truth, take_time_s: f64) -> Option<JointPositions> {
     Some(std::array::from_fn(|j| a[j].lerp(b[j], blend)))
 }
 
+impl VariantRun {
+    fn new(variant: Variant) -> Self {
+        Self {
+            variant,
+            scores: Scores::default(),
+            errors: Vec::new(),
+        }
+    }
+
+    /// Scores one moment's skeleton (`None`: lost) against the truth's joints then.
+    fn score(
+        &mut self,
+        take_time_s: f64,
+        tracked: Option<&JointPositions>,
+        truth: &JointPositions,
+    ) {
+        let errors: [f32; JOINT_COUNT] = std::array::from_fn(|j| {
+            tracked.map_or(f32::NAN, |t: &JointPositions| t[j].distance(truth[j]))
+        });
+        for (score, e) in self.scores.joints.iter_mut().zip(errors) {
+            score.add((!e.is_nan()).then_some(e));
+        }
+        self.errors.push((take_time_s, errors));
+    }
+}
+
+/// The truth on the take's clock: a moment's take time from its front depth frame's sequence
+/// number, so every tracker, whenever it ran, is scored against the same instants.
+struct TruthClock<'a> {
+    truth: &'a Truth,
+    front_times_s: &'a [f64],
+}
+
+impl<'a> TruthClock<'a> {
+    fn new(rig: &Rig, truth: &'a Truth) -> Result<Self, EvalError> {
+        let front_name = &rig.sensors[rig.front].name;
+        let front_times_s = &truth
+            .streams
+            .iter()
+            .find(|s| s.sensor == *front_name && s.channel == "depth")
+            .ok_or_else(|| EvalError::NoFrontTruth(front_name.clone()))?
+            .capture_times_s;
+        Ok(Self {
+            truth,
+            front_times_s,
+        })
+    }
+
+    /// The take time of the moment whose front frame is `front_sequence`; NaN past the truth.
+    fn take_time_s(&self, front_sequence: u64) -> f64 {
+        usize::try_from(front_sequence)
+            .ok()
+            .and_then(|i| self.front_times_s.get(i))
+            .copied()
+            .unwrap_or(f64::NAN)
+    }
+
+    /// The true joints at that moment, `None` where it is not scored.
+    fn truth_at(&self, take_time_s: f64) -> Option<JointPositions> {
+        truth_at(self.truth, take_time_s)
+    }
+}
+
 /// The trackers of a pipeline.
 enum Trackers {
-    /// One Choreo tracker, or one per sensor.
-    Choreo(Vec<ChoreoTracker>),
-    /// The paper's tracker, one filter per station inside.
-    Paper(Box<PaperTracker>),
+    /// One Choreo tracker over the sensors its settings name.
+    One(Box<ChoreoTracker>),
+    /// One Choreo tracker per depth sensor, fused.
+    PerSensor(PerSensorTracker),
+    /// The paper's tracker, one filter per station inside, fused by eq. 8.
+    Paper(Box<PaperTracker>, Fusion),
 }
 
 /// A tracking pipeline under test.
 struct Pipeline {
-    variant: Variant,
     trackers: Trackers,
-    previous: Option<JointPositions>,
     run: VariantRun,
 }
 
@@ -256,89 +320,79 @@ impl Pipeline {
         settings: &TrackerSettings,
         paper_settings: &PaperSettings,
     ) -> Self {
-        let with = |sensors: Option<Vec<usize>>| {
-            ChoreoTracker::new(
+        let one = |sensors: Option<Vec<usize>>| {
+            Trackers::One(Box::new(ChoreoTracker::new(
                 rig.clone(),
                 TrackerSettings {
                     sensors,
                     ..settings.clone()
                 },
-            )
+            )))
         };
-        let depth_sensors: Vec<usize> = (0..rig.sensors.len())
-            .filter(|&i| rig.sensors[i].depth.is_some())
-            .collect();
         let trackers = match variant {
-            Variant::Choreo => Trackers::Choreo(vec![with(None)]),
-            Variant::Front => Trackers::Choreo(vec![with(Some(vec![rig.front]))]),
-            Variant::Fused | Variant::Average => Trackers::Choreo(
-                depth_sensors
-                    .into_iter()
-                    .map(|i| with(Some(vec![i])))
-                    .collect(),
+            Variant::Choreo => one(None),
+            Variant::Front => one(Some(vec![rig.front])),
+            Variant::Fused => {
+                Trackers::PerSensor(PerSensorTracker::new(rig, settings, FusionRule::EQ8))
+            }
+            Variant::Average => {
+                Trackers::PerSensor(PerSensorTracker::new(rig, settings, FusionRule::Average))
+            }
+            Variant::Paper => Trackers::Paper(
+                Box::new(PaperTracker::new(rig.clone(), settings, *paper_settings)),
+                Fusion::new(FusionRule::EQ8),
             ),
-            Variant::Paper => Trackers::Paper(Box::new(PaperTracker::new(
-                rig.clone(),
-                settings,
-                *paper_settings,
-            ))),
         };
         Self {
-            variant,
             trackers,
-            previous: None,
-            run: VariantRun {
-                variant,
-                scores: Scores::default(),
-                errors: Vec::new(),
-            },
+            run: VariantRun::new(variant),
         }
     }
 
     fn track(&mut self, moment: &DepthMoment) -> Option<JointPositions> {
         let started = Instant::now();
-        let observations: Vec<Observation> = match &mut self.trackers {
-            Trackers::Choreo(trackers) => trackers
-                .iter_mut()
-                .filter_map(|t| t.track(moment))
-                .map(|t| Observation {
-                    joints_m: t.joints_m,
-                    confidence: t.confidence,
-                })
-                .collect(),
-            Trackers::Paper(tracker) => tracker.track(moment),
-        };
-        let fused = match self.variant {
-            Variant::Choreo | Variant::Front => observations.first().map(|o| o.joints_m),
-            Variant::Fused | Variant::Paper => fuse(
-                &observations,
-                self.previous.as_ref(),
-                FusionRule::RejectJumps { jump_m: 0.25 },
-            ),
-            Variant::Average => fuse(&observations, None, FusionRule::Average),
+        let fused = match &mut self.trackers {
+            Trackers::One(tracker) => tracker.track(moment).map(|t| t.joints_m),
+            Trackers::PerSensor(trackers) => trackers.track(moment).fused,
+            Trackers::Paper(tracker, fusion) => fusion.next_frame(&tracker.track(moment)),
         };
         self.run.scores.tracker_s += started.elapsed().as_secs_f64();
         self.run.scores.moments += 1;
-        if fused.is_some() {
-            self.previous = fused;
-        }
         fused
     }
+}
 
-    fn score(
-        &mut self,
-        take_time_s: f64,
-        tracked: Option<&JointPositions>,
-        truth: &JointPositions,
-    ) {
-        let errors: [f32; JOINT_COUNT] = std::array::from_fn(|j| {
-            tracked.map_or(f32::NAN, |t: &JointPositions| t[j].distance(truth[j]))
-        });
-        for (score, e) in self.run.scores.joints.iter_mut().zip(errors) {
-            score.add((!e.is_nan()).then_some(e));
+/// Scores a take tracked once already (the Capture tab's), the harness's way: the one fit as
+/// [`Variant::Choreo`], then, when it was tracked per sensor too, their fusion as
+/// [`Variant::Fused`].
+pub fn score_take(
+    take: &TrackedTake,
+    rig: &Rig,
+    truth: &Truth,
+) -> Result<Vec<VariantRun>, EvalError> {
+    let clock = TruthClock::new(rig, truth)?;
+    let score = |variant, tracker_s, joints: &mut dyn Iterator<Item = Option<JointPositions>>| {
+        let mut run = VariantRun::new(variant);
+        run.scores.tracker_s = tracker_s;
+        for (moment, joints) in take.moments.iter().zip(joints) {
+            run.scores.moments += 1;
+            let take_time_s = clock.take_time_s(moment.front_sequence);
+            if let Some(truth_joints) = clock.truth_at(take_time_s) {
+                run.score(take_time_s, joints.as_ref(), &truth_joints);
+            }
         }
-        self.run.errors.push((take_time_s, errors));
+        run
+    };
+    let mut one_fit = take
+        .moments
+        .iter()
+        .map(|m| m.tracked.as_ref().map(|t| t.joints_m));
+    let mut runs = vec![score(Variant::Choreo, take.tracker_s, &mut one_fit)];
+    if let Some(per_sensor) = &take.per_sensor {
+        let mut fused = per_sensor.moments.iter().map(|m| m.fused);
+        runs.push(score(Variant::Fused, per_sensor.tracker_s, &mut fused));
     }
+    Ok(runs)
 }
 
 /// Runs the variants over every moment of `source` and scores them against `truth`.
@@ -373,28 +427,20 @@ pub fn evaluate_with(
     progress: &mut dyn FnMut(f64),
 ) -> Result<Vec<VariantRun>, EvalError> {
     let (settings, paper_settings) = settings;
-    let front_name = rig.sensors[rig.front].name.clone();
-    let front_times = truth
-        .streams
-        .iter()
-        .find(|s| s.sensor == front_name && s.channel == "depth")
-        .ok_or_else(|| EvalError::NoFrontTruth(front_name.clone()))?
-        .capture_times_s
-        .clone();
+    let clock = TruthClock::new(rig, truth)?;
     let mut pipelines: Vec<Pipeline> = variants
         .iter()
         .map(|&v| Pipeline::new(v, rig, settings, paper_settings))
         .collect();
     let mut handle = |moment: DepthMoment| {
-        let take_time_s = front_times
-            .get(moment.front().sequence as usize)
-            .copied()
-            .unwrap_or(f64::NAN);
-        let truth_joints = truth_at(truth, take_time_s);
+        let take_time_s = clock.take_time_s(moment.front().sequence);
+        let truth_joints = clock.truth_at(take_time_s);
         for pipeline in &mut pipelines {
             let tracked = pipeline.track(&moment);
             if let Some(truth_joints) = &truth_joints {
-                pipeline.score(take_time_s, tracked.as_ref(), truth_joints);
+                pipeline
+                    .run
+                    .score(take_time_s, tracked.as_ref(), truth_joints);
             }
         }
         progress(take_time_s);

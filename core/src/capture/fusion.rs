@@ -27,6 +27,37 @@ pub enum FusionRule {
     RejectJumps { jump_m: f32 },
 }
 
+impl FusionRule {
+    /// Eq. 8 as the harness and the Capture tab run it: a joint more than 25 cm from the last
+    /// fused one has jumped.
+    pub const EQ8: Self = Self::RejectJumps { jump_m: 0.25 };
+}
+
+/// Fusion over a sequence of frames: each fused against the last frame that fused.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fusion {
+    rule: FusionRule,
+    previous: Option<JointPositions>,
+}
+
+impl Fusion {
+    pub fn new(rule: FusionRule) -> Self {
+        Self {
+            rule,
+            previous: None,
+        }
+    }
+
+    /// Fuses the next frame's observations; `None` when there are none.
+    pub fn next_frame(&mut self, observations: &[Observation]) -> Option<JointPositions> {
+        let fused = fuse(observations, self.previous.as_ref(), self.rule);
+        if fused.is_some() {
+            self.previous = fused;
+        }
+        fused
+    }
+}
+
 /// Fuses one frame; `previous` is the last fused frame, if any.
 pub fn fuse(
     observations: &[Observation],

@@ -9,8 +9,8 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 
 use anyhow::Context as _;
 
-use choreo_core::capture::archive::{TrackedTake, to_clip, track_source};
-use choreo_core::capture::eval::{Variant, VariantRun, evaluate};
+use choreo_core::capture::archive::{SensorFits, TrackedTake, to_clip, track_source};
+use choreo_core::capture::eval::{VariantRun, score_take};
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Costume, Realism, Studio, StudioOptions, Truth};
 use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth, record_simulated_take};
@@ -241,55 +241,49 @@ pub struct TakeAnalysis {
     pub tracked: TrackedTake,
     /// The ground truth of a simulated take.
     pub truth: Option<Truth>,
-    /// The harness's scores and error curves (simulated takes only).
+    /// The harness's scores and error curves of the one fit (simulated takes only).
     pub scores: Option<VariantRun>,
+    /// The same for the per-sensor skeletons fused by eq. 8, when they were tracked.
+    pub fused_scores: Option<VariantRun>,
 }
 
-/// Tracks the take in `dir` on the calling worker thread, then scores it when it has a truth.
-/// Progress counts tenths of a second of take.
-pub fn analyse_take(dir: &Path, progress: &Progress) -> anyhow::Result<TakeAnalysis> {
+/// Tracks the take in `dir` on the calling worker thread (with the per-sensor trackers when
+/// `fits` asks), then scores what was tracked when the take has a truth. Progress counts tenths
+/// of a second of take.
+pub fn analyse_take(
+    dir: &Path,
+    fits: SensorFits,
+    progress: &Progress,
+) -> anyhow::Result<TakeAnalysis> {
     // Choreo's tracker reads depth only: colour is neither read nor decoded.
-    let open_depth = || {
-        TakeReplay::open(dir)
-            .map(|replay| replay.only_channels(&[Channel::Depth]))
-            .with_context(|| format!("opening {}", dir.display()))
-    };
-    let mut replay = open_depth()?;
+    let mut replay = TakeReplay::open(dir)
+        .map(|replay| replay.only_channels(&[Channel::Depth]))
+        .with_context(|| format!("opening {}", dir.display()))?;
     let rig = replay.rig().clone();
-    let duration_s = replay.meta().source.duration_s;
-    let truth = read_truth(dir).ok();
-    let passes = if truth.is_some() { 2 } else { 1 };
-    let total = (duration_s * 10.0).ceil() as usize * passes;
-    let settings = TrackerSettings::default();
-    let tracked = track_source(&mut replay, &rig, &settings, &mut |t| {
-        progress.set((t * 10.0) as usize, total);
-    })
+    let total = (replay.meta().source.duration_s * 10.0).ceil() as usize;
+    let tracked = track_source(
+        &mut replay,
+        &rig,
+        &TrackerSettings::default(),
+        fits,
+        &mut |t| progress.set((t * 10.0) as usize, total),
+    )
     .with_context(|| format!("tracking {}", dir.display()))?;
-    let scores = match &truth {
+    let truth = read_truth(dir).ok();
+    let (scores, fused_scores) = match &truth {
         Some(truth) => {
-            let mut replay = open_depth()?;
-            let done = total / passes;
-            let mut runs = evaluate(
-                &mut replay,
-                &rig,
-                truth,
-                &[Variant::Choreo],
-                &settings,
-                &mut |t| {
-                    if t.is_finite() {
-                        progress.set(done + (t * 10.0) as usize, total);
-                    }
-                },
-            )
-            .with_context(|| format!("scoring {}", dir.display()))?;
-            runs.pop()
+            let mut runs = score_take(&tracked, &rig, truth)
+                .with_context(|| format!("scoring {}", dir.display()))?
+                .into_iter();
+            (runs.next(), runs.next())
         }
-        None => None,
+        None => (None, None),
     };
     Ok(TakeAnalysis {
         tracked,
         truth,
         scores,
+        fused_scores,
     })
 }
 

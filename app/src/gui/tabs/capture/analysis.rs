@@ -1,15 +1,19 @@
-//! Tracking the replayed take: Choreo's tracker over it (with a progress bar), the tracked
-//! skeleton on the stage at the playhead coloured by confidence beside the truth, the harness's
-//! report and error plot for simulated takes, and archiving the take as a clip by category.
+//! Tracking the replayed take: Choreo's tracker over it (with a progress bar) — one fit over every
+//! sensor and, when asked, one tracker per depth sensor fused by eq. 8 — and the skeletons the
+//! user picks on the stage at the playhead: the one fit coloured by confidence, each sensor's in
+//! its station's colour, the fused one, the truth. For simulated takes the harness's report and an
+//! error plot under the transport; archiving the take as a clip by category.
 
-use choreo_core::capture::eval::{REPORTED, truth_at};
+use choreo_core::capture::archive::SensorFits;
+use choreo_core::capture::eval::{REPORTED, VariantRun, truth_at};
+use choreo_core::capture::rig::Rig;
 use choreo_core::capture::track::Tracked;
 use choreo_core::motion::Category;
-use choreo_core::skeleton::{Joint, JointPositions};
+use choreo_core::skeleton::{JOINT_COUNT, Joint, JointPositions};
 use choreo_stage::MarkerVertex;
-use egui_plot::{Line, Plot, PlotPoints, VLine};
+use egui_plot::{Line, LineStyle, Plot, PlotPoints, VLine};
 
-use super::CaptureTab;
+use super::{CaptureTab, sensor_colours};
 use crate::gui::tabs::TabContext;
 use crate::gui::workers::capture::{TakeAnalysis, analyse_take, archive_take};
 use crate::gui::workers::dbio::DbAccess;
@@ -23,10 +27,37 @@ pub(super) struct Analysis {
     archiving: Option<Job<anyhow::Result<String>>>,
     category: Option<Category>,
     message: Option<String>,
+    shown: Shown,
 }
 
-/// The truth's bones are drawn white, the tracked ones from red (unsure) to green (sure).
+/// Which skeletons the stage draws.
+#[derive(Clone, Debug, PartialEq)]
+struct Shown {
+    one_fit: bool,
+    fused: bool,
+    truth: bool,
+    /// Per tracked sensor, in the order of `PerSensorTake::sensors`.
+    sensors: Vec<bool>,
+}
+
+impl Default for Shown {
+    fn default() -> Self {
+        Self {
+            one_fit: true,
+            fused: true,
+            truth: true,
+            sensors: Vec::new(),
+        }
+    }
+}
+
+/// The truth's bones are drawn white, the fused ones magenta, the one fit's from red (unsure) to
+/// green (sure).
 const TRUTH_COLOUR: [f32; 3] = [0.9, 0.9, 0.9];
+const FUSED_COLOUR: [f32; 3] = [1.0, 0.3, 0.85];
+
+/// Height of the error plot under the transport, points.
+pub(super) const ERROR_PLOT_H: f32 = 120.0;
 
 impl Analysis {
     /// Whether tracking or archiving runs.
@@ -44,6 +75,12 @@ impl Analysis {
             match result {
                 Ok(analysis) => {
                     self.message = None;
+                    let sensors = analysis
+                        .tracked
+                        .per_sensor
+                        .as_ref()
+                        .map_or(0, |p| p.sensors.len());
+                    self.shown.sensors = vec![true; sensors];
                     self.result = Some(analysis);
                 }
                 Err(err) => self.message = Some(format!("{err:#}")),
@@ -59,29 +96,133 @@ impl Analysis {
         archived
     }
 
-    /// The tracked and true skeletons at `time_s` of the take, as bone line segments.
-    pub(super) fn skeleton_lines(&self, time_s: f64) -> Vec<MarkerVertex> {
+    /// Whether the error plot has anything to show.
+    pub(super) fn has_scores(&self) -> bool {
+        self.result.as_ref().is_some_and(|r| r.scores.is_some())
+    }
+
+    /// The skeletons shown at `time_s` of the take, as bone line segments; `rig` is the take's.
+    pub(super) fn skeleton_lines(&self, time_s: f64, rig: &Rig) -> Vec<MarkerVertex> {
         let Some(result) = &self.result else {
             return Vec::new();
         };
         let mut lines = Vec::new();
-        let nearest = result
-            .tracked
-            .moments
-            .iter()
-            .min_by(|a, b| (a.0 - time_s).abs().total_cmp(&(b.0 - time_s).abs()));
-        if let Some((_, Some(tracked))) = nearest {
-            bones(
-                &tracked.joints_m,
-                |j| confidence_colour(tracked, j),
-                &mut lines,
-            );
+        let moments = &result.tracked.moments;
+        let nearest = (0..moments.len()).min_by(|&a, &b| {
+            (moments[a].time_s - time_s)
+                .abs()
+                .total_cmp(&(moments[b].time_s - time_s).abs())
+        });
+        if let Some(i) = nearest {
+            if self.shown.one_fit
+                && let Some(tracked) = &moments[i].tracked
+            {
+                bones(
+                    &tracked.joints_m,
+                    |j| confidence_colour(tracked, j),
+                    &mut lines,
+                );
+            }
+            if let Some(per_sensor) = &result.tracked.per_sensor
+                && let Some(skeletons) = per_sensor.moments.get(i)
+            {
+                let colours = sensor_colours(rig);
+                let seen = per_sensor.sensors.iter().zip(&skeletons.observations);
+                for ((&sensor, observation), &shown) in seen.zip(&self.shown.sensors) {
+                    if let (true, Some(observation), Some(&colour)) =
+                        (shown, observation, colours.get(sensor))
+                    {
+                        bones(&observation.joints_m, |_| colour, &mut lines);
+                    }
+                }
+                if self.shown.fused
+                    && let Some(fused) = &skeletons.fused
+                {
+                    bones(fused, |_| FUSED_COLOUR, &mut lines);
+                }
+            }
         }
-        if let Some(truth) = result.truth.as_ref().and_then(|t| truth_at(t, time_s)) {
+        if self.shown.truth
+            && let Some(truth) = result.truth.as_ref().and_then(|t| truth_at(t, time_s))
+        {
             bones(&truth, |_| TRUTH_COLOUR, &mut lines);
         }
         lines
     }
+
+    /// The toggles of the skeletons drawn, a legend above the stage: each in its colour.
+    pub(super) fn skeletons_ui(&mut self, ui: &mut egui::Ui, rig: &Rig) {
+        let Some(result) = &self.result else {
+            return;
+        };
+        let shown = &mut self.shown;
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Show");
+            ui.checkbox(&mut shown.one_fit, "one fit")
+                .on_hover_text("Choreo's tracker, one fit over every sensor: red unsure, green sure");
+            if result.truth.is_some() {
+                ui.checkbox(&mut shown.truth, coloured("truth", TRUTH_COLOUR));
+            }
+            if let Some(per_sensor) = &result.tracked.per_sensor {
+                ui.checkbox(&mut shown.fused, coloured("fused (eq. 8)", FUSED_COLOUR))
+                    .on_hover_text("The per-sensor skeletons fused by eq. 8: jumps rejected, weighted by confidence");
+                ui.separator();
+                let colours = sensor_colours(rig);
+                for (&sensor, shown) in per_sensor.sensors.iter().zip(&mut shown.sensors) {
+                    let (Some(about), Some(&colour)) = (rig.sensors.get(sensor), colours.get(sensor)) else {
+                        continue;
+                    };
+                    ui.checkbox(shown, coloured(&about.name, colour))
+                        .on_hover_text(format!("The skeleton tracked from {} alone", about.name));
+                }
+            }
+        });
+    }
+
+    /// The one fit's error curves (and the fused skeleton's mean) with the playhead.
+    pub(super) fn error_plot_ui(&self, ui: &mut egui::Ui, time_s: f64) {
+        let Some(run) = self.result.as_ref().and_then(|r| r.scores.as_ref()) else {
+            return;
+        };
+        let fused = self.result.as_ref().and_then(|r| r.fused_scores.as_ref());
+        Plot::new("tracking error")
+            .height(ERROR_PLOT_H)
+            .allow_scroll(false)
+            .y_axis_label("error cm")
+            .legend(egui_plot::Legend::default())
+            .show(ui, |plot| {
+                for (label, joints) in REPORTED {
+                    let worst = |e: &[f32; JOINT_COUNT]| {
+                        joints.iter().map(|j| e[j.index()]).fold(0.0f32, f32::max)
+                    };
+                    plot.line(Line::new(label, error_curve_cm(run, worst)));
+                }
+                if let Some(fused) = fused {
+                    let mean = |e: &[f32; JOINT_COUNT]| e.iter().sum::<f32>() / JOINT_COUNT as f32;
+                    plot.line(
+                        Line::new("fused (eq. 8), mean", error_curve_cm(fused, mean))
+                            .style(LineStyle::dashed_dense()),
+                    );
+                }
+                plot.vline(VLine::new("playhead", time_s));
+            });
+    }
+}
+
+/// Per scored moment: `per_moment` of its joint errors, centimetres (capped at 50 cm).
+fn error_curve_cm(
+    run: &VariantRun,
+    per_moment: impl Fn(&[f32; JOINT_COUNT]) -> f32,
+) -> PlotPoints<'static> {
+    run.errors
+        .iter()
+        .map(|(t, e)| [*t, f64::from(per_moment(e).min(0.5)) * 100.0])
+        .collect()
+}
+
+fn coloured(text: &str, colour: [f32; 3]) -> egui::RichText {
+    let [r, g, b] = colour;
+    egui::RichText::new(text).color(egui::Rgba::from_rgb(r, g, b))
 }
 
 fn confidence_colour(tracked: &Tracked, joint: Joint) -> [f32; 3] {
@@ -117,6 +258,7 @@ impl CaptureTab {
         };
         ui.heading("Tracking");
         let analysis = &mut self.analysis;
+        let per_sensor = &mut self.settings.per_sensor_skeletons;
         match &analysis.running {
             Some((progress, _)) => {
                 ui.add(
@@ -126,6 +268,10 @@ impl CaptureTab {
                 );
             }
             None => {
+                ui.checkbox(per_sensor, "Per-sensor skeletons").on_hover_text(
+                    "Also track with one tracker per depth sensor and fuse their skeletons by eq. 8 \
+                     (the paper's structure): about three times the tracking time",
+                );
                 if ui
                     .button("Track take")
                     .on_hover_text("Choreo's tracker over every depth frame; scored against the truth of a simulated take")
@@ -133,8 +279,13 @@ impl CaptureTab {
                 {
                     let progress = Progress::default();
                     let worker_progress = progress.clone();
+                    let fits = if *per_sensor {
+                        SensorFits::AlsoPerSensor
+                    } else {
+                        SensorFits::OneFit
+                    };
                     let job = Job::spawn("track-take", ui.ctx(), move || {
-                        analyse_take(&dir, &worker_progress)
+                        analyse_take(&dir, fits, &worker_progress)
                     });
                     analysis.running = Some((progress, job));
                     analysis.result = None;
@@ -143,14 +294,22 @@ impl CaptureTab {
         }
         if let Some(result) = &analysis.result {
             let tracked = &result.tracked;
+            let rate = |tracker_s: f64| tracked.moments.len() as f64 / tracker_s.max(1e-9);
             ui.label(format!(
                 "Tracked {} of {} moments, {:.0} moments/s",
                 tracked.tracked(),
                 tracked.moments.len(),
-                tracked.moments.len() as f64 / tracked.tracker_s.max(1e-9)
+                rate(tracked.tracker_s)
             ));
+            if let Some(per_sensor) = &tracked.per_sensor {
+                ui.label(format!(
+                    "Per sensor: {} trackers, {:.0} moments/s",
+                    per_sensor.sensors.len(),
+                    rate(per_sensor.tracker_s)
+                ));
+            }
             if let Some(run) = &result.scores {
-                report_ui(ui, run, f64::from(self.playback.time_s));
+                report_ui(ui, run, result.fused_scores.as_ref());
             }
             ui.horizontal(|ui| {
                 let category = analysis
@@ -191,8 +350,8 @@ impl CaptureTab {
     }
 }
 
-/// The harness's figures for the take and its error curves, with the playhead.
-fn report_ui(ui: &mut egui::Ui, run: &choreo_core::capture::eval::VariantRun, time_s: f64) {
+/// The harness's figures for the one fit, and the fused skeleton's beside them.
+fn report_ui(ui: &mut egui::Ui, run: &VariantRun, fused: Option<&VariantRun>) {
     let scores = &run.scores;
     egui::Grid::new("tracking report")
         .striped(true)
@@ -201,12 +360,18 @@ fn report_ui(ui: &mut egui::Ui, run: &choreo_core::capture::eval::VariantRun, ti
             for label in ["5 cm", "10 cm", "15 cm"] {
                 ui.strong(label);
             }
+            if fused.is_some() {
+                ui.strong("fused, 10 cm");
+            }
             ui.end_row();
             for (label, joints) in REPORTED {
                 let g = scores.group(joints);
                 ui.label(label);
                 for i in 0..3 {
                     ui.label(format!("{:.0} %", g.within_pct(i)));
+                }
+                if let Some(fused) = fused {
+                    ui.label(format!("{:.0} %", fused.scores.group(joints).within_pct(1)));
                 }
                 ui.end_row();
             }
@@ -216,23 +381,10 @@ fn report_ui(ui: &mut egui::Ui, run: &choreo_core::capture::eval::VariantRun, ti
         scores.mpjpe_m() * 100.0,
         run.errors.len()
     ));
-    Plot::new("tracking error")
-        .height(140.0)
-        .allow_scroll(false)
-        .y_axis_label("error cm")
-        .legend(egui_plot::Legend::default())
-        .show(ui, |plot| {
-            for (label, joints) in REPORTED {
-                let points: PlotPoints<'_> = run
-                    .errors
-                    .iter()
-                    .map(|(t, e)| {
-                        let worst = joints.iter().map(|j| e[j.index()]).fold(0.0f32, f32::max);
-                        [*t, f64::from(worst.min(0.5)) * 100.0]
-                    })
-                    .collect();
-                plot.line(Line::new(label, points));
-            }
-            plot.vline(VLine::new("playhead", time_s));
-        });
+    if let Some(fused) = fused {
+        ui.label(format!(
+            "Fused (eq. 8): mean per-joint error {:.1} cm",
+            fused.scores.mpjpe_m() * 100.0
+        ));
+    }
 }

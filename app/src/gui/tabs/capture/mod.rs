@@ -2,8 +2,10 @@
 //! stage with every sensor's frustum, editable and saved to a rig file ([`rig`]); recording
 //! simulated takes of database clips with a progress bar, and the takes in the data folder
 //! ([`takes`]); replay of a take's depth and colour images side by side, with the back-projected
-//! point cloud on the stage ([`replay`]); the take tracked by Choreo's tracker, its skeleton on
-//! the stage, the harness's report and archiving it as a clip ([`analysis`]).
+//! point cloud on the stage ([`replay`]); the take tracked by Choreo's tracker (one fit over every
+//! sensor, and on request one per depth sensor fused by eq. 8), the skeletons chosen drawn on the
+//! stage at the playhead, the harness's report and error plot, and archiving the take as a clip
+//! ([`analysis`]).
 
 mod analysis;
 mod replay;
@@ -35,6 +37,9 @@ pub struct CaptureSettings {
     pub registration_s: f64,
     /// Full sensor realism (else ideal sensors).
     pub full_realism: bool,
+    /// Track a take per depth sensor too (each sensor's skeleton and their eq. 8 fusion); it
+    /// costs several times the one fit, so it is asked for.
+    pub per_sensor_skeletons: bool,
     /// Camera of the rig view.
     pub stage: StageView,
 }
@@ -46,9 +51,39 @@ impl Default for CaptureSettings {
             take_s: 2.0,
             registration_s: 1.0,
             full_realism: true,
+            per_sensor_skeletons: false,
             stage: StageView::default(),
         }
     }
+}
+
+/// Colours of the stations (linear RGB), in the order of the rig's depth sensors.
+const STATION_COLOURS: [[f32; 3]; 6] = [
+    [1.0, 0.25, 0.2],
+    [0.2, 0.6, 1.0],
+    [0.3, 0.9, 0.35],
+    [1.0, 0.8, 0.2],
+    [0.8, 0.35, 1.0],
+    [0.2, 0.95, 0.9],
+];
+
+/// Each rig sensor's colour (frusta, points, per-sensor skeletons): one per station, so a depth
+/// sensor's skeleton matches its frustum and a colour camera takes the colour of the depth
+/// sensor nearest it (the camera beside it, in every preset).
+fn sensor_colours(rig: &Rig) -> Vec<[f32; 3]> {
+    let depth: Vec<usize> = (0..rig.sensors.len())
+        .filter(|&i| rig.sensors[i].depth.is_some())
+        .collect();
+    let at_m = |i: usize| rig.sensors[i].world_from_sensor.translation_m;
+    (0..rig.sensors.len())
+        .map(|i| {
+            let from_m = |station: &usize| at_m(depth[*station]).distance(at_m(i));
+            let station = (0..depth.len())
+                .min_by(|a, b| from_m(a).total_cmp(&from_m(b)))
+                .unwrap_or(i);
+            STATION_COLOURS[station % STATION_COLOURS.len()]
+        })
+        .collect()
 }
 
 /// A recording in progress.

@@ -1,6 +1,7 @@
 //! The rig and take view: the stage with every sensor's frustum and, while a take replays, the
-//! point cloud back-projected from each depth image at the playhead; under it the transport and
-//! every sensor's depth and colour images side by side.
+//! point cloud back-projected from each depth image at the playhead and the tracked skeletons
+//! chosen above it; under it the transport, the tracking error plot and every sensor's depth and
+//! colour images side by side.
 
 use std::sync::Arc;
 
@@ -9,22 +10,12 @@ use choreo_core::capture::rig::Rig;
 use choreo_core::sensors::{Channel, FrameImage, SensorFrame};
 use choreo_stage::{MarkerVertex, Markers};
 
-use super::CaptureTab;
+use super::{CaptureTab, analysis, sensor_colours};
 use crate::gui::tabs::TabContext;
 use crate::gui::widgets::transport::transport_ui;
 use crate::gui::workers::capture::ReplayFrames;
 use crate::gui::workers::services::StageBackend;
 use crate::stage_bridge;
-
-/// Sensor colours in rig order (linear RGB): frusta, and each sensor's points.
-const SENSOR_COLOURS: [[f32; 3]; 6] = [
-    [1.0, 0.25, 0.2],
-    [0.2, 0.6, 1.0],
-    [0.3, 0.9, 0.35],
-    [1.0, 0.8, 0.2],
-    [0.8, 0.35, 1.0],
-    [0.2, 0.95, 0.9],
-];
 
 /// How far the frusta are drawn, metres.
 const FRUSTUM_RANGE_M: f32 = 1.2;
@@ -63,16 +54,21 @@ impl CaptureTab {
             ui.ctx()
                 .request_repaint_after(std::time::Duration::from_millis(33));
         }
-        let images_h = if frames.is_some() { 170.0 } else { 0.0 };
-        let stage_h = (ui.available_height() - images_h - 40.0).max(200.0);
         let rig = frames
             .as_ref()
             .map_or_else(|| self.rig.clone(), |f| f.rig.as_ref().clone());
+        self.analysis.skeletons_ui(ui, &rig);
+        let images_h = if frames.is_some() { 170.0 } else { 0.0 };
+        // The error plot sits under the transport, sharing its time axis, always in view.
+        let plot_h = if self.analysis.has_scores() {
+            analysis::ERROR_PLOT_H + 8.0
+        } else {
+            0.0
+        };
+        let stage_h = (ui.available_height() - images_h - plot_h - 40.0).max(200.0);
+        let time_s = f64::from(self.playback.time_s);
         let mut lines = frusta(&rig);
-        lines.extend(
-            self.analysis
-                .skeleton_lines(f64::from(self.playback.time_s)),
-        );
+        lines.extend(self.analysis.skeleton_lines(time_s, &rig));
         let points = match (&frames, &mut self.replaying) {
             (Some(frames), Some(replaying)) => replaying.cloud.points(frames),
             _ => Arc::from(Vec::new()),
@@ -104,6 +100,7 @@ impl CaptureTab {
         }
         if let Some(frames) = frames {
             ui.horizontal(|ui| transport_ui(ui, &mut self.playback, duration_s));
+            self.analysis.error_plot_ui(ui, time_s);
             if let Some(replaying) = &mut self.replaying {
                 images_ui(ui, &frames, &mut replaying.textures);
             }
@@ -116,8 +113,7 @@ impl CaptureTab {
 /// Each sensor's frustum (both cameras of an RGB-D pair share a position) as line segments.
 fn frusta(rig: &Rig) -> Vec<MarkerVertex> {
     let mut lines = Vec::new();
-    for (index, sensor) in rig.sensors.iter().enumerate() {
-        let color = SENSOR_COLOURS[index % SENSOR_COLOURS.len()];
+    for (sensor, color) in rig.sensors.iter().zip(sensor_colours(rig)) {
         let vertex = |position_m| MarkerVertex { position_m, color };
         for (channel, intrinsics) in sensor.channels() {
             let world_from_camera = sensor
@@ -154,6 +150,7 @@ impl CloudCache {
 }
 
 fn cloud(frames: &ReplayFrames) -> Vec<MarkerVertex> {
+    let colours = sensor_colours(&frames.rig);
     let mut points = Vec::new();
     for (info, frame) in frames.streams.iter().zip(&frames.frames) {
         let Some(frame) = frame else {
@@ -177,7 +174,7 @@ fn cloud(frames: &ReplayFrames) -> Vec<MarkerVertex> {
         let world_from_camera = sensor
             .world_from_sensor
             .then(&sensor.sensor_from_camera(Channel::Depth));
-        let color = SENSOR_COLOURS[index % SENSOR_COLOURS.len()];
+        let color = colours[index];
         points.extend(
             back_project(
                 depth_mm,
