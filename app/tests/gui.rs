@@ -970,7 +970,8 @@ fn capture_tab_records_a_simulated_take_and_replays_it() {
     );
     app.snapshot("capture");
 
-    // Tracked by Choreo's tracker and scored against the simulation's truth.
+    // Tracked by Choreo's tracker, and per sensor too, and scored against the simulation's truth.
+    app.click_in_view("Per-sensor skeletons");
     app.click_in_view("Track take");
     app.run_until("the take to be tracked", |a| {
         a.tab::<CaptureTab>().unwrap().tracking().is_some()
@@ -1008,13 +1009,45 @@ fn capture_tab_records_a_simulated_take_and_replays_it() {
             .query_by_label_contains("Mean per-joint error")
             .is_some()
     );
-    // Mid-clip, the tracked skeleton (by confidence) stands beside the true one.
-    app.harness
-        .state_mut()
-        .tab_mut::<CaptureTab>()
-        .unwrap()
-        .playback
-        .time_s = 1.9;
+    // Each ToF sensor tracked on its own, fused by eq. 8 and scored beside the one fit.
+    let per_sensor = analysis
+        .tracked
+        .per_sensor
+        .as_ref()
+        .expect("tracked per sensor");
+    assert_eq!(
+        per_sensor.sensors,
+        [0, 2, 4, 6, 8, 10],
+        "the six ToF sensors"
+    );
+    let fused = &analysis
+        .fused_scores
+        .as_ref()
+        .expect("the fusion scored")
+        .scores;
+    assert!(
+        fused.mpjpe_m() < 0.3,
+        "fused per-joint error {} m",
+        fused.mpjpe_m()
+    );
+    let hips_m = analysis
+        .truth
+        .as_ref()
+        .and_then(|t| choreo_core::capture::eval::truth_at(t, 1.9))
+        .expect("the truth mid-clip")[choreo_core::skeleton::Joint::SpineBase.index()];
+    // The error plot is in view under the transport at 1280×800, without scrolling.
+    let legend = app.harness.get_by_label("fused (eq. 8), mean").rect();
+    assert!(
+        legend.max.y <= SIZE.y && legend.min.x >= 0.0,
+        "the error plot's legend at {legend:?}"
+    );
+    // Mid-clip, close up and without the point cloud: the one fit (by confidence), each
+    // sensor's skeleton in its station's colour and their fusion stand beside the true one.
+    app.click("point cloud");
+    let capture = app.harness.state_mut().tab_mut::<CaptureTab>().unwrap();
+    capture.playback.time_s = 1.9;
+    capture.settings.stage.camera.target_m = hips_m;
+    capture.settings.stage.camera.distance_m = 2.0;
     app.snapshot("capture-tracked");
 
     // Archived as a Ballet clip in the real library.

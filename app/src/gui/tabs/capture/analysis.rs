@@ -56,8 +56,11 @@ impl Default for Shown {
 const TRUTH_COLOUR: [f32; 3] = [0.9, 0.9, 0.9];
 const FUSED_COLOUR: [f32; 3] = [1.0, 0.3, 0.85];
 
-/// Height of the error plot under the transport, points.
-pub(super) const ERROR_PLOT_H: f32 = 120.0;
+/// Height of the tracking report (error plot and figures) under the transport, points.
+pub(super) const REPORT_H: f32 = 130.0;
+
+/// Width of the figures beside the error plot, points.
+const FIGURES_W: f32 = 330.0;
 
 impl Analysis {
     /// Whether tracking or archiving runs.
@@ -96,7 +99,7 @@ impl Analysis {
         archived
     }
 
-    /// Whether the error plot has anything to show.
+    /// Whether the tracking report has anything to show.
     pub(super) fn has_scores(&self) -> bool {
         self.result.as_ref().is_some_and(|r| r.scores.is_some())
     }
@@ -150,62 +153,82 @@ impl Analysis {
         lines
     }
 
-    /// The toggles of the skeletons drawn, a legend above the stage: each in its colour.
-    pub(super) fn skeletons_ui(&mut self, ui: &mut egui::Ui, rig: &Rig) {
+    /// The toggles of the skeletons drawn, each in its colour (the stage's legend); `rig` is
+    /// the take's.
+    pub(super) fn skeleton_toggles_ui(&mut self, ui: &mut egui::Ui, rig: &Rig) {
         let Some(result) = &self.result else {
             return;
         };
         let shown = &mut self.shown;
-        ui.horizontal_wrapped(|ui| {
-            ui.label("Show");
-            ui.checkbox(&mut shown.one_fit, "one fit")
-                .on_hover_text("Choreo's tracker, one fit over every sensor: red unsure, green sure");
-            if result.truth.is_some() {
-                ui.checkbox(&mut shown.truth, coloured("truth", TRUTH_COLOUR));
-            }
-            if let Some(per_sensor) = &result.tracked.per_sensor {
-                ui.checkbox(&mut shown.fused, coloured("fused (eq. 8)", FUSED_COLOUR))
-                    .on_hover_text("The per-sensor skeletons fused by eq. 8: jumps rejected, weighted by confidence");
-                ui.separator();
-                let colours = sensor_colours(rig);
-                for (&sensor, shown) in per_sensor.sensors.iter().zip(&mut shown.sensors) {
-                    let (Some(about), Some(&colour)) = (rig.sensors.get(sensor), colours.get(sensor)) else {
-                        continue;
-                    };
-                    ui.checkbox(shown, coloured(&about.name, colour))
-                        .on_hover_text(format!("The skeleton tracked from {} alone", about.name));
-                }
-            }
-        });
-    }
-
-    /// The one fit's error curves (and the fused skeleton's mean) with the playhead.
-    pub(super) fn error_plot_ui(&self, ui: &mut egui::Ui, time_s: f64) {
-        let Some(run) = self.result.as_ref().and_then(|r| r.scores.as_ref()) else {
+        ui.separator();
+        ui.checkbox(&mut shown.one_fit, "one fit")
+            .on_hover_text("Choreo's tracker, one fit over every sensor: red unsure, green sure");
+        if result.truth.is_some() {
+            ui.checkbox(&mut shown.truth, coloured("truth", TRUTH_COLOUR));
+        }
+        let Some(per_sensor) = &result.tracked.per_sensor else {
             return;
         };
-        let fused = self.result.as_ref().and_then(|r| r.fused_scores.as_ref());
-        Plot::new("tracking error")
-            .height(ERROR_PLOT_H)
-            .allow_scroll(false)
-            .y_axis_label("error cm")
-            .legend(egui_plot::Legend::default())
-            .show(ui, |plot| {
-                for (label, joints) in REPORTED {
-                    let worst = |e: &[f32; JOINT_COUNT]| {
-                        joints.iter().map(|j| e[j.index()]).fold(0.0f32, f32::max)
-                    };
-                    plot.line(Line::new(label, error_curve_cm(run, worst)));
-                }
-                if let Some(fused) = fused {
-                    let mean = |e: &[f32; JOINT_COUNT]| e.iter().sum::<f32>() / JOINT_COUNT as f32;
-                    plot.line(
-                        Line::new("fused (eq. 8), mean", error_curve_cm(fused, mean))
-                            .style(LineStyle::dashed_dense()),
-                    );
-                }
-                plot.vline(VLine::new("playhead", time_s));
-            });
+        ui.checkbox(&mut shown.fused, coloured("fused (eq. 8)", FUSED_COLOUR))
+            .on_hover_text(
+                "The per-sensor skeletons fused by eq. 8: jumps rejected, weighted by confidence",
+            );
+        ui.separator();
+        let colours = sensor_colours(rig);
+        for (&sensor, shown) in per_sensor.sensors.iter().zip(&mut shown.sensors) {
+            let (Some(about), Some(&colour)) = (rig.sensors.get(sensor), colours.get(sensor))
+            else {
+                continue;
+            };
+            ui.checkbox(shown, coloured(&about.name, colour))
+                .on_hover_text(format!("The skeleton tracked from {} alone", about.name));
+        }
+    }
+
+    /// The harness's report of a simulated take: the error curves with the playhead at
+    /// `time_s`, the figures beside them.
+    pub(super) fn report_ui(&self, ui: &mut egui::Ui, time_s: f64) {
+        let Some(result) = &self.result else {
+            return;
+        };
+        let Some(run) = &result.scores else {
+            return;
+        };
+        let fused = result.fused_scores.as_ref();
+        ui.horizontal(|ui| {
+            let plot_w = (ui.available_width() - FIGURES_W).max(200.0);
+            Plot::new("tracking error")
+                .width(plot_w)
+                .height(REPORT_H)
+                .allow_scroll(false)
+                .y_axis_label("error cm")
+                .include_y(0.0)
+                .legend(
+                    egui_plot::Legend::default()
+                        .position(egui_plot::Corner::LeftTop)
+                        .text_style(egui::TextStyle::Small)
+                        .follow_insertion_order(true),
+                )
+                .show(ui, |plot| {
+                    for (label, joints) in REPORTED {
+                        let worst = |e: &[f32; JOINT_COUNT]| {
+                            joints.iter().map(|j| e[j.index()]).fold(0.0f32, f32::max)
+                        };
+                        plot.line(Line::new(label, error_curve_cm(run, worst)));
+                    }
+                    if let Some(fused) = fused {
+                        let mean =
+                            |e: &[f32; JOINT_COUNT]| e.iter().sum::<f32>() / JOINT_COUNT as f32;
+                        plot.line(
+                            Line::new("fused (eq. 8), mean", error_curve_cm(fused, mean))
+                                .style(LineStyle::dashed_dense()),
+                        );
+                    }
+                    // Unnamed: the playhead needs no legend entry.
+                    plot.vline(VLine::new("", time_s));
+                });
+            ui.vertical(|ui| figures_ui(ui, run, fused));
+        });
     }
 }
 
@@ -251,7 +274,8 @@ fn bones(
 }
 
 impl CaptureTab {
-    /// The tracking controls and report of the replayed take.
+    /// The tracking controls of the replayed take, its tracking rates and archiving (the report
+    /// sits under the transport).
     pub(super) fn analysis_ui(&mut self, ui: &mut egui::Ui, ctx: &TabContext<'_>) {
         let Some(dir) = self.replayed_take().map(std::path::Path::to_path_buf) else {
             return;
@@ -308,9 +332,6 @@ impl CaptureTab {
                     rate(per_sensor.tracker_s)
                 ));
             }
-            if let Some(run) = &result.scores {
-                report_ui(ui, run, result.fused_scores.as_ref());
-            }
             ui.horizontal(|ui| {
                 let category = analysis
                     .category
@@ -351,7 +372,7 @@ impl CaptureTab {
 }
 
 /// The harness's figures for the one fit, and the fused skeleton's beside them.
-fn report_ui(ui: &mut egui::Ui, run: &VariantRun, fused: Option<&VariantRun>) {
+fn figures_ui(ui: &mut egui::Ui, run: &VariantRun, fused: Option<&VariantRun>) {
     let scores = &run.scores;
     egui::Grid::new("tracking report")
         .striped(true)

@@ -40,6 +40,8 @@ pub struct CaptureSettings {
     /// Track a take per depth sensor too (each sensor's skeleton and their eq. 8 fusion); it
     /// costs several times the one fit, so it is asked for.
     pub per_sensor_skeletons: bool,
+    /// Draw the replayed take's point cloud on the stage (it can hide the skeletons).
+    pub show_cloud: bool,
     /// Camera of the rig view.
     pub stage: StageView,
 }
@@ -52,6 +54,7 @@ impl Default for CaptureSettings {
             registration_s: 1.0,
             full_realism: true,
             per_sensor_skeletons: false,
+            show_cloud: true,
             stage: StageView::default(),
         }
     }

@@ -57,20 +57,29 @@ impl CaptureTab {
         let rig = frames
             .as_ref()
             .map_or_else(|| self.rig.clone(), |f| f.rig.as_ref().clone());
-        self.analysis.skeletons_ui(ui, &rig);
+        if frames.is_some() {
+            ui.horizontal_wrapped(|ui| {
+                ui.label("Show");
+                ui.checkbox(&mut self.settings.show_cloud, "point cloud");
+                self.analysis.skeleton_toggles_ui(ui, &rig);
+            });
+        }
         let images_h = if frames.is_some() { 170.0 } else { 0.0 };
-        // The error plot sits under the transport, sharing its time axis, always in view.
-        let plot_h = if self.analysis.has_scores() {
-            analysis::ERROR_PLOT_H + 8.0
+        // The tracking report sits under the transport (the plot shares its time axis), in view
+        // at 1280×800 whatever the left panel holds.
+        let report_h = if self.analysis.has_scores() {
+            analysis::REPORT_H + 8.0
         } else {
             0.0
         };
-        let stage_h = (ui.available_height() - images_h - plot_h - 40.0).max(200.0);
+        let stage_h = (ui.available_height() - images_h - report_h - 40.0).max(200.0);
         let time_s = f64::from(self.playback.time_s);
         let mut lines = frusta(&rig);
         lines.extend(self.analysis.skeleton_lines(time_s, &rig));
         let points = match (&frames, &mut self.replaying) {
-            (Some(frames), Some(replaying)) => replaying.cloud.points(frames),
+            (Some(frames), Some(replaying)) if self.settings.show_cloud => {
+                replaying.cloud.points(frames)
+            }
             _ => Arc::from(Vec::new()),
         };
         let markers = Markers {
@@ -100,7 +109,7 @@ impl CaptureTab {
         }
         if let Some(frames) = frames {
             ui.horizontal(|ui| transport_ui(ui, &mut self.playback, duration_s));
-            self.analysis.error_plot_ui(ui, time_s);
+            self.analysis.report_ui(ui, time_s);
             if let Some(replaying) = &mut self.replaying {
                 images_ui(ui, &frames, &mut replaying.textures);
             }
