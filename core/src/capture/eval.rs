@@ -15,6 +15,10 @@
 //! - `paper`: the paper's tracker (eqs. 1–3), a particle filter per RGB-D station on colour and
 //!   depth cues, fused by eq. 8. It alone reads colour: moments carry colour frames only when it
 //!   runs ([`channels`]).
+//!
+//! A take tracked once already ([`super::archive::track_source`], as the Capture tab does) is
+//! scored by [`score_take`] on the same path: each moment's take time from its front frame's
+//! sequence number, the same per-joint counts and error curves.
 
 use std::time::Instant;
 
