@@ -1047,7 +1047,7 @@ fn capture_tab_records_a_simulated_take_and_replays_it() {
     let capture = app.harness.state_mut().tab_mut::<CaptureTab>().unwrap();
     capture.playback.time_s = 1.9;
     capture.settings.stage.camera.target_m = hips_m;
-    capture.settings.stage.camera.distance_m = 2.0;
+    capture.settings.stage.camera.distance_m = 2.5;
     app.snapshot("capture-tracked");
 
     // Archived as a Ballet clip in the real library.

@@ -228,3 +228,28 @@ impl Tab for CaptureTab {
         eframe::set_value(storage, &super::settings_key(Self::NAME), &self.settings);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_station_has_its_own_colour_shared_by_its_cameras() {
+        let rig = Rig::preset("hex6").expect("the hexagonal studio");
+        let colours = sensor_colours(&rig);
+        let tof: Vec<[f32; 3]> = (0..rig.sensors.len())
+            .filter(|&i| rig.sensors[i].depth.is_some())
+            .map(|i| colours[i])
+            .collect();
+        assert_eq!(tof.len(), 6);
+        for (i, a) in tof.iter().enumerate() {
+            assert!(tof[i + 1..].iter().all(|b| b != a), "station {i} shares a colour");
+        }
+        // Each RGB camera (15 cm above its ToF sensor) takes that sensor's colour.
+        for (i, sensor) in rig.sensors.iter().enumerate() {
+            if sensor.depth.is_none() {
+                assert_eq!(colours[i], colours[i - 1], "{}", sensor.name);
+            }
+        }
+    }
+}
