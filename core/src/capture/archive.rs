@@ -125,7 +125,7 @@ impl PerSensorTracker {
 pub enum SensorFits {
     /// One fit over every sensor.
     OneFit,
-    /// That, and one tracker per depth sensor fused by eq. 8 (about twice the time or more).
+    /// That, and one tracker per depth sensor fused by eq. 8 (about twice the time in all).
     AlsoPerSensor,
 }
 

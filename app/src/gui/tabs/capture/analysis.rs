@@ -294,7 +294,7 @@ impl CaptureTab {
             None => {
                 ui.checkbox(per_sensor, "Per-sensor skeletons").on_hover_text(
                     "Also track with one tracker per depth sensor and fuse their skeletons by eq. 8 \
-                     (the paper's structure): about three times the tracking time",
+                     (the paper's structure): about twice the tracking time",
                 );
                 if ui
                     .button("Track take")

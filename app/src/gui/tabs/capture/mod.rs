@@ -38,7 +38,7 @@ pub struct CaptureSettings {
     /// Full sensor realism (else ideal sensors).
     pub full_realism: bool,
     /// Track a take per depth sensor too (each sensor's skeleton and their eq. 8 fusion); it
-    /// costs several times the one fit, so it is asked for.
+    /// about doubles the tracking time, so it is asked for.
     pub per_sensor_skeletons: bool,
     /// Draw the replayed take's point cloud on the stage (it can hide the skeletons).
     pub show_cloud: bool,
@@ -243,7 +243,10 @@ mod tests {
             .collect();
         assert_eq!(tof.len(), 6);
         for (i, a) in tof.iter().enumerate() {
-            assert!(tof[i + 1..].iter().all(|b| b != a), "station {i} shares a colour");
+            assert!(
+                tof[i + 1..].iter().all(|b| b != a),
+                "station {i} shares a colour"
+            );
         }
         // Each RGB camera (15 cm above its ToF sensor) takes that sensor's colour.
         for (i, sensor) in rig.sensors.iter().enumerate() {
