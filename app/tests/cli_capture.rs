@@ -399,15 +399,30 @@ fn calibrate_brings_a_miscalibrated_hex6_take_closer_to_its_truth() {
         "{stdout}"
     );
     assert!(stdout.contains("vs truth"), "{stdout}");
-    // The written rig against the studio's truth, in the front sensor's frame (what calibration
-    // estimates: the front sensor itself stays as the rig file has it).
+    assert!(stdout.contains("levelled on its floor"), "{stdout}");
+    // The written rig against the studio's truth: the front sensor levelled on its floor (a
+    // point of the floor under the dancer lies nearer y = 0), the others in the front sensor's
+    // frame nearer their true poses.
     let nominal = Rig::load(&take.join("rig.toml")).unwrap();
     let corrected = Rig::load(&corrected_path).unwrap();
     let truth = read_truth(&take).unwrap();
     let front = nominal.front;
-    assert_eq!(
-        corrected.sensors[front].world_from_sensor,
-        nominal.sensors[front].world_from_sensor
+    let floor_height_m = |rig: &Rig| {
+        let in_sensor = truth.sensors[front]
+            .world_from_sensor
+            .inverse()
+            .transform_point(glam::Vec3::new(0.3, 0.0, 0.2));
+        rig.sensors[front]
+            .world_from_sensor
+            .transform_point(in_sensor)
+            .y
+            .abs()
+    };
+    assert!(
+        floor_height_m(&corrected) < 0.5 * floor_height_m(&nominal),
+        "floor {} m off levelled, {} m in the rig file",
+        floor_height_m(&corrected),
+        floor_height_m(&nominal)
     );
     let relative = |rig: &Rig, i: usize| {
         rig.sensors[front]

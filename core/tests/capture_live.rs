@@ -3,10 +3,11 @@
 
 use std::path::Path;
 
-use choreo_core::capture::live::{LiveSettings, LiveState, LiveTracker, floor_from_depth};
+use choreo_core::capture::live::{LiveSettings, LiveState, LiveTracker};
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions};
 use choreo_core::capture::track::DepthFrame;
+use choreo_core::capture::unify::floor::floor_from_depth;
 use choreo_core::db::{MotionDb, OpenMode};
 use choreo_core::sensors::{Channel, FrameImage, FrameSource};
 use choreo_core::skeleton::{Joint, JointPositions};

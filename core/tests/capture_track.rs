@@ -160,3 +160,38 @@ fn a_take_tracked_per_sensor_once_scores_as_the_harness_tracking_it_again() {
     let head = scored[0].scores.group(REPORTED[2].1);
     assert!((11..=13).contains(&head.frames), "{} frames", head.frames);
 }
+
+#[test]
+fn bone_lengths_held_from_the_t_pose_keep_the_wrists_on_the_dancer() {
+    // CMU subject 5 has forearms of 13.8 cm where the default skeleton, scaled to the stature,
+    // has 22 cm. Lengths refined moment by moment drifted with each moment's fit error (on the
+    // harness's take of this clip, every sensor imperfection on: wrists 29 % within 10 cm, 99 %
+    // with the lengths held). Measured here: 77 % within 5 cm, 100 % within 10 cm.
+    let rig = Rig::preset("hex6").unwrap();
+    let realism = Realism {
+        miscalibration: false,
+        ..Realism::FULL
+    };
+    let studio = studio(&rig, "05_18", realism, 2.0);
+    let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
+    let runs = evaluate(
+        &mut source,
+        &rig,
+        studio.truth(),
+        &[Variant::Choreo],
+        &TrackerSettings::default(),
+        &mut |_| {},
+    )
+    .expect("an evaluation");
+    let wrists = runs[0].scores.group(REPORTED[0].1);
+    eprintln!(
+        "wrists within 5/10 cm: {:.1} / {:.1} %",
+        wrists.within_pct(0),
+        wrists.within_pct(1)
+    );
+    assert!(
+        wrists.within_pct(1) >= 90.0,
+        "wrists within 10 cm {:.1} %",
+        wrists.within_pct(1)
+    );
+}

@@ -1,5 +1,6 @@
 //! Unification (eqs. 4–7) on simulated takes of a real clip: the static calibration brings every
-//! depth sensor of a miscalibrated hex6 studio closer to its true pose than the rig file has it.
+//! depth sensor of a miscalibrated hex6 studio closer to its true pose than the rig file has it,
+//! and levels the front sensor on the floor it sees.
 
 use std::path::Path;
 
@@ -82,15 +83,40 @@ fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
         after_cm / 5.0,
         after_deg / 5.0
     );
-    // The corrected rig keeps the front sensor and places the others by the estimates.
+    // The front sensor is levelled on the floor it sees: a point on the floor at the dancer's
+    // feet lies nearer y = 0 through the levelled pose than through the rig file's.
+    let levelling = calibration
+        .levelling
+        .expect("the floor in the front sensor's view");
+    let believed = rig.sensors[rig.front].world_from_sensor;
+    let levelled = levelling.then(&believed);
+    let true_front = truth.sensors[rig.front].world_from_sensor;
+    let floor_height_cm = |pose: &RigidTransform, x_m: f32, z_m: f32| {
+        let in_sensor = true_front
+            .inverse()
+            .transform_point(glam::Vec3::new(x_m, 0.0, z_m));
+        100.0 * pose.transform_point(in_sensor).y.abs()
+    };
+    for (x_m, z_m) in [(0.0, 0.0), (0.8, -0.5), (-0.8, 0.5)] {
+        let (before, after) = (
+            floor_height_cm(&believed, x_m, z_m),
+            floor_height_cm(&levelled, x_m, z_m),
+        );
+        eprintln!("floor at ({x_m}, {z_m}): {before:.2} cm off, levelled {after:.2} cm");
+        // Measured (seed 3): 2.4–4.2 cm off before, 0.1–0.3 cm after.
+        assert!(
+            before > 1.0,
+            "the simulated front sensor is off by {before:.2} cm"
+        );
+        assert!(after < 0.5, "{after:.2} cm off after levelling");
+    }
+    // The corrected rig places the front sensor levelled and the others by the estimates.
     let corrected = calibration.corrected_rig(&rig);
-    assert_eq!(corrected.sensors[rig.front], rig.sensors[rig.front]);
+    assert_eq!(corrected.sensors[rig.front].world_from_sensor, levelled);
     let s = &calibration.sensors[1];
     let (t, r) = pose_difference(
         &corrected.sensors[s.sensor].world_from_sensor,
-        &rig.sensors[rig.front]
-            .world_from_sensor
-            .then(&s.front_from_sensor),
+        &levelled.then(&s.front_from_sensor),
     );
     assert!(t < 1e-6 && r < 1e-4);
 }

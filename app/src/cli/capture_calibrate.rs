@@ -96,6 +96,42 @@ fn report(
         };
         Some(world_from(rig.front)?.inverse().then(&world_from(sensor)?))
     };
+    let front_name = rig.sensors.get(rig.front).map_or("?", |x| x.name.as_str());
+    match calibration.levelling {
+        Some(levelling) => {
+            let nominal = rig.sensors[rig.front].world_from_sensor;
+            let levelled = levelling.then(&nominal);
+            let (lift_m, tilt_rad) = pose_difference(&nominal, &levelled);
+            write!(
+                out,
+                "  {front_name:<8} levelled on its floor: moved {:.2} cm {:.2}°",
+                lift_m * 100.0,
+                tilt_rad.to_degrees()
+            )?;
+            if let Some(world_from_true) = truth.as_ref().and_then(|t| {
+                t.sensors
+                    .iter()
+                    .find(|s| s.name == front_name)
+                    .map(|s| s.world_from_sensor)
+            }) {
+                let (t0, r0) = pose_difference(&nominal, &world_from_true);
+                let (t1, r1) = pose_difference(&levelled, &world_from_true);
+                write!(
+                    out,
+                    "; vs truth: rig file {:.2} cm {:.2}°, levelled {:.2} cm {:.2}°",
+                    t0 * 100.0,
+                    r0.to_degrees(),
+                    t1 * 100.0,
+                    r1.to_degrees()
+                )?;
+            }
+            writeln!(out)?;
+        }
+        None => writeln!(
+            out,
+            "  {front_name:<8} not levelled: too little floor in view"
+        )?,
+    }
     for s in &calibration.sensors {
         let name = rig.sensors.get(s.sensor).map_or("?", |x| x.name.as_str());
         let Some(fit) = s.fit else {

@@ -10,7 +10,7 @@
 //! The kiosk finds the floor itself: the sensor's height and tilt in the rig are only what the
 //! operator measured, and a degree of tilt lifts the floor 5 cm at the visitor's feet, which
 //! then count as body. Before the first visitor registers, a plane is fitted to the floor in
-//! view and the sensor's pose corrected so that plane is y = 0 ([`floor_from_depth`]).
+//! view and the sensor's pose corrected so that plane is y = 0 ([`floor_from_depth`](super::unify::floor::floor_from_depth)).
 //!
 //! One view is the hard case: the far side of the body is hidden and a chest can flip front to
 //! back. The kiosk knows what a general tracker does not, and uses it:
@@ -24,12 +24,12 @@ use std::collections::VecDeque;
 
 use glam::{Quat, Vec3};
 
-use super::geometry::back_project;
-use super::rig::{Intrinsics, Rig, RigidTransform};
+use super::rig::Rig;
 use super::track::body::Pose;
 use super::track::fit::FitSettings;
 use super::track::tracker::{MIN_PERSON_POINTS, percentile as quantile};
 use super::track::{ChoreoTracker, DepthFrame, DepthMoment, Tracked, TrackerSettings};
+use super::unify::floor::floor_from_depth;
 use crate::skeleton::{Joint, JointPositions};
 
 /// How the kiosk tracks.
@@ -365,69 +365,6 @@ impl LiveTracker {
         Some(better.joints_m)
     }
 }
-
-/// `world_from_sensor` corrected so the floor seen in `depth_mm` lies at y = 0: a plane fitted
-/// by least squares to the points the given pose puts within 25 cm of the floor, refitted twice
-/// to those within 3 cm of the last plane. `None` when too little floor is in view or its tilt
-/// is implausible (over 10° from the given pose).
-pub fn floor_from_depth(
-    depth_mm: &[u16],
-    intrinsics: &Intrinsics,
-    world_from_sensor: &RigidTransform,
-) -> Option<RigidTransform> {
-    let points = back_project(depth_mm, intrinsics, world_from_sensor, 2);
-    let mut near: Vec<Vec3> = points.into_iter().filter(|p| p.y.abs() < 0.25).collect();
-    let mut plane: Option<(Vec3, f32)> = None;
-    for band_m in [0.25, 0.03, 0.03] {
-        if let Some((normal, offset)) = plane {
-            near.retain(|p: &Vec3| (normal.dot(*p) - offset).abs() < band_m);
-        }
-        if near.len() < MIN_FLOOR_POINTS {
-            return None;
-        }
-        plane = fit_plane(&near);
-    }
-    let (normal, offset) = plane?;
-    if normal.y < MAX_FLOOR_TILT_RAD.cos() {
-        return None;
-    }
-    // Turn the plane's normal to +Y about the origin, then lower everything by its height.
-    let level = Quat::from_rotation_arc(normal, Vec3::Y);
-    let correction = RigidTransform {
-        translation_m: Vec3::new(0.0, -offset, 0.0),
-        rotation: level,
-    };
-    Some(correction.then(world_from_sensor))
-}
-
-/// The least-squares plane through points with a mostly vertical normal: y = a x + b z + c,
-/// returned as (unit normal, offset) with normal · p = offset on the plane.
-fn fit_plane(points: &[Vec3]) -> Option<(Vec3, f32)> {
-    let n = points.len() as f64;
-    let mean = points.iter().map(|p| p.as_dvec3()).sum::<glam::DVec3>() / n;
-    let (mut sxx, mut sxz, mut szz, mut sxy, mut szy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for p in points {
-        let d = p.as_dvec3() - mean;
-        sxx += d.x * d.x;
-        sxz += d.x * d.z;
-        szz += d.z * d.z;
-        sxy += d.x * d.y;
-        szy += d.z * d.y;
-    }
-    let det = sxx * szz - sxz * sxz;
-    if det.abs() < 1e-9 {
-        return None;
-    }
-    let a = (sxy * szz - szy * sxz) / det;
-    let b = (szy * sxx - sxy * sxz) / det;
-    let normal = glam::DVec3::new(-a, 1.0, -b).normalize();
-    Some((normal.as_vec3(), normal.dot(mean) as f32))
-}
-
-/// Floor points needed for a fit (at stride 2 on 512×424, a few percent of the image).
-const MIN_FLOOR_POINTS: usize = 500;
-
-const MAX_FLOOR_TILT_RAD: f32 = 10.0 * std::f32::consts::PI / 180.0;
 
 /// A torso facing farther than about 100° from the sensor faces away.
 const FACING_AWAY_COS: f32 = -0.17;

@@ -2,8 +2,11 @@
 //!
 //! **Registration** (paper: "an initial skeleton of the dancer"): the first moment that shows a
 //! person is taken as the T-pose facing the front sensor. Stature comes from the top of the point
-//! cloud and arm length from the arm span; the default skeleton is scaled to them, and those bone
-//! lengths are held fixed inside the model from then on (eq. 10).
+//! cloud and arm length from the arm span; the default skeleton is scaled to them, then fitted to
+//! the T-pose with the bone lengths free. Those lengths are held fixed inside the model from then
+//! on (eq. 10). Refining them moment by moment while the dancer moves let them follow each
+//! moment's fit errors (feet grew from 13 to 29 cm, forearms by 8 cm) and cost the wrists more
+//! than it won: on the harness's takes, wrists within 10 cm went from 55 to 93 % without it.
 //!
 //! **Tracking:** the prediction is the last pose (zero velocity: a constant-velocity prediction is
 //! thrown off by mocap glitches and fast turns), the fit ([`super::fit`]) refines it against every
@@ -34,8 +37,6 @@ pub struct TrackerSettings {
     pub fit: FitSettings,
     /// Iterations of the registration fit.
     pub registration_iterations: usize,
-    /// Moments after registration during which bone lengths are refined.
-    pub length_moments: usize,
     /// Bone lengths known beforehand (a dancer registered earlier in the session, or the
     /// harness's true lengths, labelled so); registration then measures only where they stand.
     pub known_skeleton: Option<Skeleton>,
@@ -48,7 +49,6 @@ impl Default for TrackerSettings {
             points_per_view: 700,
             fit: FitSettings::default(),
             registration_iterations: 30,
-            length_moments: 60,
             known_skeleton: None,
         }
     }
@@ -82,9 +82,6 @@ pub struct ChoreoTracker {
     settings: TrackerSettings,
     model: Option<BodyModel>,
     pose: Option<Pose>,
-    /// The skeleton from registration, the prior while bone lengths are refined.
-    registered: Option<Skeleton>,
-    length_moments_left: usize,
     /// Where to look for a person before one is registered (the stage centre by default).
     entry_centre_m: Vec3,
     times: StageTimes,
@@ -104,8 +101,6 @@ impl ChoreoTracker {
             settings,
             model: None,
             pose: None,
-            registered: None,
-            length_moments_left: 0,
             entry_centre_m: Vec3::ZERO,
             times: StageTimes::default(),
         }
@@ -169,18 +164,12 @@ impl ChoreoTracker {
         }
         let (mut model, fitted) = match (&self.model, self.pose) {
             (Some(model), Some(previous)) => {
-                // Bone lengths are refined while the dancer first moves (a straight limb hides
-                // where its joints are), then held fixed.
-                let lengths = (self.length_moments_left > 0)
-                    .then_some(self.registered.as_ref())
-                    .flatten();
-                self.length_moments_left = self.length_moments_left.saturating_sub(1);
                 let fit_started = Instant::now();
                 let fitted = fit(
                     model,
                     &previous,
                     &previous,
-                    lengths,
+                    None,
                     &views,
                     &self.settings.fit,
                 );
@@ -201,12 +190,6 @@ impl ChoreoTracker {
                 let fit_started = Instant::now();
                 let fitted = fit(&model, &start, &start, lengths, &views, &settings);
                 self.times.fit_s += fit_started.elapsed().as_secs_f64();
-                self.registered = Some(fitted.skeleton.clone());
-                self.length_moments_left = if estimate {
-                    self.settings.length_moments
-                } else {
-                    0
-                };
                 (model, fitted)
             }
         };

@@ -23,7 +23,10 @@ pub struct Volume {
     /// The cylinder's axis on the floor (y ignored).
     pub centre_m: Vec3,
     pub radius_m: f32,
-    /// Returns below this height are the floor.
+    /// Returns below this height are the floor. Depth noise spreads a levelled floor's returns
+    /// about a centimetre either way at 3 m; with a 2.5 cm cut, enough of them rose into the
+    /// volume to drag the feet (ankles within 10 cm fell from 95 to 64 % on the harness's
+    /// calibrated takes), and a shoe's sole below 4 cm is barely seen anyway.
     pub floor_m: f32,
     pub ceiling_m: f32,
 }
@@ -34,7 +37,7 @@ impl Volume {
         Self {
             centre_m,
             radius_m: 1.3,
-            floor_m: 0.025,
+            floor_m: 0.04,
             ceiling_m: 2.5,
         }
     }

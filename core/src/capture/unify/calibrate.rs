@@ -9,12 +9,16 @@
 //! surface builds up). Each starts from the rig file's pose and from the head-and-hands
 //! pre-alignment R_N ([`super::prealign`]) at the moment the arms are spread widest; the start
 //! whose ICP pairs the most points wins. Refinement passes then fit every sensor against all the
-//! others, which spreads the chain's error instead of piling it on the last sensor.
+//! others, which spreads the chain's error instead of piling it on the last sensor. A jump to
+//! the R_N start needs as much overlap as would have kept the rig file's pose. Last, the front
+//! sensor, whose frame every other sensor now inherits, is levelled on the floor it sees
+//! ([`super::floor`]): ICP cannot see the rig file's error in the front sensor itself.
 
 use glam::Vec3;
 use rayon::prelude::*;
 
 use super::cloud::{Cloud, CloudSettings};
+use super::floor::{fit_plane, floor_candidates, levelling};
 use super::icp::{IcpPair, IcpResult, IcpSettings, icp};
 use super::prealign::{Landmarks, prealign};
 use crate::capture::rig::{Rig, RigidTransform};
@@ -105,16 +109,23 @@ pub struct Calibration {
     pub moments_used: usize,
     /// Index (among the moments used) of the moment R_N came from, if the arms were ever spread.
     pub landmark_moment: Option<usize>,
+    /// The world correction that levels the front sensor's floor ([`super::floor`]), when it saw
+    /// enough of it.
+    pub levelling: Option<RigidTransform>,
 }
 
 impl Calibration {
-    /// The rig with every calibrated sensor placed by the front sensor's pose in the rig file and
-    /// its estimated `front_from_sensor`; other sensors (colour only) as they were.
+    /// The rig with every calibrated sensor placed by the front sensor's pose (the rig file's,
+    /// levelled on the floor it sees) and its estimated `front_from_sensor`; other sensors
+    /// (colour only) as they were.
     pub fn corrected_rig(&self, rig: &Rig) -> Rig {
         let mut corrected = rig.clone();
-        let Some(world_from_front) = rig.sensors.get(rig.front).map(|s| s.world_from_sensor) else {
+        let Some(nominal) = rig.sensors.get(rig.front).map(|s| s.world_from_sensor) else {
             return corrected;
         };
+        let world_from_front = self
+            .levelling
+            .map_or(nominal, |levelling| levelling.then(&nominal));
         for calibration in &self.sensors {
             if let Some(sensor) = corrected.sensors.get_mut(calibration.sensor) {
                 sensor.world_from_sensor = world_from_front.then(&calibration.front_from_sensor);
@@ -147,7 +158,13 @@ pub enum CalibrationError {
 #[derive(Clone, Debug, Default)]
 pub struct MomentClouds {
     pub clouds: Vec<Option<Cloud>>,
+    /// The front sensor's floor candidates, in the world as the rig file places that sensor.
+    pub front_floor_m: Vec<Vec3>,
 }
+
+/// Every this many pixels of the front sensor's frames are floor candidates (a take has many
+/// moments, so fewer per moment than a kiosk takes from its one frame).
+const FLOOR_STRIDE: usize = 4;
 
 /// The clouds of every moment of `source` (depth streams of `rig`). `progress` gets the number of
 /// moments read so far.
@@ -187,9 +204,16 @@ fn moment_clouds(
 ) -> (MomentClouds, Vec3) {
     let front = moment.front();
     let mut centre_m = centre_m;
+    let mut front_floor_m = Vec::new();
     if let Some(sensor) = rig.sensors.get(front.sensor)
         && let Some(intrinsics) = sensor.depth
     {
+        front_floor_m = floor_candidates(
+            &front.depth_mm,
+            &intrinsics,
+            &sensor.world_from_sensor,
+            FLOOR_STRIDE,
+        );
         // Twice: the second volume is centred on what the first found.
         for _ in 0..2 {
             let cloud = Cloud::of_dancer(
@@ -235,7 +259,13 @@ fn moment_clouds(
             clouds[sensor] = Some(cloud);
         }
     }
-    (MomentClouds { clouds }, centre_m)
+    (
+        MomentClouds {
+            clouds,
+            front_floor_m,
+        },
+        centre_m,
+    )
 }
 
 /// Calibrates every depth sensor of `rig` from the take (or live source) `source`.
@@ -315,6 +345,9 @@ pub fn calibrate_clouds(
                     )
                     .map(|(fit, used)| (Start::Landmarks, fit, used))
                 })
+                // A jump away from the rig file needs the overlap that would have kept the
+                // rig file's pose: a turned-round half-fit of the body overlaps little.
+                .filter(|(_, fit, _)| fit.overlap_ratio >= settings.min_overlap_ratio)
                 .chain(from_rig)
                 .max_by(|a, b| a.1.overlap_ratio.total_cmp(&b.1.overlap_ratio)),
             (from_rig, None) => from_rig,
@@ -367,11 +400,18 @@ pub fn calibrate_clouds(
             moments: result.map_or(0, |r| r.2),
         });
     }
+    let floor_m: Vec<Vec3> = moments
+        .iter()
+        .flat_map(|m| m.front_floor_m.iter().copied())
+        .collect();
+    let levelling =
+        fit_plane(&floor_m).and_then(|floor| levelling(&floor, world_from_front.translation_m));
     Ok(Calibration {
         sensors,
         moments_read: all.len(),
         moments_used: moments.len(),
         landmark_moment,
+        levelling,
     })
 }
 

@@ -5,11 +5,13 @@
 //! - [`icp`]: point-to-point ICP with the closed-form SVD step (eqs. 5–7), rejecting pairs by
 //!   distance and normals, over many (source, target) pairs at once.
 //! - [`prealign`]: the pre-alignment R_N from the plane of the head and the two hands.
+//! - [`floor`]: the front sensor's floor plane, and the correction that levels it at y = 0.
 //! - [`calibrate`]: static calibration of a session: each sensor's `front_from_sensor` from the
 //!   moments of a take, registered outward from the front sensor, then refined all against all.
 
 pub mod calibrate;
 pub mod cloud;
+pub mod floor;
 pub mod grid;
 pub mod icp;
 pub mod prealign;

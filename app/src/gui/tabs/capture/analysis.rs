@@ -319,18 +319,16 @@ impl CaptureTab {
         if let Some(result) = &analysis.result {
             let tracked = &result.tracked;
             let rate = |tracker_s: f64| tracked.moments.len() as f64 / tracker_s.max(1e-9);
+            // The rates depend on the machine, so they are on hover (snapshots stay stable).
             ui.label(format!(
-                "Tracked {} of {} moments, {:.0} moments/s",
+                "Tracked {} of {} moments",
                 tracked.tracked(),
                 tracked.moments.len(),
-                rate(tracked.tracker_s)
-            ));
+            ))
+            .on_hover_text(format!("{:.0} moments/s", rate(tracked.tracker_s)));
             if let Some(per_sensor) = &tracked.per_sensor {
-                ui.label(format!(
-                    "Per sensor: {} trackers, {:.0} moments/s",
-                    per_sensor.sensors.len(),
-                    rate(per_sensor.tracker_s)
-                ));
+                ui.label(format!("Per sensor: {} trackers", per_sensor.sensors.len()))
+                    .on_hover_text(format!("{:.0} moments/s", rate(per_sensor.tracker_s)));
             }
             ui.horizontal(|ui| {
                 let category = analysis
