@@ -71,8 +71,8 @@ pub fn run(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One line per depth sensor: the correction, the fit, and for a simulated take the error against
-/// the truth before and after.
+/// One line for the front sensor's levelling and one per other depth sensor: the correction, the
+/// fit, and for a simulated take the error against the truth before and after.
 fn report(
     calibration: &Calibration,
     rig: &Rig,
@@ -84,17 +84,21 @@ fn report(
         .exists()
         .then(|| read_truth(take))
         .transpose()?;
+    let true_world_from = |i: usize| -> Option<RigidTransform> {
+        let name = &rig.sensors.get(i)?.name;
+        truth
+            .as_ref()?
+            .sensors
+            .iter()
+            .find(|s| &s.name == name)
+            .map(|s| s.world_from_sensor)
+    };
     let true_front_from = |sensor: usize| -> Option<RigidTransform> {
-        let truth = truth.as_ref()?;
-        let world_from = |i: usize| {
-            let name = &rig.sensors.get(i)?.name;
-            truth
-                .sensors
-                .iter()
-                .find(|s| &s.name == name)
-                .map(|s| s.world_from_sensor)
-        };
-        Some(world_from(rig.front)?.inverse().then(&world_from(sensor)?))
+        Some(
+            true_world_from(rig.front)?
+                .inverse()
+                .then(&true_world_from(sensor)?),
+        )
     };
     let front_name = rig.sensors.get(rig.front).map_or("?", |x| x.name.as_str());
     match calibration.levelling {
@@ -108,22 +112,8 @@ fn report(
                 lift_m * 100.0,
                 tilt_rad.to_degrees()
             )?;
-            if let Some(world_from_true) = truth.as_ref().and_then(|t| {
-                t.sensors
-                    .iter()
-                    .find(|s| s.name == front_name)
-                    .map(|s| s.world_from_sensor)
-            }) {
-                let (t0, r0) = pose_difference(&nominal, &world_from_true);
-                let (t1, r1) = pose_difference(&levelled, &world_from_true);
-                write!(
-                    out,
-                    "; vs truth: rig file {:.2} cm {:.2}°, levelled {:.2} cm {:.2}°",
-                    t0 * 100.0,
-                    r0.to_degrees(),
-                    t1 * 100.0,
-                    r1.to_degrees()
-                )?;
+            if let Some(truth) = true_world_from(rig.front) {
+                vs_truth(out, (&nominal, &levelled), &truth, "levelled")?;
             }
             writeln!(out)?;
         }
@@ -151,18 +141,29 @@ fn report(
             fit.rms_m * 100.0,
         )?;
         if let Some(truth) = true_front_from(s.sensor) {
-            let (t0, r0) = pose_difference(&s.nominal_front_from_sensor, &truth);
-            let (t1, r1) = pose_difference(&s.front_from_sensor, &truth);
-            write!(
-                out,
-                "; vs truth: rig file {:.2} cm {:.2}°, calibrated {:.2} cm {:.2}°",
-                t0 * 100.0,
-                r0.to_degrees(),
-                t1 * 100.0,
-                r1.to_degrees()
-            )?;
+            let poses = (&s.nominal_front_from_sensor, &s.front_from_sensor);
+            vs_truth(out, poses, &truth, "calibrated")?;
         }
         writeln!(out)?;
     }
     Ok(())
+}
+
+/// "; vs truth: …": how far the rig file's pose and the estimate (`poses`) are from the truth.
+fn vs_truth(
+    out: &mut dyn Write,
+    poses: (&RigidTransform, &RigidTransform),
+    truth: &RigidTransform,
+    estimate: &str,
+) -> std::io::Result<()> {
+    let (t0, r0) = pose_difference(poses.0, truth);
+    let (t1, r1) = pose_difference(poses.1, truth);
+    write!(
+        out,
+        "; vs truth: rig file {:.2} cm {:.2}°, {estimate} {:.2} cm {:.2}°",
+        t0 * 100.0,
+        r0.to_degrees(),
+        t1 * 100.0,
+        r1.to_degrees()
+    )
 }
