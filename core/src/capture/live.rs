@@ -10,7 +10,8 @@
 //! The kiosk finds the floor itself: the sensor's height and tilt in the rig are only what the
 //! operator measured, and a degree of tilt lifts the floor 5 cm at the visitor's feet, which
 //! then count as body. Before the first visitor registers, a plane is fitted to the floor in
-//! view and the sensor's pose corrected so that plane is y = 0 ([`floor_from_depth`](super::unify::floor::floor_from_depth)).
+//! view and the sensor's pose corrected so that plane is y = 0
+//! ([`floor_from_depth`](super::unify::floor::floor_from_depth)).
 //!
 //! One view is the hard case: the far side of the body is hidden and a chest can flip front to
 //! back. The kiosk knows what a general tracker does not, and uses it:

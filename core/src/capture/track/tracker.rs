@@ -6,7 +6,8 @@
 //! the T-pose with the bone lengths free. Those lengths are held fixed inside the model from then
 //! on (eq. 10). Refining them moment by moment while the dancer moves let them follow each
 //! moment's fit errors (feet grew from 13 to 29 cm, forearms by 8 cm) and cost the wrists more
-//! than it won: on the harness's takes, wrists within 10 cm went from 55 to 93 % without it.
+//! than it won: on the harness's four held-out takes (hex6, every sensor imperfection), wrists
+//! within 10 cm went from 53 to 93 % without it.
 //!
 //! **Tracking:** the prediction is the last pose (zero velocity: a constant-velocity prediction is
 //! thrown off by mocap glitches and fast turns), the fit ([`super::fit`]) refines it against every
