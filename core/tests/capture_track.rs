@@ -166,7 +166,7 @@ fn bone_lengths_held_from_the_t_pose_keep_the_wrists_on_the_dancer() {
     // CMU subject 5 has forearms of 13.8 cm where the default skeleton, scaled to the stature,
     // has 22 cm. Lengths refined moment by moment drifted with each moment's fit error (on the
     // harness's take of this clip, every sensor imperfection on: wrists 29 % within 10 cm, 99 %
-    // with the lengths held). Measured here: 77 % within 5 cm, 100 % within 10 cm.
+    // with the lengths held). Measured here: 84 % within 5 cm, 100 % within 10 cm.
     let rig = Rig::preset("hex6").unwrap();
     let realism = Realism {
         miscalibration: false,

@@ -103,7 +103,7 @@ fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
             floor_height_cm(&levelled, x_m, z_m),
         );
         eprintln!("floor at ({x_m}, {z_m}): {before:.2} cm off, levelled {after:.2} cm");
-        // Measured (seed 3): 2.4–4.2 cm off before, 0.1–0.3 cm after.
+        // Measured (seed 3): 1.4–2.6 cm off before, 0.04–0.2 cm after.
         assert!(
             before > 1.0,
             "the simulated front sensor is off by {before:.2} cm"
