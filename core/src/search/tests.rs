@@ -654,48 +654,8 @@ fn every_bound_is_at_most_the_score_of_its_window() {
                 (Query::Posture(posture), options.posture_taper()),
                 (Query::Sequence(sequence), options.sequence_taper()),
             ] {
-                let variants: Vec<Vec<PostureFeatures>> = {
-                    let original = match &query {
-                        Query::Posture(p) => vec![*p],
-                        Query::Sequence(s) => s.clone(),
-                    };
-                    let mut v = vec![original.clone()];
-                    if options.mirror == Mirror::Both {
-                        let yaw = facing_yaw_rad(&original[original.len() / 2]);
-                        v.push(
-                            original
-                                .iter()
-                                .map(|p| mirrored_about_yaw(p, yaw))
-                                .collect(),
-                        );
-                    }
-                    v
-                };
-                let bounds =
-                    query::window_lower_bounds(&db.table, &db.windows, &query, &options).unwrap();
-                for (index, bounds) in bounds {
-                    let clip = &db.clips[index];
-                    for (t, &bound) in bounds.iter().enumerate() {
-                        let score = variants
-                            .iter()
-                            .map(|q| {
-                                reference_window_score(
-                                    q,
-                                    &clip.frames[t..t + n],
-                                    taper,
-                                    &options.weights,
-                                    align,
-                                )
-                            })
-                            .fold(f64::INFINITY, f64::min);
-                        assert!(
-                            f64::from(bound) <= score,
-                            "{align:?} {query:?}: clip {index} window {t} bound {bound} > score {score}",
-                            query = matches!(query, Query::Sequence(_))
-                        );
-                        checked += 1;
-                    }
-                }
+                let label = format!("{align:?} {:?}", matches!(query, Query::Sequence(_)));
+                checked += bounds_at_most_scores(&db, &query, &options, taper, &label);
             }
         }
     }
@@ -766,6 +726,58 @@ fn replicated_database(rng: &mut StdRng, clips: usize, copies: usize) -> Databas
         windows: WindowCache::default(),
         clips: ref_clips,
     }
+}
+
+/// Asserts every window's lower bound for `query` is at most the reference score of the window
+/// against the query (and, with [`Mirror::Both`], its mirror about the middle posture's
+/// facing); returns how many windows were checked.
+pub(super) fn bounds_at_most_scores(
+    db: &Database,
+    query: &Query,
+    options: &SearchOptions,
+    taper: Taper,
+    label: &str,
+) -> usize {
+    let original = match query {
+        Query::Posture(p) => vec![*p],
+        Query::Sequence(s) => s.clone(),
+    };
+    let mut variants = vec![original.clone()];
+    if options.mirror == Mirror::Both {
+        let yaw = facing_yaw_rad(&original[original.len() / 2]);
+        variants.push(
+            original
+                .iter()
+                .map(|p| mirrored_about_yaw(p, yaw))
+                .collect(),
+        );
+    }
+    let n = options.window_frames as usize;
+    let mut checked = 0;
+    let bounds = query::window_lower_bounds(&db.table, &db.windows, query, options).unwrap();
+    for (index, bounds) in bounds {
+        let clip = &db.clips[index];
+        for (t, &bound) in bounds.iter().enumerate() {
+            let score = variants
+                .iter()
+                .map(|q| {
+                    reference_window_score(
+                        q,
+                        &clip.frames[t..t + n],
+                        taper,
+                        &options.weights,
+                        options.align,
+                    )
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                f64::from(bound) <= score,
+                "{label}: clip {index} window {t} bound {bound} > score {score}"
+            );
+            checked += 1;
+        }
+    }
+    checked
 }
 
 /// Searches `db` fast and by the reference, asserts the same `options.top_k` hits, and gives

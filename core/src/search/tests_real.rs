@@ -8,9 +8,8 @@ use rand::rngs::StdRng;
 use rand::{Rng as _, SeedableRng as _};
 use rand_distr::{Distribution as _, Normal};
 
-use super::score::{facing_yaw_rad, mirrored_about_yaw};
 use super::tests::{
-    Database, RefClip, assert_same_hits, reference_search, reference_window_score,
+    Database, RefClip, assert_same_hits, bounds_at_most_scores, reference_search,
     searched_as_the_reference, varied_options,
 };
 use super::*;
@@ -402,40 +401,9 @@ fn every_sequence_bound_is_at_most_its_window_score_without_near_copies() {
         };
         let n = options.window_frames as usize;
         let sequence = held_out_sequence(&mut rng, held_out, n);
-        let mut variants = vec![sequence.clone()];
-        if options.mirror == Mirror::Both {
-            let yaw = facing_yaw_rad(&sequence[n / 2]);
-            variants.push(
-                sequence
-                    .iter()
-                    .map(|p| mirrored_about_yaw(p, yaw))
-                    .collect(),
-            );
-        }
-        let query = Query::Sequence(sequence);
-        let bounds = query::window_lower_bounds(&db.table, &db.windows, &query, &options).unwrap();
-        for (index, bounds) in bounds {
-            let clip = &db.clips[index];
-            for (t, &bound) in bounds.iter().enumerate() {
-                let score = variants
-                    .iter()
-                    .map(|q| {
-                        reference_window_score(
-                            q,
-                            &clip.frames[t..t + n],
-                            options.sequence_taper(),
-                            &options.weights,
-                            align,
-                        )
-                    })
-                    .fold(f64::INFINITY, f64::min);
-                assert!(
-                    f64::from(bound) <= score,
-                    "{align:?}: clip {index} window {t} bound {bound} > score {score}"
-                );
-                checked += 1;
-            }
-        }
+        let taper = options.sequence_taper();
+        let label = format!("{align:?}");
+        checked += bounds_at_most_scores(db, &Query::Sequence(sequence), &options, taper, &label);
     }
     assert!(checked > 5_000, "{checked} windows checked");
 }
