@@ -13,7 +13,7 @@ use anyhow::Context as _;
 use choreo_core::capture::live::LiveTracker;
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::take::TakeReplay;
-use choreo_core::capture::track::DepthFrame;
+use choreo_core::capture::track::{DepthFrame, PoseProposals};
 use choreo_core::db::{ClipId, MotionDb};
 use choreo_core::motion::Clip;
 use choreo_core::motion::features::PostureFeatures;
@@ -48,12 +48,19 @@ pub struct PostureFinder {
 impl PostureFinder {
     /// The finder over the database at `path` (opened read-only).
     pub fn open(path: &Path) -> anyhow::Result<Self> {
+        Self::open_without(path, None)
+    }
+
+    /// The finder over the database at `path` without the clip `held_out` (the clip a
+    /// simulated take performs, when its tracking is scored: a capture session's database does
+    /// not hold the dance being captured).
+    pub fn open_without(path: &Path, held_out: Option<ClipId>) -> anyhow::Result<Self> {
         let db = crate::user_data::open_read_only(path)?;
-        let table = FeatureTable::from_stored(
-            db.feature_columns()
-                .with_context(|| format!("reading the search features of {}", path.display()))?,
-        )
-        .context("building the search table")?;
+        let mut stored = db
+            .feature_columns()
+            .with_context(|| format!("reading the search features of {}", path.display()))?;
+        stored.retain(|s| Some(s.clip_id) != held_out);
+        let table = FeatureTable::from_stored(stored).context("building the search table")?;
         Ok(Self {
             db,
             table,
@@ -136,6 +143,20 @@ impl PostureFinder {
             };
             hits.extend(self.search_weighted(posture_m, top_k, weights)?);
         }
+        self.centre_postures(hits)
+    }
+
+    /// The centre postures of the `count` windows best matching `posture_m`.
+    pub fn nearest_postures(
+        &mut self,
+        posture_m: &JointPositions,
+        count: usize,
+    ) -> anyhow::Result<Vec<JointPositions>> {
+        let hits = self.search(posture_m, count)?;
+        self.centre_postures(hits)
+    }
+
+    fn centre_postures(&mut self, hits: Vec<SearchHit>) -> anyhow::Result<Vec<JointPositions>> {
         let mut proposals = Vec::with_capacity(hits.len());
         for hit in hits {
             let clip = match self.clips.entry(hit.clip_id) {
@@ -150,6 +171,41 @@ impl PostureFinder {
             proposals.push(clip.joint_positions(centre.min(clip.frame_count() - 1)));
         }
         Ok(proposals)
+    }
+}
+
+/// The motion database as Choreo's tracker's pose prior ([`PoseProposals`]): the centre postures
+/// of the windows nearest the tracked posture.
+pub struct DatabasePrior {
+    finder: PostureFinder,
+    count: usize,
+    stopped: bool,
+}
+
+impl DatabasePrior {
+    /// Proposes `count` postures at a time from `finder`.
+    pub fn new(finder: PostureFinder, count: usize) -> Self {
+        Self {
+            finder,
+            count,
+            stopped: false,
+        }
+    }
+}
+
+impl PoseProposals for DatabasePrior {
+    fn propose(&mut self, joints_m: &JointPositions) -> Vec<JointPositions> {
+        if self.stopped {
+            return Vec::new();
+        }
+        self.finder
+            .nearest_postures(joints_m, self.count)
+            .unwrap_or_else(|error| {
+                // Tracking goes on without the prior; the operator hears why once.
+                eprintln!("warning: the database pose prior stopped: {error:#}");
+                self.stopped = true;
+                Vec::new()
+            })
     }
 }
 
@@ -257,4 +313,36 @@ fn open_kinect2(_serial: Option<&str>) -> anyhow::Result<OpenedSensor> {
         "this build has no Kinect v2 support: rebuild with --features kinect2 \
          (libfreenect2 must be installed: packaging/kinect2.md)"
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use choreo_core::db::OpenMode;
+
+    use super::*;
+
+    #[test]
+    fn the_database_prior_never_proposes_the_clip_it_leaves_out() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join(crate::user_data::SAMPLE_DB_RELATIVE);
+        let db = MotionDb::open(&path, OpenMode::ReadOnly).unwrap();
+        let summary = db.find_clip("05_10").unwrap();
+        let posture_m = db.load_clip(summary.clip_id).unwrap().joint_positions(90);
+        // With the clip in the database, its own posture finds it first.
+        let everything = PostureFinder::open(&path).unwrap();
+        assert_eq!(
+            everything.search(&posture_m, 1).unwrap()[0].clip_id,
+            summary.clip_id
+        );
+        let held_out = PostureFinder::open_without(&path, Some(summary.clip_id)).unwrap();
+        let hits = held_out.search(&posture_m, 20).unwrap();
+        assert_eq!(hits.len(), 20);
+        assert!(hits.iter().all(|h| h.clip_id != summary.clip_id));
+        // The prior proposes the centre postures of the nearest other clips' windows.
+        let mut prior = DatabasePrior::new(held_out, 5);
+        let proposals = prior.propose(&posture_m);
+        assert_eq!(proposals.len(), 5);
+        assert!(proposals.iter().all(|p| p != &posture_m));
+    }
 }

@@ -10,13 +10,15 @@ use choreo_core::capture::eval::{
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions, Truth};
 use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth};
-use choreo_core::capture::track::{PaperSettings, TrackerSettings};
+use choreo_core::capture::track::{PaperSettings, PoseProposals, TrackerSettings};
 use choreo_core::capture::unify::{CalibrationSettings, calibrate};
+use choreo_core::db::ClipId;
 use choreo_core::motion::Category;
 use choreo_core::sensors::{Channel, FrameSource};
 use clap::Args;
 
 use super::Cli;
+use crate::live_posture::{DatabasePrior, PostureFinder};
 
 /// Clips scored by default: one of every dance category, none of them used to tune the tracker
 /// (tuning used 05_06, 93_04 and 60_01).
@@ -55,6 +57,12 @@ pub struct EvalArgs {
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Give Choreo's one fit the database pose prior: where its fit leaves points unexplained,
+    /// it restarts from the database's postures nearest the tracked one (ankles gain, wrists
+    /// lose a little, the fit takes twice as long). The clip the take performs is left out of
+    /// the database, as a capture session's database does not hold the dance being captured.
+    #[arg(long)]
+    pub prior: bool,
     /// Calibrate the rig from each take first (ICP unification, as `capture calibrate`) and
     /// track with the calibrated rig: the paper's pipeline, for a rig file that is slightly off.
     #[arg(long)]
@@ -74,6 +82,22 @@ pub struct EvalArgs {
 struct Settings {
     tracker: TrackerSettings,
     paper: PaperSettings,
+    /// The database Choreo's one fit takes its pose prior from (`--prior`).
+    prior_db: Option<PathBuf>,
+}
+
+/// Postures the database pose prior proposes at a time.
+const PRIOR_POSTURES: usize = 5;
+
+impl Settings {
+    /// The database pose prior for a take of `clip`, which is left out of it, when asked for.
+    fn prior(&self, clip: Option<ClipId>) -> anyhow::Result<Option<Box<dyn PoseProposals>>> {
+        let Some(path) = &self.prior_db else {
+            return Ok(None);
+        };
+        let finder = PostureFinder::open_without(path, clip)?;
+        Ok(Some(Box::new(DatabasePrior::new(finder, PRIOR_POSTURES))))
+    }
 }
 
 /// One scored take.
@@ -92,6 +116,11 @@ pub fn run(cli: &Cli, args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()
             particles: args.particles,
             layers: args.layers,
             ..PaperSettings::default()
+        },
+        prior_db: if args.prior {
+            Some(cli.db_path()?)
+        } else {
+            None
         },
     };
     let (rig, results) = match &args.take {
@@ -207,6 +236,7 @@ fn eval_clips(
             studio.truth(),
             variants,
             settings,
+            settings.prior(Some(summary.clip_id))?,
             name,
         )?;
         results.push(TakeResult {
@@ -241,13 +271,22 @@ fn eval_take(
         replay.rig().clone()
     };
     // The category from the database when the clip is there.
-    let category = cli
+    let summary = cli
         .db_path()
         .ok()
         .and_then(|path| super::open_read_only(&path).ok())
-        .and_then(|db| db.find_clip(&truth.clip).ok())
-        .map_or_else(|| Category::parse("other"), |c| c.category);
-    let runs = score(&mut replay, &rig, &truth, variants, settings, &truth.clip)?;
+        .and_then(|db| db.find_clip(&truth.clip).ok());
+    let prior = settings.prior(summary.as_ref().map(|c| c.clip_id))?;
+    let category = summary.map_or_else(|| Category::parse("other"), |c| c.category);
+    let runs = score(
+        &mut replay,
+        &rig,
+        &truth,
+        variants,
+        settings,
+        prior,
+        &truth.clip,
+    )?;
     Ok((
         rig,
         TakeResult {
@@ -274,6 +313,7 @@ fn score(
     truth: &Truth,
     variants: &[Variant],
     settings: &Settings,
+    prior: Option<Box<dyn PoseProposals>>,
     name: &str,
 ) -> anyhow::Result<Vec<VariantRun>> {
     let end_s =
@@ -283,11 +323,20 @@ fn score(
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let tracker_settings = (&settings.tracker, &settings.paper);
-    let runs = eval::evaluate_with(source, rig, truth, variants, tracker_settings, &mut |t| {
+    let mut progress = |t: f64| {
         if t.is_finite() {
             bar.set_position((t * 10.0) as u64);
         }
-    })
+    };
+    let runs = eval::evaluate_with(
+        source,
+        rig,
+        truth,
+        variants,
+        tracker_settings,
+        prior,
+        &mut progress,
+    )
     .with_context(|| format!("scoring {name}"))?;
     bar.finish_and_clear();
     if runs.iter().all(|r| r.scores.joints[0].frames == 0) {

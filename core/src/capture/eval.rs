@@ -28,7 +28,7 @@ use super::rig::Rig;
 use super::studio::Truth;
 use super::track::{
     ChoreoTracker, DepthMoment, MomentChannels, MomentError, PaperSettings, PaperTracker,
-    TrackerSettings, for_each_moment,
+    PoseProposals, TrackerSettings, for_each_moment,
 };
 use crate::sensors::{Channel, FrameSource};
 use crate::skeleton::{JOINT_COUNT, Joint, JointPositions};
@@ -323,19 +323,26 @@ impl Pipeline {
         rig: &Rig,
         settings: &TrackerSettings,
         paper_settings: &PaperSettings,
+        prior: &mut Option<Box<dyn PoseProposals>>,
     ) -> Self {
         let one = |sensors: Option<Vec<usize>>| {
-            Trackers::One(Box::new(ChoreoTracker::new(
+            ChoreoTracker::new(
                 rig.clone(),
                 TrackerSettings {
                     sensors,
                     ..settings.clone()
                 },
-            )))
+            )
         };
         let trackers = match variant {
-            Variant::Choreo => one(None),
-            Variant::Front => one(Some(vec![rig.front])),
+            Variant::Choreo => {
+                let tracker = one(None);
+                Trackers::One(Box::new(match prior.take() {
+                    Some(prior) => tracker.with_proposals(prior),
+                    None => tracker,
+                }))
+            }
+            Variant::Front => Trackers::One(Box::new(one(Some(vec![rig.front])))),
             Variant::Fused => {
                 Trackers::PerSensor(PerSensorTracker::new(rig, settings, FusionRule::EQ8))
             }
@@ -417,24 +424,27 @@ pub fn evaluate(
         truth,
         variants,
         (settings, &paper_settings),
+        None,
         progress,
     )
 }
 
-/// [`evaluate`] with the paper's tracker sampling as `settings.1` says.
+/// [`evaluate`] with the paper's tracker sampling as `settings.1` says, and Choreo's one fit
+/// ([`Variant::Choreo`]) restarting from `prior`'s postures where it leaves points unexplained.
 pub fn evaluate_with(
     source: &mut dyn FrameSource,
     rig: &Rig,
     truth: &Truth,
     variants: &[Variant],
     settings: (&TrackerSettings, &PaperSettings),
+    mut prior: Option<Box<dyn PoseProposals>>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<Vec<VariantRun>, EvalError> {
     let (settings, paper_settings) = settings;
     let clock = TruthClock::new(rig, truth)?;
     let mut pipelines: Vec<Pipeline> = variants
         .iter()
-        .map(|&v| Pipeline::new(v, rig, settings, paper_settings))
+        .map(|&v| Pipeline::new(v, rig, settings, paper_settings, &mut prior))
         .collect();
     let mut handle = |moment: DepthMoment| {
         let take_time_s = clock.take_time_s(moment.front().sequence);

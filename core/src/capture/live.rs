@@ -26,7 +26,7 @@ use std::collections::VecDeque;
 use glam::{Quat, Vec3};
 
 use super::rig::Rig;
-use super::track::body::Pose;
+use super::track::body::{Pose, torso_facing};
 use super::track::fit::FitSettings;
 use super::track::tracker::{MIN_PERSON_POINTS, percentile as quantile};
 use super::track::{ChoreoTracker, DepthFrame, DepthMoment, Tracked, TrackerSettings};
@@ -294,7 +294,7 @@ impl LiveTracker {
         if facing.dot(toward) > FACING_AWAY_COS {
             return None;
         }
-        Some(turned(&pose, Quat::from_rotation_arc(facing, toward)))
+        Some(pose.turned(Quat::from_rotation_arc(facing, toward)))
     }
 
     /// Follows the hold: its progress and, once, the posture averaged over it.
@@ -347,20 +347,7 @@ impl LiveTracker {
             .try_normalize()?;
         let starts: Vec<Pose> = proposals
             .iter()
-            .filter_map(|positions_m| {
-                let facing = torso_facing(positions_m)?;
-                // Facing +Z first, so the hips' rest frame (which a pose from positions keeps)
-                // is right, then turned toward the sensor.
-                let to_rest = Quat::from_rotation_arc(facing, Vec3::Z);
-                let root_m = positions_m[Joint::ROOT.index()];
-                let upright: JointPositions =
-                    std::array::from_fn(|j| to_rest * (positions_m[j] - root_m));
-                let mut start = Pose::from_positions(&skeleton, &upright);
-                start.root_m = Vec3::ZERO;
-                let mut start = turned(&start, Quat::from_rotation_arc(Vec3::Z, toward));
-                start.root_m = pose.root_m;
-                Some(start)
-            })
+            .filter_map(|p| Pose::from_posture_facing(&skeleton, p, toward, pose.root_m))
             .collect();
         let better = self.tracker.try_starts(moment, &starts)?;
         Some(better.joints_m)
@@ -369,25 +356,6 @@ impl LiveTracker {
 
 /// A torso facing farther than about 100° from the sensor faces away.
 const FACING_AWAY_COS: f32 = -0.17;
-
-/// The pose turned by `yaw` about its root.
-fn turned(pose: &Pose, yaw: Quat) -> Pose {
-    let mut out = *pose;
-    for w in &mut out.world {
-        *w = (yaw * *w).normalize();
-    }
-    out
-}
-
-/// Where the shoulders face, on the floor (as the search's torso normal).
-fn torso_facing(joints_m: &JointPositions) -> Option<Vec3> {
-    let p = |j: Joint| joints_m[j.index()];
-    let mid = p(Joint::SpineMid);
-    (p(Joint::ShoulderLeft) - mid)
-        .cross(p(Joint::ShoulderRight) - mid)
-        .with_y(0.0)
-        .try_normalize()
-}
 
 /// Whether the points look like a person with both arms out to the sides, seen from the
 /// direction `toward_sensor_m`: the arm span about the stature, measured across the view.

@@ -8,11 +8,10 @@ use super::codec::CodecError;
 /// Why a database operation failed. Errors about the file itself name it.
 #[derive(Debug, thiserror::Error)]
 pub enum DbError {
-    #[error("{path}: {source}", path = path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    // The OS error is part of the message, not a `source`: an error chain printed whole
+    // (`{:#}`) would otherwise say it twice.
+    #[error("{path}: {io}", path = path.display())]
+    Io { path: PathBuf, io: std::io::Error },
     #[error("{path}: already exists; not overwriting it", path = path.display())]
     AlreadyExists { path: PathBuf },
     #[error("{path}: not a SQLite database ({reason}); the file was left unchanged", path = path.display())]

@@ -67,9 +67,9 @@ pub struct Probe {
 /// The header is read with plain file I/O first (magic string), then a read-only SQLite connection
 /// (which never writes the database file) reads `application_id`, `user_version` and the schema.
 pub fn probe(path: &Path) -> Result<Probe, DbError> {
-    let io_error = |source| DbError::Io {
+    let io_error = |io| DbError::Io {
         path: path.to_path_buf(),
-        source,
+        io,
     };
     let mut header = Vec::with_capacity(100);
     std::fs::File::open(path)

@@ -175,7 +175,7 @@ impl MotionDb {
                 },
                 _ => DbError::Io {
                     path: path.to_path_buf(),
-                    source,
+                    io: source,
                 },
             })?;
         let result = Self::open_writable(path, 0);
@@ -470,9 +470,9 @@ impl MotionDb {
             |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
         )?;
         let file_bytes = std::fs::metadata(&self.path)
-            .map_err(|source| DbError::Io {
+            .map_err(|io| DbError::Io {
                 path: self.path.clone(),
-                source,
+                io,
             })?
             .len();
         Ok(DbStats {
@@ -511,7 +511,7 @@ impl MotionDb {
         }
         let io_error = |path: &Path| {
             let path = path.to_path_buf();
-            move |source| DbError::Io { path, source }
+            move |io| DbError::Io { path, io }
         };
         let mut partial = dest.as_os_str().to_owned();
         partial.push(format!(".partial-{}", std::process::id()));

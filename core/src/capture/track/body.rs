@@ -163,6 +163,16 @@ impl BodyModel {
     }
 }
 
+/// Where the shoulders face, on the floor (as the search's torso normal).
+pub fn torso_facing(joints_m: &JointPositions) -> Option<Vec3> {
+    let p = |j: Joint| joints_m[j.index()];
+    let mid = p(Joint::SpineMid);
+    (p(Joint::ShoulderLeft) - mid)
+        .cross(p(Joint::ShoulderRight) - mid)
+        .with_y(0.0)
+        .try_normalize()
+}
+
 /// Root position and world rotations; joint positions follow by forward kinematics.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
@@ -199,6 +209,41 @@ impl Pose {
             root_m: positions_m[Joint::ROOT.index()],
             world,
         }
+    }
+
+    /// The pose of `posture_m` (joint positions in any frame and of any body size, as the
+    /// motion database holds them) turned so its torso faces `facing` on the floor, with its root
+    /// at `root_m`; `None` when the posture has no torso to face with.
+    pub fn from_posture_facing(
+        skeleton: &Skeleton,
+        posture_m: &JointPositions,
+        facing: Vec3,
+        root_m: Vec3,
+    ) -> Option<Self> {
+        let own = torso_facing(posture_m)?;
+        // Facing +Z first, so the hips' rest frame (which a pose from positions keeps) is right,
+        // then turned to `facing`.
+        let to_rest = Quat::from_rotation_arc(own, Vec3::Z);
+        let own_root_m = posture_m[Joint::ROOT.index()];
+        let upright: JointPositions =
+            std::array::from_fn(|j| to_rest * (posture_m[j] - own_root_m));
+        let mut start = Self::from_positions(skeleton, &upright);
+        start.root_m = Vec3::ZERO;
+        let mut start = start.turned(Quat::from_rotation_arc(
+            Vec3::Z,
+            facing.with_y(0.0).try_normalize()?,
+        ));
+        start.root_m = root_m;
+        Some(start)
+    }
+
+    /// The pose turned by `yaw` about its root.
+    pub fn turned(&self, yaw: Quat) -> Self {
+        let mut out = *self;
+        for w in &mut out.world {
+            *w = (yaw * *w).normalize();
+        }
+        out
     }
 
     /// World joint positions with this skeleton's bone lengths.

@@ -19,4 +19,4 @@ pub use self::paper::{PaperSettings, PaperTracker};
 pub use self::sync::{
     ColourFrame, DepthFrame, DepthMoment, MomentChannels, MomentError, MomentSync, for_each_moment,
 };
-pub use self::tracker::{ChoreoTracker, StageTimes, Tracked, TrackerSettings};
+pub use self::tracker::{ChoreoTracker, PoseProposals, StageTimes, Tracked, TrackerSettings};

@@ -16,12 +16,20 @@
 //! **Recovery:** a lost limb leaves its points unexplained. After the fit, every limb that could
 //! reach those points is restarted straight toward the farthest one in reach (an extremity, as
 //! geodesic extrema are in Plagemann et al. 2010), fitted briefly, and kept when the energy falls.
+//!
+//! **Database pose prior** (when given one, [`ChoreoTracker::with_proposals`]): where points are
+//! still unexplained after the restarts, the motion database's postures nearest the tracked one
+//! are fitted too, turned to the tracked torso and placed at its root, and the best kept when
+//! the energy falls. On the harness's eight held-out takes (hex6, every imperfection, seed 1,
+//! calibrated rig, each take's own clip left out of the database) it lifted ankles within 10 cm
+//! from 95.2 to 99.1 % but cost wrists (89.6 → 88.4 %, all of it on the two ballet takes) and
+//! half the frame rate, so it is asked for (`capture eval --prior`), not the default.
 
 use std::time::Instant;
 
 use glam::{Quat, Vec3};
 
-use super::body::{BodyModel, Limb, Pose};
+use super::body::{BodyModel, Limb, Pose, torso_facing};
 use super::fit::{Fit, FitSettings, fit, unexplained_points};
 use super::sync::DepthMoment;
 use super::view::{DepthView, Volume};
@@ -77,6 +85,14 @@ pub struct StageTimes {
     pub moments: u32,
 }
 
+/// Postures to restart from where a fit leaves the dancer's points unexplained: the motion
+/// database's postures nearest the tracked one (capture sits below search, so the caller brings
+/// them).
+pub trait PoseProposals: Send {
+    /// Postures near `joints_m`, as joint positions in any frame and of any body size.
+    fn propose(&mut self, joints_m: &JointPositions) -> Vec<JointPositions>;
+}
+
 /// Choreo's model-fitting tracker.
 pub struct ChoreoTracker {
     rig: Rig,
@@ -86,6 +102,8 @@ pub struct ChoreoTracker {
     /// Where to look for a person before one is registered (the stage centre by default).
     entry_centre_m: Vec3,
     times: StageTimes,
+    /// The pose prior from the motion database, when the tracker was given one.
+    proposals: Option<Box<dyn PoseProposals>>,
 }
 
 /// Fewest foreground points over all views that count as a person.
@@ -104,7 +122,15 @@ impl ChoreoTracker {
             pose: None,
             entry_centre_m: Vec3::ZERO,
             times: StageTimes::default(),
+            proposals: None,
         }
+    }
+
+    /// The tracker restarting from database postures where its fit leaves points unexplained
+    /// (see [`PoseProposals`]).
+    pub fn with_proposals(mut self, proposals: Box<dyn PoseProposals>) -> Self {
+        self.proposals = Some(proposals);
+        self
     }
 
     /// Time spent per stage so far.
@@ -177,6 +203,17 @@ impl ChoreoTracker {
                 let recovery_started = Instant::now();
                 self.times.fit_s += (recovery_started - fit_started).as_secs_f64();
                 let fitted = self.recover(model, fitted, &previous, &views);
+                let fitted = match self.proposals.as_mut() {
+                    Some(proposals) => propose(
+                        model,
+                        fitted,
+                        &previous,
+                        &views,
+                        proposals.as_mut(),
+                        &self.settings,
+                    ),
+                    None => fitted,
+                };
                 self.times.recovery_s += recovery_started.elapsed().as_secs_f64();
                 (model.clone(), fitted)
             }
@@ -224,20 +261,10 @@ impl ChoreoTracker {
         };
         let started = Instant::now();
         let baseline = fit(&model, &current, &current, None, &views, &settings);
-        let anchors = |pose: &Pose| {
-            let joints_m = pose.positions(&model.skeleton);
-            [Joint::ROOT, Joint::Head].map(|j| joints_m[j.index()])
-        };
-        let current_anchors = anchors(&current);
         let best = starts
             .iter()
             .map(|start| fit(&model, start, start, None, &views, &settings))
-            .filter(|f| {
-                anchors(&f.pose)
-                    .iter()
-                    .zip(&current_anchors)
-                    .all(|(a, b)| a.distance(*b) < START_MAX_SHIFT_M)
-            })
+            .filter(|f| !moved_body(&model, &current, &f.pose))
             .min_by(|a, b| a.energy.total_cmp(&b.energy));
         self.times.recovery_s += started.elapsed().as_secs_f64();
         best.filter(|b| b.energy < baseline.energy)
@@ -374,6 +401,62 @@ impl ChoreoTracker {
         }
         best
     }
+}
+
+/// Fewest unexplained points left after limb restarts worth asking the database for postures.
+const MIN_UNEXPLAINED_FOR_PROPOSALS: usize = 2 * MIN_UNEXPLAINED;
+
+/// Refits from the database's postures nearest `fitted` when it still leaves points
+/// unexplained (a limb the restarts could not recover, a body folded wrongly), each turned to
+/// the tracked torso's facing and placed at its root; a fit is kept when its energy is lower and
+/// it did not move the body ([`START_MAX_SHIFT_M`]).
+fn propose(
+    model: &BodyModel,
+    fitted: Fit,
+    previous: &Pose,
+    views: &[DepthView],
+    proposals: &mut dyn PoseProposals,
+    settings: &TrackerSettings,
+) -> Fit {
+    let unexplained = unexplained_points(model, &fitted.pose, views, UNEXPLAINED_M);
+    if unexplained.len() < MIN_UNEXPLAINED_FOR_PROPOSALS {
+        return fitted;
+    }
+    let joints_m = fitted.pose.positions(&model.skeleton);
+    let Some(facing) = torso_facing(&joints_m) else {
+        return fitted;
+    };
+    let fit_settings = FitSettings {
+        iterations: 6,
+        ..settings.fit
+    };
+    let fitted_pose = fitted.pose;
+    let mut best = fitted;
+    for posture_m in proposals.propose(&joints_m) {
+        let Some(start) =
+            Pose::from_posture_facing(&model.skeleton, &posture_m, facing, fitted_pose.root_m)
+        else {
+            continue;
+        };
+        let candidate = fit(model, &start, previous, None, views, &fit_settings);
+        if candidate.energy < best.energy && !moved_body(model, &fitted_pose, &candidate.pose) {
+            best = candidate;
+        }
+    }
+    best
+}
+
+/// Whether a fit from an outside start moved the body rather than re-posed it: its hips or head
+/// ended farther than [`START_MAX_SHIFT_M`] from `tracked`'s, folded onto another part of the
+/// cloud, whatever its energy.
+fn moved_body(model: &BodyModel, tracked: &Pose, fitted: &Pose) -> bool {
+    let (a, b) = (
+        tracked.positions(&model.skeleton),
+        fitted.positions(&model.skeleton),
+    );
+    [Joint::ROOT, Joint::Head]
+        .iter()
+        .any(|j| a[j.index()].distance(b[j.index()]) >= START_MAX_SHIFT_M)
 }
 
 /// Points farther than this from the body are unexplained.
