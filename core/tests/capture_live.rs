@@ -83,7 +83,8 @@ fn a_visitor_is_registered_tracked_and_their_held_pose_given_once() {
     );
     // The T-pose is not offered: only the pose the visitor moved into and held.
     assert_eq!(held.len(), 1, "one held pose");
-    // Measured: head 6 cm, ankles 5 cm, wrists 7 and 14 cm.
+    // Measured: head 4 cm, ankles 4 cm, wrists 17 and 33 cm (the held pose: one view's arms
+    // are what the database proposals correct).
     for joint in [Joint::Head, Joint::AnkleLeft, Joint::AnkleRight] {
         let e = error_cm(&held[0], &truth, joint);
         assert!(e < 10.0, "{joint:?} {e:.1} cm from the truth");

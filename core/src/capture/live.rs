@@ -58,6 +58,12 @@ impl Default for LiveSettings {
             // tracker, within a 30 fps budget on one core.
             tracker: TrackerSettings {
                 points_per_view: 1000,
+                // The kiosk levels its one sensor on the very floor it cuts (no calibration
+                // carries another sensor's error into it), and sees each foot from one side
+                // only, where the studio's 4 cm cut takes much of what is seen of a shoe: at
+                // 2.5 cm, kiosk-eval's ankles within 10 cm rose from 85 to 94 % (seed 1) and
+                // from 86 to 91 % (seed 2), and top-5 from 92 to 94 % and 86 to 88 %.
+                floor_m: 0.025,
                 fit: FitSettings {
                     iterations: 14,
                     ..tracker.fit

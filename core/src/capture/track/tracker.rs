@@ -35,6 +35,8 @@ pub struct TrackerSettings {
     pub sensors: Option<Vec<usize>>,
     /// Points kept per view after thinning.
     pub points_per_view: usize,
+    /// Returns below this height are the floor ([`Volume::floor_m`]).
+    pub floor_m: f32,
     pub fit: FitSettings,
     /// Iterations of the registration fit.
     pub registration_iterations: usize,
@@ -48,6 +50,7 @@ impl Default for TrackerSettings {
         Self {
             sensors: None,
             points_per_view: 700,
+            floor_m: Volume::STUDIO_FLOOR_M,
             fit: FitSettings::default(),
             registration_iterations: 30,
             known_skeleton: None,
@@ -125,7 +128,10 @@ impl ChoreoTracker {
 
     /// The segmented views of a moment around `centre_m`.
     pub fn views(&self, moment: &DepthMoment, centre_m: Vec3) -> Vec<DepthView> {
-        let volume = Volume::around(centre_m);
+        let volume = Volume {
+            floor_m: self.settings.floor_m,
+            ..Volume::around(centre_m)
+        };
         moment
             .frames
             .iter()

@@ -23,21 +23,24 @@ pub struct Volume {
     /// The cylinder's axis on the floor (y ignored).
     pub centre_m: Vec3,
     pub radius_m: f32,
-    /// Returns below this height are the floor. Depth noise spreads a levelled floor's returns
-    /// about a centimetre either way at 3 m; with a 2.5 cm cut, enough of them rose into the
-    /// volume to drag the feet (ankles within 10 cm fell from 95 to 64 % on the harness's
-    /// calibrated takes), and a shoe's sole below 4 cm is barely seen anyway.
+    /// Returns below this height are the floor.
     pub floor_m: f32,
     pub ceiling_m: f32,
 }
 
 impl Volume {
+    /// The studio's floor cut. Depth noise spreads a levelled floor's returns about a centimetre
+    /// either way at 3 m; with a 2.5 cm cut, enough of them rose into the volume to drag the feet
+    /// (ankles within 10 cm fell from 95 to 64 % on the harness's calibrated takes), and a shoe's
+    /// sole below 4 cm is barely seen anyway.
+    pub const STUDIO_FLOOR_M: f32 = 0.04;
+
     /// The volume around a dancer at `centre_m`.
     pub fn around(centre_m: Vec3) -> Self {
         Self {
             centre_m,
             radius_m: 1.3,
-            floor_m: 0.04,
+            floor_m: Self::STUDIO_FLOOR_M,
             ceiling_m: 2.5,
         }
     }
