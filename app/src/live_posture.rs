@@ -5,8 +5,8 @@
 //! is searched, the best windows' centre postures go back to the tracker as pose proposals
 //! ([`LiveTracker::refine`]), and the refined posture is what the visitor's search uses.
 
-use std::collections::HashMap;
 use std::collections::hash_map::Entry;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
@@ -28,11 +28,21 @@ use choreo_core::skeleton::JointPositions;
 /// HandRight, HandLeft, AnkleRight, AnkleLeft, Head; windows kept). One view loses arms more
 /// than anything, so most proposals come from a search that barely weighs the hands: poses
 /// whose legs, head and torso match, with arms the depth then chooses between.
+///
+/// Twice the windows first kept (6, 14, 6): in most of kiosk-eval's misses, where the tracked
+/// posture had both arms or a leg wrong, the true posture fitted as a proposal beat the one
+/// refine kept, so the proposals fell short, not the fit (top-5 88.2 → 92.2 % on seed 2; seed 1
+/// stayed at 94.1 %).
 const PROPOSAL_SEARCHES: [([f32; 5], usize); 3] = [
-    ([1.0, 1.0, 1.0, 1.0, 1.0], 6),
-    ([0.1, 0.1, 1.0, 1.0, 1.0], 14),
-    ([1.0, 1.0, 0.1, 0.1, 1.0], 6),
+    ([1.0, 1.0, 1.0, 1.0, 1.0], 12),
+    ([0.1, 0.1, 1.0, 1.0, 1.0], 28),
+    ([1.0, 1.0, 0.1, 0.1, 1.0], 12),
 ];
+
+/// Windows of the kiosk's own search ([`PostureFinder::search_tracked`]) also proposed, so those
+/// just outside the five it shows are tried against the depth too (top-5 92.2 → 93.1 % on
+/// seed 2).
+const KIOSK_PROPOSALS: usize = 10;
 
 /// Rounds of search and refit for one held pose (a better fit finds better proposals).
 const PROPOSAL_ROUNDS: usize = 3;
@@ -108,9 +118,9 @@ impl PostureFinder {
         search(&self.table, &self.windows, &query, &options).context("searching the posture")
     }
 
-    /// The held posture refined by database proposals: searched (see [`PROPOSAL_SEARCHES`]),
-    /// the windows' centre postures fitted to the tracker's last frame, the best fit kept, and
-    /// again from what it found.
+    /// The held posture refined by database proposals: searched (see [`PROPOSAL_SEARCHES`] and
+    /// [`KIOSK_PROPOSALS`]), the windows' centre postures fitted to the tracker's last frame, the
+    /// best fit kept, and again from what it found.
     pub fn refine(
         &mut self,
         live: &mut LiveTracker,
@@ -136,8 +146,15 @@ impl PostureFinder {
             };
             hits.extend(self.search_weighted(posture_m, top_k, weights)?);
         }
+        hits.extend(self.search_tracked(posture_m, KIOSK_PROPOSALS)?);
+        // A window that several searches found is fitted once.
+        let mut tried = HashSet::new();
         let mut proposals = Vec::with_capacity(hits.len());
         for hit in hits {
+            let centre = hit.start_frame + hit.window_frames / 2;
+            if !tried.insert((hit.clip_id, centre)) {
+                continue;
+            }
             let clip = match self.clips.entry(hit.clip_id) {
                 Entry::Occupied(e) => e.into_mut(),
                 Entry::Vacant(e) => e.insert(
@@ -146,8 +163,8 @@ impl PostureFinder {
                         .with_context(|| format!("loading clip {}", hit.clip_id.0))?,
                 ),
             };
-            let centre = (hit.start_frame + hit.window_frames / 2) as usize;
-            proposals.push(clip.joint_positions(centre.min(clip.frame_count() - 1)));
+            let frame = (centre as usize).min(clip.frame_count() - 1);
+            proposals.push(clip.joint_positions(frame));
         }
         Ok(proposals)
     }
