@@ -224,6 +224,11 @@ fn skeleton_over_ui(ui: &egui::Ui, rect: egui::Rect, picture: &DepthPicture, vie
 
 /// What the visitor should do next, and the hold countdown.
 fn prompt_ui(ui: &mut egui::Ui, view: &LiveView, kiosk: bool) {
+    // A replay that ended or a sensor that was lost sees nobody: the last frame's "hold still"
+    // would be stale.
+    if view.status != SensorStatus::Streaming {
+        return;
+    }
     let size = if kiosk { 22.0 } else { 15.0 };
     let text = |t: &str| egui::RichText::new(t).size(size).strong();
     match view.state {
@@ -248,14 +253,11 @@ fn prompt_ui(ui: &mut egui::Ui, view: &LiveView, kiosk: bool) {
             });
         }
     }
-    // The rate says something only while frames come.
-    if view.status == SensorStatus::Streaming {
-        ui.label(
-            egui::RichText::new(format!("tracking at {:.0} fps", view.fps))
-                .small()
-                .color(ui.visuals().weak_text_color()),
-        );
-    }
+    ui.label(
+        egui::RichText::new(format!("tracking at {:.0} fps", view.fps))
+            .small()
+            .color(ui.visuals().weak_text_color()),
+    );
 }
 
 /// A ring that fills as the hold goes on.
