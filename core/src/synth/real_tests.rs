@@ -221,6 +221,37 @@ fn incremental_bakes_of_real_clips_equal_fresh_ones() {
     }
 }
 
+/// Moving the first clip shifts every output frame's index, but where the next clip's chain point
+/// stays (after a gap it starts on its first frame whatever the gap) only the seam, the release
+/// of the next clip's alignment and the feet planted across them change: the frames after them
+/// are reused by timeline frame, and the bake equals a full recomposition. Some of these moves
+/// leave a foot planted elsewhere across the first reused frame, so recomputation runs on until
+/// the planting agrees again.
+#[test]
+fn moving_the_first_clip_recomputes_only_the_seam_it_changes() {
+    let mut composition = dance();
+    let mut baker = Baker::new();
+    baker.bake(&composition).unwrap();
+    for start_s in [0.1, 0.2, 0.1, 0.4, 0.0, 0.3] {
+        composition.set_start(0, start_s).unwrap();
+        let incremental = baker.bake(&composition).unwrap().clone();
+        let recomposed = baker.recomposed_frames();
+        let fresh = super::Bake::new(&composition).unwrap();
+        super::bake::tests::assert_same(&incremental, &fresh, (start_s * 10.0) as usize);
+        let frames = incremental.clip.frame_count();
+        let first_seam_frame = (composition.seams()[0].window_start_frame
+            - composition.clips()[0].start_frame()) as usize;
+        println!(
+            "start {start_s} s: frames {recomposed:?} of {frames}, seam at {first_seam_frame}"
+        );
+        assert!(
+            recomposed.start >= first_seam_frame.min(frames),
+            "{recomposed:?}"
+        );
+        assert!(recomposed.len() < frames / 4, "{recomposed:?} of {frames}");
+    }
+}
+
 /// Random edit sequences (moves, trims, control points, removals and insertions, several at once)
 /// on real clips: every incremental bake equals a full recomposition bit for bit.
 #[test]

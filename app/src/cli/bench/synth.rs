@@ -1,6 +1,7 @@
 //! `choreo bench synth`: how long recomposing a 10-clip, 2-minute dance takes after each kind of
 //! edit, as a ratio to a full recomposition (fresh caches: clip analyses and every frame) measured
-//! in the same run. Targets: full ≤ 5 ms, moving one clip or one control point ≤ 1 ms.
+//! in the same run, with the output frames each recomputed (the median; the rest are reused).
+//! Targets: full ≤ 5 ms, moving one clip or one control point ≤ 1 ms.
 
 use std::io::Write;
 use std::sync::Arc;
@@ -90,9 +91,10 @@ pub fn run(cli: &Cli, args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<(
         ),
         (
             "trim the middle clip's end 0.2 s",
+            // Shorter first: a clip played to its end cannot play on.
             Box::new(move |c, sign| {
                 let placed = &c.clips()[middle];
-                let out_s = placed.trim.out_s.unwrap_or(placed.clip.duration_s()) + 0.2 * sign;
+                let out_s = placed.trim.out_s.unwrap_or(placed.clip.duration_s()) - 0.2 * sign;
                 let trim = Trim {
                     in_s: placed.trim.in_s,
                     out_s: Some(out_s),
@@ -118,27 +120,36 @@ pub fn run(cli: &Cli, args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<(
     writeln!(out)?;
     writeln!(
         out,
-        "{:<36} {:>10} {:>8} {:>10} {:>8}",
-        "recomposition", "median ms", "× full", "best ms", "target"
+        "{:<36} {:>10} {:>8} {:>10} {:>8} {:>8}",
+        "recomposition", "median ms", "× full", "best ms", "frames", "target"
     )?;
     let row = |out: &mut dyn Write,
                name: &str,
                (median_s, best_s): (f64, f64),
+               frames: usize,
                target: &str|
      -> anyhow::Result<()> {
         writeln!(
             out,
-            "{:<36} {:>10.3} {:>8.3} {:>10.3} {:>8}",
+            "{:<36} {:>10.3} {:>8.3} {:>10.3} {:>8} {:>8}",
             name,
             median_s * 1e3,
             median_s / full_s.0,
             best_s * 1e3,
+            frames,
             target
         )?;
         Ok(())
     };
-    row(out, "full (fresh caches)", full_s, "≤ 5 ms")?;
-    row(out, "every frame (clip analyses cached)", rebake_s, "")?;
+    let all_frames = baker.recomposed_frames().len();
+    row(out, "full (fresh caches)", full_s, all_frames, "≤ 5 ms")?;
+    row(
+        out,
+        "every frame (clip analyses cached)",
+        rebake_s,
+        all_frames,
+        "",
+    )?;
     let selected = edits
         .iter()
         .filter(|(name, _)| args.only.as_deref().is_none_or(|only| name.contains(only)));
@@ -147,14 +158,24 @@ pub fn run(cli: &Cli, args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<(
         let mut baker = Baker::new();
         baker.bake(&edited)?;
         let mut samples = Vec::with_capacity(repeats);
+        let mut frames = Vec::with_capacity(repeats);
         for k in 0..repeats {
             let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
             edit(&mut edited, sign)?;
             let started = Instant::now();
             baker.bake(&edited)?;
             samples.push(started.elapsed().as_secs_f64());
+            frames.push(baker.recomposed_frames().len());
         }
-        row(out, name, median_and_best(&mut samples), "≤ 1 ms")?;
+        frames.sort_unstable();
+        let median_frames = frames[frames.len() / 2];
+        row(
+            out,
+            name,
+            median_and_best(&mut samples),
+            median_frames,
+            "≤ 1 ms",
+        )?;
     }
     writeln!(
         out,

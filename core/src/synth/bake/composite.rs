@@ -1,8 +1,8 @@
 //! Composing output frames.
 //!
-//! Everything after the first frame an edit reaches does change — later clips continue from where
+//! The frames an edit reaches ([`super::invalidate`]) do change — later clips continue from where
 //! earlier ones end, so their roots move along the path by other than a rigid motion and their
-//! pinned feet need new IK — and is recomputed in parallel chunks, each frame re-mapping its
+//! pinned feet need new IK — and are recomputed in parallel chunks, each frame re-mapping its
 //! root along the path (one arc-length lookup that walks on from the previous frame's) and
 //! solving IK against its cached legs.
 
@@ -79,21 +79,54 @@ impl FrameContext<'_> {
 /// Output frames per parallel chunk.
 const CHUNK_FRAMES: usize = 256;
 
-/// Recomputes output frames `from..`: roots, rotations, contacts, arc positions, then feet.
-pub(super) fn compose_frames(
+/// Recomputes the `dirty` output frames, and on past them until the feet are planted as the
+/// reused frames after them had them (`pins_after`: the old pins before the first reused frame).
+/// Returns the frames recomputed.
+pub(super) fn compose_dirty_frames(
     context: &FrameContext<'_>,
     mixes: &[FrameMix],
-    from: usize,
+    dirty: std::ops::Range<usize>,
+    pins_after: [PinState; 2],
+    planting: FootPlanting,
+    bake: &mut Bake,
+) -> std::ops::Range<usize> {
+    let frames = mixes.len();
+    let start = dirty.start;
+    let (mut frames_to_compose, mut expected) = (dirty, pins_after);
+    loop {
+        compose_frames(context, mixes, frames_to_compose.clone(), planting, bake);
+        let end = frames_to_compose.end;
+        if end >= frames || pins_before(&bake.pin_states, end) == expected {
+            return start..end;
+        }
+        // A foot planted elsewhere than before carries on into the reused frames: recompute them
+        // until its contact and release are over.
+        frames_to_compose = end..(end + CHUNK_FRAMES / 16).min(frames);
+        expected = pins_before(&bake.pin_states, frames_to_compose.end);
+    }
+}
+
+/// The pins carried into output frame `frame`.
+fn pins_before(states: &[[PinState; 2]], frame: usize) -> [PinState; 2] {
+    frame
+        .checked_sub(1)
+        .map_or([PinState::Free; 2], |before| states[before])
+}
+
+/// Recomputes output frames `frames`: roots, rotations, contacts, arc positions, then feet.
+fn compose_frames(
+    context: &FrameContext<'_>,
+    mixes: &[FrameMix],
+    frames: std::ops::Range<usize>,
     planting: FootPlanting,
     bake: &mut Bake,
 ) {
-    let frames = mixes.len();
-    let from = from.min(frames);
-    let mut stances = vec![Stance::default(); frames - from];
-    let roots = &mut bake.clip.root_positions_m[from..];
-    let rotations = &mut bake.clip.local_rotations[from * JOINT_COUNT..];
-    let arcs = &mut bake.path_arc_m[from..];
-    let contacts = &mut bake.contacts[from..];
+    let from = frames.start;
+    let mut stances = vec![Stance::default(); frames.len()];
+    let roots = &mut bake.clip.root_positions_m[frames.clone()];
+    let rotations = &mut bake.clip.local_rotations[from * JOINT_COUNT..frames.end * JOINT_COUNT];
+    let arcs = &mut bake.path_arc_m[frames.clone()];
+    let contacts = &mut bake.contacts[frames.clone()];
     roots
         .par_chunks_mut(CHUNK_FRAMES)
         .zip(rotations.par_chunks_mut(CHUNK_FRAMES * JOINT_COUNT))
@@ -123,12 +156,12 @@ pub(super) fn compose_frames(
             },
         );
     if planting == FootPlanting::Off {
-        bake.pins[from..].fill([FootPin::Free; 2]);
-        bake.pin_states[from..].fill([PinState::Free; 2]);
+        bake.pins[frames.clone()].fill([FootPin::Free; 2]);
+        bake.pin_states[frames].fill([PinState::Free; 2]);
         return;
     }
     let input = PinFrames {
-        frames: from..frames,
+        frames,
         root_positions_m: &bake.clip.root_positions_m,
         contacts: &bake.contacts,
         stances: &stances,

@@ -32,7 +32,7 @@ use super::travel::ClipTravel;
 use crate::motion::{ARCHIVE_FPS, Clip, ClipMeta};
 use crate::skeleton::{JOINT_COUNT, Skeleton};
 use cache::{BlendedFrame, ClipBodies, SeamKey};
-use composite::{FrameContext, compose_frames};
+use composite::{FrameContext, compose_dirty_frames};
 use invalidate::reusable;
 use placement::{Placement, place_clips};
 
@@ -115,6 +115,8 @@ struct Baked {
     bake: Bake,
     composition: Composition,
     placements: Vec<Placement>,
+    /// The output frames this bake computed (the others were reused).
+    recomposed: std::ops::Range<usize>,
 }
 
 impl Baker {
@@ -159,6 +161,11 @@ impl Baker {
         self.last.as_ref().map(|b| &b.bake)
     }
 
+    /// The output frames the last bake computed (the others it reused from the bake before).
+    pub fn recomposed_frames(&self) -> std::ops::Range<usize> {
+        self.last.as_ref().map_or(0..0, |b| b.recomposed.clone())
+    }
+
     /// Drops the cached bake (clip analyses stay), so the next call recomputes every frame.
     pub fn forget_bake(&mut self) {
         self.last = None;
@@ -189,12 +196,12 @@ impl Baker {
             .collect();
         let frames = timeline.frame_count();
 
-        let reuse_from = self
+        let reuse = self
             .last
             .take()
-            .and_then(|last| reusable(last, composition, &timeline, &placements));
-        let (mut bake, dirty_from) = match reuse_from {
-            Some((bake, dirty_from)) => (bake, dirty_from),
+            .and_then(|last| reusable(last, composition, &timeline, &placements, &skeleton));
+        let (mut bake, dirty, pins_after) = match reuse {
+            Some(reuse) => (reuse.bake, reuse.dirty, reuse.tail_pins_before),
             None => (
                 Bake {
                     clip: Clip {
@@ -211,7 +218,8 @@ impl Baker {
                     pins: vec![[FootPin::Free; 2]; frames],
                     pin_states: vec![[PinState::Free; 2]; frames],
                 },
-                0,
+                0..frames,
+                [PinState::Free; 2],
             ),
         };
         bake.clip.meta = ClipMeta {
@@ -232,10 +240,11 @@ impl Baker {
             placements: &placements,
             first_frame: timeline.first_frame,
         };
-        compose_frames(
+        let recomposed = compose_dirty_frames(
             &context,
             &timeline.mixes,
-            dirty_from,
+            dirty,
+            pins_after,
             self.planting,
             &mut bake,
         );
@@ -244,6 +253,7 @@ impl Baker {
             bake,
             composition: composition.clone(),
             placements,
+            recomposed,
         })
     }
 }

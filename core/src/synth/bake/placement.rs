@@ -37,6 +37,28 @@ pub(super) struct Placement {
     align: Align,
 }
 
+impl Placement {
+    /// Whether the two place a clip alike but for their root alignments' offsets, yaws and
+    /// timing (see [`Self::aligned_alike`]).
+    pub(super) fn same_but_alignment(&self, other: &Self) -> bool {
+        self.origin_arc_m == other.origin_arc_m
+            && self.scale == other.scale
+            && self.in_frame == other.in_frame
+            && self.in_place == other.in_place
+            && self.align.turns_rad == other.align.turns_rad
+    }
+
+    /// Whether the root alignment at timeline frame `t` moves the root as `other`'s does at
+    /// `other_t`: the same share remains, and where some does, of the same offset and yaw.
+    pub(super) fn aligned_alike(&self, t: i64, other: &Self, other_t: i64) -> bool {
+        let remaining = self.align.remaining(t);
+        remaining == other.align.remaining(other_t)
+            && (remaining <= 0.0
+                || (self.align.offset_m == other.align.offset_m
+                    && self.align.yaw_rad == other.align.yaw_rad))
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct InPlace {
     /// Yaw turn applied to the whole clip, radians.
