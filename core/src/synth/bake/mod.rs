@@ -3,7 +3,8 @@
 //! - [`placement`]: how each clip's root is laid onto the drawn path and aligned to the previous
 //!   clip at a seam.
 //! - [`cache`]: what [`Baker`] keeps between bakes (clip bodies, seam blends).
-//! - [`invalidate`]: from which output frame an edit forces recomputation.
+//! - [`invalidate`]: which output frames an edit forces recomputing (the last bake's head is kept by
+//!   output index, its tail by timeline frame).
 //! - [`composite`]: the per-frame composition of roots, rotations and planted feet.
 //!
 //! ## Seams
