@@ -79,6 +79,10 @@ impl FrameContext<'_> {
 /// Output frames per parallel chunk.
 const CHUNK_FRAMES: usize = 256;
 
+/// Output frames recomputed at a time past a reused tail's start while the feet planted there
+/// differ from the old bake's: about a contact.
+const CATCH_UP_FRAMES: usize = 16;
+
 /// Recomputes the `dirty` output frames, and on past them until the feet are planted as the
 /// reused frames after them had them (`pins_after`: the old pins before the first reused frame).
 /// Returns the frames recomputed.
@@ -101,7 +105,7 @@ pub(super) fn compose_dirty_frames(
         }
         // A foot planted elsewhere than before carries on into the reused frames: recompute them
         // until its contact and release are over.
-        frames_to_compose = end..(end + CHUNK_FRAMES / 16).min(frames);
+        frames_to_compose = end..(end + CATCH_UP_FRAMES).min(frames);
         expected = pins_before(&bake.pin_states, frames_to_compose.end);
     }
 }
