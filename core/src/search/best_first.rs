@@ -18,6 +18,14 @@
 //! greedy after every round and stops only when nothing pending is bounded at or below the current
 //! `s_k`, rather than fixing a threshold once.
 //!
+//! Where an opened window's score is known to lie at most a fixed width above its bound (the
+//! quantised scores of a single posture: [`WindowSource::bound_width`]), the opened blocks also
+//! bound the k-th score from above before any window is scored ([`Ceiling`]), and the search
+//! stops once nothing pending is bounded at or below the smaller of the two: with every window
+//! not evaluated scoring above an upper bound of the true k-th score, the full greedy's first k
+//! picks and every window before them were evaluated. So the first rounds, whose k-th score is
+//! still high or unknown, score only the windows that can matter.
+//!
 //! A query opens thousands of blocks and scores a few windows of each, so the per-block work
 //! around the kernels matters as much as they do: a round's blocks keep their window bounds in
 //! one buffer, the workers reuse their buffers across blocks, and an opened block's bounds stay
@@ -28,8 +36,9 @@ use std::collections::{BinaryHeap, HashMap};
 
 use rayon::prelude::*;
 
-use super::SearchError;
+use super::score::Alignment;
 use super::topk::{Candidate, greedy_top_k};
+use super::{ClipId, SearchError};
 
 /// Consecutive windows of one clip.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,6 +66,12 @@ pub(crate) trait WindowSource: Sync {
         scratch: &mut Self::Scratch,
         out: &mut Vec<f32>,
     ) -> Result<(), SearchError>;
+
+    /// How far above its bound an opened window's score can lie, if that is known: every window's
+    /// score is at most its [`WindowSource::open`] bound plus this.
+    fn bound_width(&self) -> Option<f64> {
+        None
+    }
 
     /// The exact candidates of the block's windows `offsets` (window `first_window + offset`),
     /// appended to `out`.
@@ -122,13 +137,17 @@ pub(crate) fn best_first<S: WindowSource>(
     let mut round_buffer = Vec::new();
     let mut scored: Vec<Candidate> = Vec::new();
     let mut batch = FIRST_BATCH_PER_RESULT * k;
+    let mut ceiling = source
+        .bound_width()
+        .map(|width| Ceiling::new(width, k, min_gap_frames));
     loop {
         let picks = greedy_top_k(&mut scored, k, min_gap_frames);
-        let threshold = if picks.len() == k {
+        let kth_score = if picks.len() == k {
             picks[k - 1].score
         } else {
             f64::INFINITY
         };
+        let threshold = kth_score.min(ceiling.as_ref().map_or(f64::INFINITY, Ceiling::score));
         let mut round: Vec<u32> = Vec::new();
         while round.len() < batch {
             match frontier.peek(&priority) {
@@ -140,33 +159,52 @@ pub(crate) fn best_first<S: WindowSource>(
             }
         }
         if round.is_empty() {
-            // Nothing left is bounded at or below the k-th score (or nothing is left at all).
+            // Nothing left is bounded at or below the k-th score or its upper bound (or nothing
+            // is left at all).
             return Ok((picks, stats));
         }
         batch = (2 * batch).min(MAX_BATCH.max(batch));
 
-        // The `batch` best blocks at or below the k-th score: each is opened if it is not yet,
-        // and its windows bounded at or below both the k-th score and the smallest priority left
-        // in the heap are evaluated, so that windows are evaluated in rising order of their
-        // bounds (in batches) and few beyond the final k-th score are.
+        // The `batch` best blocks at or below the threshold: each is opened if it is not yet,
+        // and its windows bounded at or below both the threshold (lowered by what the blocks
+        // opened now bound) and the smallest priority left in the heap are evaluated, so that
+        // windows are evaluated in rising order of their bounds (in batches) and few beyond the
+        // final k-th score are.
+        let mut jobs = round_jobs(&round, blocks, &opened, &mut round_buffer);
+        stats.blocks_opened += jobs.iter().filter(|job| !job.opened).count();
+        jobs.par_iter_mut()
+            .filter(|job| !job.opened)
+            .try_for_each_init(
+                || (S::Scratch::default(), Vec::new()),
+                |(scratch, fresh), job| {
+                    let block = &blocks[job.block as usize];
+                    source.open(block, threshold, scratch, fresh)?;
+                    debug_assert_eq!(fresh.len(), block.windows as usize);
+                    for (bound, &fresh) in job.bounds.iter_mut().zip(fresh.iter()) {
+                        *bound = usable_bound(fresh);
+                    }
+                    Ok::<_, SearchError>(())
+                },
+            )?;
+        let threshold = match &mut ceiling {
+            Some(ceiling) => {
+                ceiling.add(jobs.iter().filter(|job| !job.opened).map(|job| {
+                    let block = &blocks[job.block as usize];
+                    (block, &*job.bounds)
+                }));
+                threshold.min(ceiling.score())
+            }
+            None => threshold,
+        };
         let cut = frontier.peek(&priority).map_or(threshold, |b| {
             threshold.min(f64::from(priority[b as usize]))
         });
-        let mut jobs = round_jobs(&round, blocks, &opened, &mut round_buffer);
-        stats.blocks_opened += jobs.iter().filter(|job| !job.opened).count();
         let evaluated: Vec<Vec<Candidate>> = jobs
             .par_iter_mut()
             .try_fold(
-                || (S::Scratch::default(), Vec::new(), Vec::new(), Vec::new()),
-                |(mut scratch, mut fresh, mut offsets, mut out), job| {
+                || (S::Scratch::default(), Vec::new(), Vec::new()),
+                |(mut scratch, mut offsets, mut out), job| {
                     let block = &blocks[job.block as usize];
-                    if !job.opened {
-                        source.open(block, threshold, &mut scratch, &mut fresh)?;
-                        debug_assert_eq!(fresh.len(), block.windows as usize);
-                        for (bound, &fresh) in job.bounds.iter_mut().zip(&fresh) {
-                            *bound = usable_bound(fresh);
-                        }
-                    }
                     offsets.clear();
                     offsets.extend((0..job.bounds.len() as u32).filter(|&o| {
                         let bound = job.bounds[o as usize];
@@ -178,10 +216,10 @@ pub(crate) fn best_first<S: WindowSource>(
                     for &o in &offsets {
                         job.bounds[o as usize] = f32::INFINITY;
                     }
-                    Ok::<_, SearchError>((scratch, fresh, offsets, out))
+                    Ok::<_, SearchError>((scratch, offsets, out))
                 },
             )
-            .map(|folded| folded.map(|(_, _, _, out)| out))
+            .map(|folded| folded.map(|(_, _, out)| out))
             .collect::<Result<_, SearchError>>()?;
         for job in &jobs {
             let lowest = job.bounds.iter().copied().fold(f32::INFINITY, f32::min);
@@ -195,6 +233,73 @@ pub(crate) fn best_first<S: WindowSource>(
             stats.windows_exact += candidates.len();
             scored.extend(candidates);
         }
+    }
+}
+
+/// An upper bound of the k-th score of the full greedy, from the opened blocks' best windows
+/// when every window scores at most a known width above its bound.
+///
+/// If `k` windows each score at most `U` and no window conflicts with two of them, the full
+/// greedy's k-th pick scores at most `U`: each pick at most `U` removes at most one of them, so
+/// while fewer than `k` are taken one of them is still free and the next pick comes no later.
+/// Windows of different clips, or of one clip at least `2 gap − 1` frames apart, are such a set
+/// (a window conflicts with those less than `gap` frames from it), and the greedy top `k` under
+/// that wider gap finds one. A bound from some of the windows holds for all, so the smallest
+/// found so far is kept, and windows above it can never lower it.
+struct Ceiling {
+    width: f64,
+    k: usize,
+    spread_gap_frames: usize,
+    /// The best window of each opened block, with its upper bound as the score and the block's
+    /// clip index as the clip.
+    windows: Vec<Candidate>,
+    score: f64,
+}
+
+impl Ceiling {
+    fn new(width: f64, k: usize, min_gap_frames: usize) -> Self {
+        Self {
+            width,
+            k,
+            spread_gap_frames: 2 * min_gap_frames.max(1) - 1,
+            windows: Vec::new(),
+            score: f64::INFINITY,
+        }
+    }
+
+    /// The upper bound of the k-th score so far (+∞ before `k` such windows are known).
+    fn score(&self) -> f64 {
+        self.score
+    }
+
+    /// Adds the best window of each of these newly opened blocks (their window bounds).
+    fn add<'a>(&mut self, opened: impl Iterator<Item = (&'a BlockSpan, &'a [f32])>) {
+        for (block, bounds) in opened {
+            let Some((offset, &bound)) = bounds
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| b.is_finite())
+                .min_by(|a, b| a.1.total_cmp(b.1))
+            else {
+                continue;
+            };
+            // Bounds are rounded to `f32` downwards: the value before that rounding lies below
+            // the next `f32` up.
+            let upper = f64::from(bound.next_up()) + self.width;
+            self.windows.push(Candidate {
+                score: upper,
+                clip_id: ClipId(i64::from(block.clip_index)),
+                start_frame: block.first_window + offset as u32,
+                mirrored: false,
+                alignment: Alignment::default(),
+            });
+        }
+        let picks = greedy_top_k(&mut self.windows, self.k, self.spread_gap_frames);
+        if picks.len() == self.k {
+            self.score = self.score.min(picks[self.k - 1].score);
+        }
+        let score = self.score;
+        self.windows.retain(|w| w.score <= score);
     }
 }
 
@@ -389,16 +494,16 @@ mod tests {
     use rand::{Rng as _, SeedableRng as _};
 
     use super::*;
-    use crate::search::ClipId;
-    use crate::search::score::Alignment;
 
     /// Windows with known scores and valid but loose bounds.
-    struct Scripted {
+    struct Scripted<'a> {
         /// Per block: (bound, score) of each window.
-        windows: Vec<Vec<(f32, f64)>>,
+        windows: &'a [Vec<(f32, f64)>],
+        /// How far above its bound a score can lie, if the search is told.
+        width: Option<f64>,
     }
 
-    impl WindowSource for Scripted {
+    impl WindowSource for Scripted<'_> {
         type Scratch = ();
 
         fn open(
@@ -411,6 +516,10 @@ mod tests {
             out.clear();
             out.extend(self.windows[block_index(block)].iter().map(|w| w.0));
             Ok(())
+        }
+
+        fn bound_width(&self) -> Option<f64> {
+            self.width
         }
 
         fn exact(
@@ -448,29 +557,43 @@ mod tests {
 
     #[test]
     fn best_first_equals_the_full_greedy_with_loose_bounds() {
-        equals_the_full_greedy(17, 400, 1..40);
+        equals_the_full_greedy(17, 400, 1..40, 3.0);
     }
 
     /// More blocks than the frontier's first slice, so that it refills from the rest and rounds
     /// take blocks opened in earlier rounds again.
     #[test]
     fn best_first_equals_the_full_greedy_over_many_blocks() {
-        let most_opened = equals_the_full_greedy(23, 4, 3 * TIER_BLOCKS..4 * TIER_BLOCKS);
+        let (most_opened, _) = equals_the_full_greedy(23, 4, 3 * TIER_BLOCKS..4 * TIER_BLOCKS, 3.0);
         assert!(
             most_opened > TIER_BLOCKS,
             "at most {most_opened} blocks opened: the frontier never refilled"
         );
     }
 
-    /// Random trials of scripted blocks (`block_counts` of them), best-first against the full
-    /// greedy; the most blocks a trial opened.
+    /// Bounds at most half a score step loose, and the search told so: the same picks, and the
+    /// upper bound of the k-th score spares windows the first rounds would score.
+    #[test]
+    fn an_upper_bound_of_the_kth_score_spares_windows() {
+        let (_, [without, with]) = equals_the_full_greedy(31, 400, 1..40, 0.125);
+        assert!(
+            with < without,
+            "{with} windows scored with the upper bound, {without} without"
+        );
+    }
+
+    /// Random trials of scripted blocks (`block_counts` of them, bounds up to `looseness` below
+    /// the scores), best-first against the full greedy, the search not told and told how loose
+    /// the bounds are; the most blocks a trial opened, and the windows all trials scored each way.
     fn equals_the_full_greedy(
         seed: u64,
         trials: usize,
         block_counts: std::ops::Range<usize>,
-    ) -> usize {
+        looseness: f64,
+    ) -> (usize, [usize; 2]) {
         let mut rng = StdRng::seed_from_u64(seed);
         let mut most_opened = 0;
+        let mut scored = [0; 2];
         for trial in 0..trials {
             let block_count = rng.random_range(block_counts.clone());
             let mut blocks = Vec::new();
@@ -492,7 +615,7 @@ mod tests {
                         let bound = if rng.random_bool(0.05) {
                             f32::NAN
                         } else {
-                            (score - rng.random_range(0.0..3.0)) as f32
+                            (score - rng.random_range(0.0..looseness)) as f32
                         };
                         (bound, score)
                     })
@@ -513,19 +636,26 @@ mod tests {
             }
             let k = rng.random_range(0..15);
             let gap = rng.random_range(1..6);
-            let source = Scripted { windows };
-            let (fast, stats) = best_first(&source, &blocks, block_bounds, k, gap).unwrap();
             let expected = greedy_top_k(&mut all, k, gap);
             let key = |c: &Candidate| (c.score.to_bits(), c.clip_id, c.start_frame);
-            assert_eq!(
-                fast.iter().map(key).collect::<Vec<_>>(),
-                expected.iter().map(key).collect::<Vec<_>>(),
-                "trial {trial}: k {k}, gap {gap}"
-            );
-            assert!(stats.windows_exact <= stats.windows);
-            assert!(stats.blocks_opened <= stats.blocks);
-            most_opened = most_opened.max(stats.blocks_opened);
+            for (told, width) in [None, Some(looseness)].into_iter().enumerate() {
+                let source = Scripted {
+                    windows: &windows,
+                    width,
+                };
+                let (fast, stats) =
+                    best_first(&source, &blocks, block_bounds.clone(), k, gap).unwrap();
+                assert_eq!(
+                    fast.iter().map(key).collect::<Vec<_>>(),
+                    expected.iter().map(key).collect::<Vec<_>>(),
+                    "trial {trial}: k {k}, gap {gap}, width {width:?}"
+                );
+                assert!(stats.windows_exact <= stats.windows);
+                assert!(stats.blocks_opened <= stats.blocks);
+                most_opened = most_opened.max(stats.blocks_opened);
+                scored[told] += stats.windows_exact;
+            }
         }
-        most_opened
+        (most_opened, scored)
     }
 }

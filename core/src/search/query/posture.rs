@@ -127,6 +127,12 @@ impl WindowSource for PostureWindows<'_> {
         Ok(())
     }
 
+    /// A quantised score lies within the quantisation error of the exact one, and the bound is
+    /// that error below the quantised score.
+    fn bound_width(&self) -> Option<f64> {
+        Some(2.0 * self.quantised_error)
+    }
+
     fn exact(
         &self,
         block: &BlockSpan,
