@@ -65,11 +65,10 @@ pub(crate) trait WindowSource: Sync {
         threshold: f64,
         scratch: &mut Self::Scratch,
         out: &mut Vec<f32>,
-    ) -> Result<Opening, SearchError>;
+    ) -> Result<(), SearchError>;
 
-    /// How far above its bound an opened window's score can lie, if that is known: every window
-    /// whose [`WindowSource::open`] bound is at most the threshold it was given scores at most
-    /// its bound plus this.
+    /// How far above its bound an opened window's score can lie, if that is known: every window's
+    /// score is at most its [`WindowSource::open`] bound plus this.
     fn bound_width(&self) -> Option<f64> {
         None
     }
@@ -85,15 +84,6 @@ pub(crate) trait WindowSource: Sync {
     ) -> Result<(), SearchError>;
 }
 
-/// How far [`WindowSource::open`] went for a block.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Opening {
-    /// Its first, cheaper window bounds ruled out every window.
-    Cheap,
-    /// Tighter bounds were computed where the cheap ones left a window in reach.
-    Refined,
-}
-
 /// How much of the data a query looked at.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PruningStats {
@@ -101,10 +91,6 @@ pub struct PruningStats {
     pub blocks: usize,
     /// Blocks whose per-window bounds were computed.
     pub blocks_opened: usize,
-    /// Opened blocks whose cheaper window bounds left a window in reach of the k-th score, so
-    /// that tighter ones were computed (the 16-bit codes of a posture, all the frames of a
-    /// sequence).
-    pub blocks_refined: usize,
     /// Windows the query could consider.
     pub windows: usize,
     /// Windows scored exactly.
@@ -186,29 +172,26 @@ pub(crate) fn best_first<S: WindowSource>(
         // final k-th score are.
         let mut jobs = round_jobs(&round, blocks, &opened, &mut round_buffer);
         stats.blocks_opened += jobs.iter().filter(|job| !job.opened).count();
-        stats.blocks_refined += jobs
-            .par_iter_mut()
+        jobs.par_iter_mut()
             .filter(|job| !job.opened)
-            .map_init(
+            .try_for_each_init(
                 || (S::Scratch::default(), Vec::new()),
                 |(scratch, fresh), job| {
                     let block = &blocks[job.block as usize];
-                    let opening = source.open(block, threshold, scratch, fresh)?;
+                    source.open(block, threshold, scratch, fresh)?;
                     debug_assert_eq!(fresh.len(), block.windows as usize);
                     for (bound, &fresh) in job.bounds.iter_mut().zip(fresh.iter()) {
                         *bound = usable_bound(fresh);
                     }
-                    Ok(usize::from(opening == Opening::Refined))
+                    Ok::<_, SearchError>(())
                 },
-            )
-            .try_reduce(|| 0, |a, b| Ok(a + b))?;
+            )?;
         let threshold = match &mut ceiling {
             Some(ceiling) => {
-                let fresh = jobs.iter().filter(|job| !job.opened);
-                ceiling.add(
-                    fresh.map(|job| (&blocks[job.block as usize], &*job.bounds)),
-                    threshold,
-                );
+                ceiling.add(jobs.iter().filter(|job| !job.opened).map(|job| {
+                    let block = &blocks[job.block as usize];
+                    (block, &*job.bounds)
+                }));
                 threshold.min(ceiling.score())
             }
             None => threshold,
@@ -289,19 +272,13 @@ impl Ceiling {
         self.score
     }
 
-    /// Adds the best window of each of these newly opened blocks (their window bounds, opened
-    /// under `threshold`: the width holds for those at or below it; leaving the others out only
-    /// loosens the bound).
-    fn add<'a>(
-        &mut self,
-        opened: impl Iterator<Item = (&'a BlockSpan, &'a [f32])>,
-        threshold: f64,
-    ) {
+    /// Adds the best window of each of these newly opened blocks (their window bounds).
+    fn add<'a>(&mut self, opened: impl Iterator<Item = (&'a BlockSpan, &'a [f32])>) {
         for (block, bounds) in opened {
             let Some((offset, &bound)) = bounds
                 .iter()
                 .enumerate()
-                .filter(|(_, b)| b.is_finite() && f64::from(**b) <= threshold)
+                .filter(|(_, b)| b.is_finite())
                 .min_by(|a, b| a.1.total_cmp(b.1))
             else {
                 continue;
@@ -535,10 +512,10 @@ mod tests {
             _: f64,
             _: &mut (),
             out: &mut Vec<f32>,
-        ) -> Result<Opening, SearchError> {
+        ) -> Result<(), SearchError> {
             out.clear();
             out.extend(self.windows[block_index(block)].iter().map(|w| w.0));
-            Ok(Opening::Cheap)
+            Ok(())
         }
 
         fn bound_width(&self) -> Option<f64> {

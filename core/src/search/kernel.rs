@@ -1,10 +1,6 @@
 //! The inner loops: plain lane-block loops over contiguous columns that the compiler vectorises,
 //! compiled for the best instruction set the CPU has (AVX2 + FMA where present) through `pulp`'s
 //! runtime dispatch.
-//!
-//! The quantised scan reads a block's window values as 16-bit codes or as 8-bit codes over the
-//! block's own range ([`BlockCodes`]); both come to it in 16-bit code units, so one scan and one
-//! set of folded query terms serve both.
 
 use super::layout::{BLOCK_WINDOWS, WINDOW_DIMS};
 use super::score::Align;
@@ -36,51 +32,10 @@ const _: () = assert!(BLOCK_WINDOWS.is_multiple_of(LANES));
 /// Windows per block of the sequence correlation (accumulators stay in registers).
 pub(crate) const SEQUENCE_BLOCK: usize = 16;
 
-/// A block's quantised window values, dimension by dimension.
-pub(crate) trait BlockCodes: Copy {
-    /// Dimension `d` of windows `w0..w0 + LANES`, in 16-bit code units.
-    fn lanes(self, d: usize, w0: usize) -> [f32; LANES];
-}
-
-/// 16-bit codes, `codes[d][w]`.
-impl BlockCodes for &[&[u16]; WINDOW_DIMS] {
-    #[inline(always)]
-    fn lanes(self, d: usize, w0: usize) -> [f32; LANES] {
-        let c = &self[d][w0..w0 + LANES];
-        let mut x = [0.0; LANES];
-        for l in 0..LANES {
-            x[l] = f32::from(c[l]);
-        }
-        x
-    }
-}
-
-/// 8-bit codes of one block, `codes[d * BLOCK_WINDOWS + w]`, standing for `base[d] + scale[d] ·
-/// code` in 16-bit code units.
-#[derive(Clone, Copy)]
-pub(crate) struct CoarseCodes<'a> {
-    pub codes: &'a [u8],
-    pub base: &'a [f32; WINDOW_DIMS],
-    pub scale: &'a [f32; WINDOW_DIMS],
-}
-
-impl BlockCodes for CoarseCodes<'_> {
-    #[inline(always)]
-    fn lanes(self, d: usize, w0: usize) -> [f32; LANES] {
-        let c = &self.codes[d * BLOCK_WINDOWS + w0..d * BLOCK_WINDOWS + w0 + LANES];
-        let (base, scale) = (self.base[d], self.scale[d]);
-        let mut x = [0.0; LANES];
-        for l in 0..LANES {
-            x[l] = scale.mul_add(f32::from(c[l]), base);
-        }
-        x
-    }
-}
-
-/// Scores `windows` windows from their quantised codes (padded past `windows` to whole lane
-/// blocks) with each term set and keeps, per window, the smallest: `out[w]`.
-pub(crate) fn score_quantised<C: BlockCodes>(
-    codes: C,
+/// Scores `windows` windows from their quantised codes (`codes[d][w]`, padded past `windows` to
+/// whole lane blocks) with each term set and keeps, per window, the smallest: `out[w]`.
+pub(crate) fn score_quantised(
+    codes: &[&[u16]; WINDOW_DIMS],
     windows: usize,
     terms: &[FoldedTerms],
     align: Align,
@@ -102,15 +57,15 @@ pub(crate) fn score_quantised<C: BlockCodes>(
 /// for the detected instruction set, and so is everything it calls (all `#[inline(always)]`), so
 /// the lane loops vectorise and `mul_add` is one FMA instruction. (A closure would be compiled
 /// apart, for the baseline CPU, where `mul_add` is a slow library call.)
-struct QuantisedScan<'a, C> {
-    codes: C,
+struct QuantisedScan<'a> {
+    codes: &'a [&'a [u16]; WINDOW_DIMS],
     windows: usize,
     terms: &'a [FoldedTerms],
     align: Align,
     out: &'a mut [f32],
 }
 
-impl<C: BlockCodes> pulp::WithSimd for QuantisedScan<'_, C> {
+impl pulp::WithSimd for QuantisedScan<'_> {
     type Output = ();
 
     #[inline(always)]
@@ -123,16 +78,16 @@ impl<C: BlockCodes> pulp::WithSimd for QuantisedScan<'_, C> {
             out,
         } = self;
         match align {
-            Align::Off => score_blocks::<0, C>(codes, windows, terms, out),
-            Align::Yaw => score_blocks::<1, C>(codes, windows, terms, out),
-            Align::YawShift => score_blocks::<2, C>(codes, windows, terms, out),
+            Align::Off => score_blocks::<0>(codes, windows, terms, out),
+            Align::Yaw => score_blocks::<1>(codes, windows, terms, out),
+            Align::YawShift => score_blocks::<2>(codes, windows, terms, out),
         }
     }
 }
 
 #[inline(always)]
-fn score_blocks<const ALIGN: u8, C: BlockCodes>(
-    codes: C,
+fn score_blocks<const ALIGN: u8>(
+    codes: &[&[u16]; WINDOW_DIMS],
     windows: usize,
     terms: &[FoldedTerms],
     out: &mut [f32],
@@ -143,8 +98,11 @@ fn score_blocks<const ALIGN: u8, C: BlockCodes>(
         // Plain loops, not `std::array::from_fn`: that is not always inlined, and out of line
         // it runs on the baseline instruction set.
         let mut x = [[0.0f32; LANES]; WINDOW_DIMS];
-        for (d, x) in x.iter_mut().enumerate() {
-            *x = codes.lanes(d, w0);
+        for (x, codes) in x.iter_mut().zip(codes) {
+            let c = &codes[w0..w0 + LANES];
+            for l in 0..LANES {
+                x[l] = f32::from(c[l]);
+            }
         }
         for t in terms {
             let score = score_lanes::<ALIGN>(&x, t);

@@ -489,79 +489,36 @@ fn quantised_scores_stay_within_their_bound() {
     for align in [Align::Off, Align::Yaw, Align::YawShift] {
         let clip = &db.clips[1];
         let posture = perturbed(&mut rng, &clip.frames[3], 0.05);
-        let [fine, coarse] = quantisation_errors(&db, &windows, &posture, taper, align);
-        assert!(fine.worst > 0.0, "quantisation does move scores");
-        assert!(
-            fine.bound < 1e-3,
-            "the 16-bit bound is tight: {}",
-            fine.bound
-        );
-        assert!(
-            coarse.worst > fine.worst && coarse.bound > fine.bound,
-            "8 bits are coarser: {coarse:?} vs {fine:?}"
-        );
-    }
-}
-
-/// The largest error of a quantised window score and the largest error bound over a table's
-/// blocks.
-#[derive(Clone, Copy, Debug, Default)]
-pub(super) struct QuantisationError {
-    pub worst: f64,
-    pub bound: f64,
-}
-
-/// Scores every window of `db` for `posture` from its 16-bit and its 8-bit codes and asserts
-/// each within its error bound of the reference score; the errors and bounds, 16-bit then 8-bit.
-pub(super) fn quantisation_errors(
-    db: &Database,
-    windows: &WindowTable,
-    posture: &PostureFeatures,
-    taper: Taper,
-    align: Align,
-) -> [QuantisationError; 2] {
-    let weights = SearchWeights::default();
-    let terms = score::PostureTerms::new(posture, &weights, 1.0);
-    let totals = score::QueryTotals::from_terms([&terms], &weights);
-    let folded = windows.fold(&terms, &totals);
-    let mut errors = [QuantisationError::default(); 2];
-    let mut out = Vec::new();
-    for block in windows.summaries().blocks() {
-        let clip = &db.clips[block.clip_index as usize];
-        for (precision, errors) in errors.iter_mut().enumerate() {
-            let half_steps = if precision == 0 {
-                windows.score_block(block, &[folded], align, &mut out);
-                windows.half_steps()
-            } else {
-                windows.score_block_coarse(block, &[folded], align, &mut out);
-                windows.coarse_half_steps(block)
-            };
-            let bound = windows
-                .score_error(&terms, &totals, align)
-                .bound(&half_steps);
-            errors.bound = errors.bound.max(bound);
+        let terms = score::PostureTerms::new(&posture, &weights, 1.0);
+        let totals = score::QueryTotals::from_terms([&terms], &weights);
+        let folded = windows.fold(&terms, &totals);
+        let bound = windows.score_error_bound(&terms, &totals, align);
+        assert!(bound < 1e-3, "the 16-bit bound is tight: {bound}");
+        let mut worst: f64 = 0.0;
+        for block in windows.summaries().blocks() {
+            let clip = &db.clips[block.clip_index as usize];
+            let mut out = Vec::new();
+            windows.score_block(block, &[folded], align, &mut out);
             for (o, &quantised) in out.iter().enumerate() {
                 let t = block.first_window as usize + o;
-                let n = taper.window_frames as usize;
                 let exact = reference_window_score(
-                    &[*posture],
-                    &clip.frames[t..t + n],
+                    &[posture],
+                    &clip.frames[t..t + 30],
                     taper,
                     &weights,
                     align,
                 );
                 let error = (f64::from(quantised) - exact).abs();
-                errors.worst = errors.worst.max(error);
+                worst = worst.max(error);
                 assert!(
                     error <= bound,
-                    "{align:?} {} bits, clip {} window {t}: {error} > {bound}",
-                    16 >> precision,
+                    "{align:?} clip {} window {t}: {error} > {bound}",
                     block.clip_index
                 );
             }
         }
+        assert!(worst > 0.0, "quantisation does move scores");
     }
-    errors
 }
 
 #[test]

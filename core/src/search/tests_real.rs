@@ -9,8 +9,8 @@ use rand::{Rng as _, SeedableRng as _};
 use rand_distr::{Distribution as _, Normal};
 
 use super::tests::{
-    Database, RefClip, assert_same_hits, bounds_at_most_scores, quantisation_errors,
-    reference_search, searched_as_the_reference, varied_options,
+    Database, RefClip, assert_same_hits, bounds_at_most_scores, reference_search,
+    searched_as_the_reference, varied_options,
 };
 use super::*;
 use crate::db::{MotionDb, OpenMode};
@@ -109,61 +109,6 @@ fn fast_search_equals_the_reference_on_the_real_clips() {
         }
     }
     assert_eq!(queries, 10);
-}
-
-/// On the real clips, every window's 8-bit score stays within its block's error bound, and those
-/// bounds rule out, before their 16-bit codes are read, most of the blocks that a posture search
-/// sensed by a depth sensor must open (their summaries bound them at or below the k-th score).
-#[test]
-fn eight_bit_codes_rule_out_most_blocks_a_search_opens_on_the_real_clips() {
-    let db = real_database();
-    let options = SearchOptions::default();
-    let taper = options.posture_taper();
-    let windows = db
-        .windows
-        .window_table(&db.table, taper, &options.weights)
-        .unwrap();
-    let mut rng = StdRng::seed_from_u64(8);
-    let (mut reached, mut dismissed) = (0, 0);
-    let mut out = Vec::new();
-    for _ in 0..4 {
-        let index = rng.random_range(0..real_clips().len());
-        let clip = &real_clips()[index].1;
-        let frame = rng.random_range(0..clip.frame_count());
-        let posture = sensed_posture(&mut rng, clip, frame, 0.03, Height::Known);
-        let [fine, coarse] = quantisation_errors(db, &windows, &posture, taper, options.align);
-        assert!(coarse.bound > fine.bound, "{coarse:?} vs {fine:?}");
-        let query = Query::Posture(posture);
-        let hits = search(&db.table, &db.windows, &query, &options).unwrap();
-        let kth_score = hits[options.top_k - 1].score;
-        let summary_bounds = query::window_lower_bounds(&db.table, &db.windows, &query, &options)
-            .unwrap()
-            .into_iter()
-            .collect::<std::collections::HashMap<_, _>>();
-        let weights = options.weights;
-        let terms = score::PostureTerms::new(&posture, &weights, 1.0);
-        let totals = score::QueryTotals::from_terms([&terms], &weights);
-        let folded = windows.fold(&terms, &totals);
-        for block in windows.summaries().blocks() {
-            let clip_bounds = &summary_bounds[&(block.clip_index as usize)];
-            if f64::from(clip_bounds[block.first_window as usize]) > kth_score {
-                continue;
-            }
-            reached += 1;
-            windows.score_block_coarse(block, &[folded], options.align, &mut out);
-            let half_steps = windows.coarse_half_steps(block);
-            let error = windows
-                .score_error(&terms, &totals, options.align)
-                .bound(&half_steps);
-            if out.iter().all(|&q| f64::from(q) - error > kth_score) {
-                dismissed += 1;
-            }
-        }
-    }
-    assert!(
-        dismissed * 2 > reached,
-        "8-bit bounds ruled out {dismissed} of the {reached} blocks in reach"
-    );
 }
 
 /// Where a sensed posture's standing height comes from.

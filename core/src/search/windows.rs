@@ -9,13 +9,8 @@
 //!
 //! The table stores them as `u16` over each dimension's range (about 2·10⁻⁵ body heights a step),
 //! half the bytes of `f32`. Quantisation moves a score by at most a bound computed per query
-//! ([`WindowTable::score_error`]); the query re-ranks the clips that could hold a top-k
+//! ([`WindowTable::score_error_bound`]); the query re-ranks the clips that could hold a top-k
 //! window with exact `f64` features, so the result is exactly that of the unquantised scores.
-//!
-//! Each block of windows is also stored in 8 bits over the block's own range of each dimension
-//! (a second of motion spans a small part of the whole range): half the bytes again, with an
-//! error bound per block from its steps. A query reads those first and the 16-bit codes only of
-//! the blocks whose 8-bit bounds leave a window in reach of the k-th score.
 
 use std::sync::Arc;
 
@@ -23,9 +18,9 @@ use parking_lot::Mutex;
 
 use super::SearchError;
 use super::best_first::BlockSpan;
-use super::bounds::{BlockSummaries, f32_down, f32_up, summarise_clip};
+use super::bounds::{BlockSummaries, summarise_clip};
 use super::boxes::BoxTable;
-use super::kernel::{self, CoarseCodes, FoldedTerms};
+use super::kernel::{self, FoldedTerms};
 use super::layout::{BLOCK_WINDOWS, ENERGY_DIM, WINDOW_DIMS};
 use super::score::{Align, PostureTerms, QueryTotals, SearchWeights, Taper};
 use super::table::{ClipColumns, FeatureTable};
@@ -33,10 +28,6 @@ use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
 
 /// Codes per block.
 const BLOCK_CODES: usize = WINDOW_DIMS * BLOCK_WINDOWS;
-
-/// How far the scan's `f32` dequantisation of an 8-bit code (`base + scale · code`, in 16-bit
-/// code units below 2^16) can round, in 16-bit code units: half an `f32` step at 2^16.
-const COARSE_ROUNDING_CODES: f64 = 1.0 / 256.0;
 
 /// The number of windows of `window_frames` in a clip of `frame_count` frames (0 if shorter).
 pub fn window_count(frame_count: u32, window_frames: u32) -> u32 {
@@ -115,11 +106,6 @@ pub struct WindowTable {
     /// windows `w < BLOCK_WINDOWS` at `codes[b * BLOCK_CODES + d * BLOCK_WINDOWS + w]` (zero past
     /// a short last block).
     codes: Vec<u16>,
-    /// The 8-bit codes, laid out as `codes`.
-    coarse_codes: Vec<u8>,
-    /// Per block and dimension, what an 8-bit code stands for in 16-bit code units:
-    /// `[base, scale]`, the value `base + scale · code`.
-    coarse_steps: Vec<[[f32; WINDOW_DIMS]; 2]>,
     offset: [f64; WINDOW_DIMS],
     step: [f64; WINDOW_DIMS],
     /// Largest |value| of each dimension.
@@ -187,13 +173,11 @@ impl WindowTable {
         max_abs[ENERGY_DIM] = energy_max;
 
         let mut codes = vec![0u16; block_total * BLOCK_CODES];
-        let mut coarse_codes = vec![0u8; block_total * BLOCK_CODES];
-        let mut coarse_steps = Vec::with_capacity(block_total);
         let mut summaries = Vec::with_capacity(clips.len());
         let mut batch_start = 0;
         while batch_start < clips.len() {
             let batch_end = (batch_start + BUILD_BATCH_CLIPS).min(clips.len());
-            let blocks: Vec<(Vec<u16>, _, _)> = (batch_start..batch_end)
+            let blocks: Vec<(Vec<u16>, _)> = (batch_start..batch_end)
                 .into_par_iter()
                 .map_init(
                     || (Vec::new(), Vec::new(), Vec::new()),
@@ -204,19 +188,13 @@ impl WindowTable {
                         let windows = features.len() / WINDOW_DIMS;
                         Ok((
                             quantise(features, &offset, &step),
-                            quantise_coarse(features, &offset, &step),
                             summarise_clip(features, windows, weights),
                         ))
                     },
                 )
                 .collect::<Result<_, SearchError>>()?;
-            for (index, (clip_codes, (clip_coarse, clip_steps), summary)) in
-                (batch_start..batch_end).zip(blocks)
-            {
+            for (index, (clip_codes, summary)) in (batch_start..batch_end).zip(blocks) {
                 summaries.push(summary);
-                let first = clip_first_block[index] * BLOCK_CODES;
-                coarse_codes[first..first + clip_coarse.len()].copy_from_slice(&clip_coarse);
-                coarse_steps.extend(clip_steps);
                 let windows = clip_windows[index];
                 for (j, first) in (0..windows).step_by(BLOCK_WINDOWS).enumerate() {
                     let n = (windows - first).min(BLOCK_WINDOWS);
@@ -237,8 +215,6 @@ impl WindowTable {
             vector_weights: weights.vectors,
             window_count: window_total,
             codes,
-            coarse_codes,
-            coarse_steps,
             offset,
             step,
             max_abs,
@@ -268,11 +244,6 @@ impl WindowTable {
     /// Bytes of quantised features a full scan reads.
     pub fn scan_bytes(&self) -> usize {
         self.codes.len() * std::mem::size_of::<u16>()
-    }
-
-    /// Bytes of the 8-bit codes and their per-block steps.
-    pub fn coarse_bytes(&self) -> usize {
-        self.coarse_codes.len() + std::mem::size_of_val(self.coarse_steps.as_slice())
     }
 
     /// The quantised codes, dimension-major (for bandwidth baselines).
@@ -337,62 +308,54 @@ impl WindowTable {
         folded
     }
 
-    /// How far a 16-bit code can lie from its value, per dimension.
-    pub(crate) fn half_steps(&self) -> [f64; WINDOW_DIMS] {
-        self.step.map(|s| 0.5 * s)
-    }
-
-    /// How far a value the scan reads from a block's 8-bit codes can lie from the value, per
-    /// dimension.
-    pub(crate) fn coarse_half_steps(&self, block: &BlockSpan) -> [f64; WINDOW_DIMS] {
-        let [_, scale] = &self.coarse_steps[self.summaries.block_number(block)];
-        std::array::from_fn(|d| self.step[d] * (0.5 * f64::from(scale[d]) + COARSE_ROUNDING_CODES))
-    }
-
-    /// How far quantisation (and the kernel's `f32` arithmetic) can move a window's score for
-    /// this query, given its terms: [`ScoreError::bound`] of how far the values read lie from
-    /// the values.
-    pub(crate) fn score_error(
+    /// The largest amount by which quantisation (and the kernel's `f32` arithmetic) can move a
+    /// window's score for this query, given its terms.
+    pub(crate) fn score_error_bound(
         &self,
         terms: &PostureTerms,
         totals: &QueryTotals,
         align: Align,
-    ) -> ScoreError {
-        let mut error = ScoreError {
-            align,
-            cos: [0.0; WINDOW_DIMS],
-            sin: [0.0; WINDOW_DIMS],
-            kappa: [0.0; WINDOW_DIMS],
-            centroid: [0.0; WINDOW_DIMS],
-            centroid_max: [0.0; 2],
-            query_centroid: totals.centroid_xz.map(f64::abs),
-            inv_vector_total: totals.inv_vector_total,
-            rounding: 0.0,
-        };
-        error.kappa[ENERGY_DIM] = 1.0;
+    ) -> f64 {
+        let half = self.step.map(|s| 0.5 * s);
+        let mut e_a = 0.0;
+        let mut e_b = 0.0;
+        let mut e_kappa = half[ENERGY_DIM];
         let mut magnitude = totals.constant.abs() + self.max_abs[ENERGY_DIM];
-        for d in 0..FEATURE_DIMS {
-            error.cos[d] = f64::from(terms.cos[d]).abs();
-            error.sin[d] = f64::from(terms.sin[d]).abs();
-            error.kappa[d] = f64::from(terms.vertical[d]).abs();
-            magnitude += (error.cos[d] + error.sin[d] + error.kappa[d]) * self.max_abs[d];
+        for (d, &h) in half.iter().enumerate().take(FEATURE_DIMS) {
+            let (c, s, v) = (
+                f64::from(terms.cos[d]).abs(),
+                f64::from(terms.sin[d]).abs(),
+                f64::from(terms.vertical[d]).abs(),
+            );
+            e_a += c * h;
+            e_b += s * h;
+            e_kappa += v * h;
+            magnitude += (c + s + v) * self.max_abs[d];
         }
-        if align == Align::YawShift {
-            for i in 0..VECTOR_COUNT {
-                let w = f64::from(self.vector_weights[i]);
-                error.centroid[3 * i] = w;
-                error.centroid[3 * i + 2] = w;
-                error.centroid_max[0] += w * self.max_abs[3 * i];
-                error.centroid_max[1] += w * self.max_abs[3 * i + 2];
+        let error = match align {
+            Align::Off => e_kappa + e_a,
+            Align::Yaw => e_kappa + e_a.hypot(e_b),
+            Align::YawShift => {
+                let inv_w = totals.inv_vector_total;
+                let [hx, hz] = totals.centroid_xz.map(f64::abs);
+                let (mut e_gx, mut e_gz, mut gx_max, mut gz_max) = (0.0, 0.0, 0.0, 0.0);
+                for i in 0..VECTOR_COUNT {
+                    let w = f64::from(self.vector_weights[i]);
+                    e_gx += w * half[3 * i];
+                    e_gz += w * half[3 * i + 2];
+                    gx_max += w * self.max_abs[3 * i];
+                    gz_max += w * self.max_abs[3 * i + 2];
+                }
+                let e_g2 = inv_w * ((2.0 * gx_max + e_gx) * e_gx + (2.0 * gz_max + e_gz) * e_gz);
+                let e_a2 = e_a + 2.0 * inv_w * (hx * e_gx + hz * e_gz);
+                let e_b2 = e_b + 2.0 * inv_w * (hx * e_gz + hz * e_gx);
+                magnitude += inv_w * (hx * hx + hz * hz + gx_max * gx_max + gz_max * gz_max)
+                    + 2.0 * inv_w * (hx + hz) * (gx_max + gz_max);
+                e_kappa + e_g2 + e_a2.hypot(e_b2)
             }
-            let inv_w = totals.inv_vector_total;
-            let ([hx, hz], [gx_max, gz_max]) = (error.query_centroid, error.centroid_max);
-            magnitude += inv_w * (hx * hx + hz * hz + gx_max * gx_max + gz_max * gz_max)
-                + 2.0 * inv_w * (hx + hz) * (gx_max + gz_max);
-        }
+        };
         // f32 rounding in the kernel: a few dozen operations on values of this magnitude.
-        error.rounding = 1e-5 * (1.0 + magnitude);
-        error
+        error * 1.001 + 1e-5 * (1.0 + magnitude)
     }
 
     /// Scores the windows of a block with the quantised features (see
@@ -407,125 +370,6 @@ impl WindowTable {
         let codes = self.block_codes(block);
         kernel::score_quantised(&codes, block.windows as usize, terms, align, out);
     }
-
-    /// [`WindowTable::score_block`] from the block's 8-bit codes.
-    pub(crate) fn score_block_coarse(
-        &self,
-        block: &BlockSpan,
-        terms: &[FoldedTerms],
-        align: Align,
-        out: &mut Vec<f32>,
-    ) {
-        let b = self.summaries.block_number(block);
-        let [base, scale] = &self.coarse_steps[b];
-        let codes = CoarseCodes {
-            codes: &self.coarse_codes[b * BLOCK_CODES..(b + 1) * BLOCK_CODES],
-            base,
-            scale,
-        };
-        kernel::score_quantised(codes, block.windows as usize, terms, align, out);
-    }
-}
-
-/// A query's bound of how far quantisation moves a window's score
-/// ([`WindowTable::score_error`]): the absolute coefficients of each window value in the score's
-/// sums, so that a bound for any steps is a few dot products (once per query for the 16-bit
-/// codes, once per block for the 8-bit ones).
-pub(crate) struct ScoreError {
-    align: Align,
-    /// Per window value, its absolute coefficient in `a`, `b` and `κ`, and its vector weight in
-    /// the centroid `G` (x and z values, with the shift aligned).
-    cos: [f64; WINDOW_DIMS],
-    sin: [f64; WINDOW_DIMS],
-    kappa: [f64; WINDOW_DIMS],
-    centroid: [f64; WINDOW_DIMS],
-    /// The largest |G_x|, |G_z|.
-    centroid_max: [f64; 2],
-    /// |H_x|, |H_z| and `1 / W`.
-    query_centroid: [f64; 2],
-    inv_vector_total: f64,
-    /// What the kernel's `f32` rounding adds.
-    rounding: f64,
-}
-
-impl ScoreError {
-    /// The largest amount by which the score can move when each window value read lies at most
-    /// `half[d]` from the value.
-    pub(crate) fn bound(&self, half: &[f64; WINDOW_DIMS]) -> f64 {
-        let dot = |coefficients: &[f64; WINDOW_DIMS]| -> f64 {
-            coefficients.iter().zip(half).map(|(c, h)| c * h).sum()
-        };
-        let (e_a, e_b, e_kappa) = (dot(&self.cos), dot(&self.sin), dot(&self.kappa));
-        let error = match self.align {
-            Align::Off => e_kappa + e_a,
-            Align::Yaw => e_kappa + e_a.hypot(e_b),
-            Align::YawShift => {
-                let inv_w = self.inv_vector_total;
-                let [hx, hz] = self.query_centroid;
-                let [gx_max, gz_max] = self.centroid_max;
-                let (mut e_gx, mut e_gz) = (0.0, 0.0);
-                for i in 0..VECTOR_COUNT {
-                    e_gx += self.centroid[3 * i] * half[3 * i];
-                    e_gz += self.centroid[3 * i + 2] * half[3 * i + 2];
-                }
-                let e_g2 = inv_w * ((2.0 * gx_max + e_gx) * e_gx + (2.0 * gz_max + e_gz) * e_gz);
-                let e_a2 = e_a + 2.0 * inv_w * (hx * e_gx + hz * e_gz);
-                let e_b2 = e_b + 2.0 * inv_w * (hx * e_gz + hz * e_gx);
-                e_kappa + e_g2 + e_a2.hypot(e_b2)
-            }
-        };
-        error * 1.001 + self.rounding
-    }
-}
-
-/// The 8-bit codes of a clip's blocks from its dimension-major window features, block-major as
-/// the table keeps them, and each block's `[base, scale]` per dimension in 16-bit code units
-/// (`offset` and `step` are the 16-bit code's).
-fn quantise_coarse(
-    features: &[f64],
-    offset: &[f64; WINDOW_DIMS],
-    step: &[f64; WINDOW_DIMS],
-) -> (Vec<u8>, Vec<[[f32; WINDOW_DIMS]; 2]>) {
-    let windows = features.len() / WINDOW_DIMS;
-    let blocks = windows.div_ceil(BLOCK_WINDOWS);
-    let mut codes = vec![0u8; blocks * BLOCK_CODES];
-    let mut steps = Vec::with_capacity(blocks);
-    for (j, block_codes) in codes.chunks_exact_mut(BLOCK_CODES).enumerate() {
-        let first = j * BLOCK_WINDOWS;
-        let n = (windows - first).min(BLOCK_WINDOWS);
-        let mut base = [0.0f32; WINDOW_DIMS];
-        let mut scale = [0.0f32; WINDOW_DIMS];
-        for d in 0..WINDOW_DIMS {
-            let inv = if step[d] > 0.0 { 1.0 / step[d] } else { 0.0 };
-            let values = &features[d * windows + first..d * windows + first + n];
-            let in_codes = |x: f64| (x - offset[d]) * inv;
-            let lo = values
-                .iter()
-                .map(|&x| in_codes(x))
-                .fold(f64::INFINITY, f64::min);
-            let hi = values
-                .iter()
-                .map(|&x| in_codes(x))
-                .fold(f64::NEG_INFINITY, f64::max);
-            base[d] = f32_down(lo);
-            scale[d] = f32_up((hi - f64::from(base[d])) / f64::from(u8::MAX));
-            let inv_scale = if scale[d] > 0.0 {
-                1.0 / f64::from(scale[d])
-            } else {
-                0.0
-            };
-            for (code, &x) in block_codes[d * BLOCK_WINDOWS..d * BLOCK_WINDOWS + n]
-                .iter_mut()
-                .zip(values)
-            {
-                *code = ((in_codes(x) - f64::from(base[d])) * inv_scale)
-                    .round()
-                    .clamp(0.0, f64::from(u8::MAX)) as u8;
-            }
-        }
-        steps.push([base, scale]);
-    }
-    (codes, steps)
 }
 
 /// Quantises dimension-major window features to codes, same layout.

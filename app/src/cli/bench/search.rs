@@ -129,8 +129,8 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
     let windows = cache.window_table(&table, options.posture_taper(), &options.weights)?;
     writeln!(
         out,
-        "\n{}: {} frames in {} clips, built in {:.1} s; window table {:.1} MB of 16-bit codes, \
-         {:.1} MB of 8-bit codes and {:.1} MB of block bounds",
+        "\n{}: {} frames in {} clips, built in {:.1} s; window table {:.1} MB of 16-bit codes and \
+         {:.1} MB of block bounds",
         if args.no_pad {
             "the database as it is"
         } else {
@@ -140,7 +140,6 @@ pub fn run(cli: &Cli, args: &SearchBenchArgs, out: &mut dyn Write) -> anyhow::Re
         table.clips().len(),
         started.elapsed().as_secs_f64(),
         windows.scan_bytes() as f64 / 1e6,
-        windows.coarse_bytes() as f64 / 1e6,
         windows.summary_bytes() as f64 / 1e6
     )?;
 
@@ -278,8 +277,6 @@ struct Timing {
     median_ms: f64,
     /// Median fractions of the blocks opened and of the windows scored exactly.
     blocks_opened_ratio: f64,
-    /// Median fraction of the opened blocks whose tighter bounds were computed.
-    blocks_refined_ratio: f64,
     windows_exact_ratio: f64,
 }
 
@@ -298,7 +295,6 @@ impl Timing {
         Self {
             median_ms: median(&mut times_ms),
             blocks_opened_ratio: ratio(|s| (s.blocks_opened, s.blocks)),
-            blocks_refined_ratio: ratio(|s| (s.blocks_refined, s.blocks_opened)),
             windows_exact_ratio: ratio(|s| (s.windows_exact, s.windows)),
         }
     }
@@ -311,10 +307,8 @@ impl Timing {
             ""
         };
         format!(
-            "bounds opened {:.3} % of the blocks (refined {:.1} % of those) and scored {:.4} % of \
-             the windows exactly{below}",
+            "bounds opened {:.3} % of the blocks and scored {:.4} % of the windows exactly{below}",
             100.0 * self.blocks_opened_ratio,
-            100.0 * self.blocks_refined_ratio,
             100.0 * self.windows_exact_ratio
         )
     }
@@ -587,12 +581,11 @@ fn large_table(
     writeln!(
         out,
         "\n100×: {} frames in {} clips; column file {:.2} GB written and scanned in {written_s:.0} s, \
-         window table {:.2} GB (and {:.2} GB of 8-bit codes) built in {:.0} s",
+         window table {:.2} GB built in {:.0} s",
         table.frame_count(),
         table.clips().len(),
         (frames * FEATURE_DIMS * 4) as f64 / 1e9,
         windows.scan_bytes() as f64 / 1e9,
-        windows.coarse_bytes() as f64 / 1e9,
         started.elapsed().as_secs_f64() - written_s
     )?;
     let repeats = args.repeats.clamp(1, 3);

@@ -1,18 +1,17 @@
 //! A single-posture query: block bounds from the yaw-invariant summaries of the window table, then
-//! the 8-bit and, where those leave a window in reach, the 16-bit quantised scores of the blocks
-//! reached, then exact scores of the windows reached.
+//! the quantised scores of the blocks reached, then exact scores of the windows reached.
 
 use std::borrow::Cow;
 
 use super::super::SearchError;
-use super::super::best_first::{BlockSpan, Opening, PruningStats, WindowSource, best_first};
+use super::super::best_first::{BlockSpan, PruningStats, WindowSource, best_first};
 use super::super::bounds::{PostureProbe, f32_down};
 use super::super::kernel::FoldedTerms;
 use super::super::layout::{ENERGY_DIM, WINDOW_DIMS};
 use super::super::score::{PostureTerms, SearchWeights, WindowSums};
 use super::super::table::{ClipColumns, FeatureTable};
 use super::super::topk::Candidate;
-use super::super::windows::{ScoreError, WindowCache, WindowTable};
+use super::super::windows::{WindowCache, WindowTable};
 use super::{SearchOptions, Variant, best_candidate, eligible_clips};
 use crate::motion::features::{FEATURE_DIMS, VECTOR_COUNT};
 
@@ -52,14 +51,9 @@ pub(super) fn search_posture(
         .iter()
         .map(|v| windows_table.fold(&v.terms[0], &v.totals))
         .collect();
-    let score_errors: Vec<ScoreError> = variants
+    let quantised_error = variants
         .iter()
-        .map(|v| windows_table.score_error(&v.terms[0], &v.totals, options.align))
-        .collect();
-    let half_steps = windows_table.half_steps();
-    let quantised_error = score_errors
-        .iter()
-        .map(|e| e.bound(&half_steps))
+        .map(|v| windows_table.score_error_bound(&v.terms[0], &v.totals, options.align))
         .fold(0.0, f64::max);
     let summaries = windows_table.summaries();
     let bounds = posture_block_bounds(&windows_table, variants, options);
@@ -81,7 +75,6 @@ pub(super) fn search_posture(
         variants,
         folded: &folded,
         quantised_error,
-        score_errors: &score_errors,
         taper: options
             .posture_taper()
             .weights()
@@ -106,10 +99,8 @@ struct PostureWindows<'a> {
     windows_table: &'a WindowTable,
     variants: &'a [Variant],
     folded: &'a [FoldedTerms],
-    /// Largest quantisation error of a 16-bit score.
+    /// Largest quantisation error of a score.
     quantised_error: f64,
-    /// Each variant's quantisation error model (for the 8-bit codes' per-block bounds).
-    score_errors: &'a [ScoreError],
     /// The taper's non-zero weights by window frame.
     taper: Vec<(usize, f64)>,
     options: &'a SearchOptions,
@@ -121,42 +112,23 @@ impl WindowSource for PostureWindows<'_> {
     fn open(
         &self,
         block: &BlockSpan,
-        threshold: f64,
+        _: f64,
         (quantised, _): &mut Self::Scratch,
         out: &mut Vec<f32>,
-    ) -> Result<Opening, SearchError> {
-        let (table, align) = (self.windows_table, self.options.align);
+    ) -> Result<(), SearchError> {
+        self.windows_table
+            .score_block(block, self.folded, self.options.align, quantised);
         out.clear();
-        // With a threshold, the 8-bit codes first (half the bytes) and the 16-bit codes only
-        // where their bounds leave a window in reach.
-        if threshold < f64::INFINITY {
-            table.score_block_coarse(block, self.folded, align, quantised);
-            let half_steps = table.coarse_half_steps(block);
-            let coarse_error = self
-                .score_errors
+        out.extend(
+            quantised
                 .iter()
-                .map(|e| e.bound(&half_steps))
-                .fold(0.0, f64::max);
-            out.extend(
-                quantised
-                    .iter()
-                    .map(|&q| f32_down(f64::from(q) - coarse_error)),
-            );
-            if out.iter().all(|&bound| f64::from(bound) > threshold) {
-                return Ok(Opening::Cheap);
-            }
-        } else {
-            out.resize(block.windows as usize, f32::NEG_INFINITY);
-        }
-        table.score_block(block, self.folded, align, quantised);
-        for (bound, &q) in out.iter_mut().zip(quantised.iter()) {
-            *bound = bound.max(f32_down(f64::from(q) - self.quantised_error));
-        }
-        Ok(Opening::Refined)
+                .map(|&q| f32_down(f64::from(q) - self.quantised_error)),
+        );
+        Ok(())
     }
 
-    /// A 16-bit score lies within the quantisation error of the exact one, its bound that error
-    /// below it, and every window at or below the threshold has its 16-bit bound.
+    /// A quantised score lies within the quantisation error of the exact one, and the bound is
+    /// that error below the quantised score.
     fn bound_width(&self) -> Option<f64> {
         Some(2.0 * self.quantised_error)
     }

@@ -31,9 +31,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use super::super::SearchError;
-use super::super::best_first::{
-    BlockSpan, Opening, PruningStats, WindowSource, best_first, push_blocks,
-};
+use super::super::best_first::{BlockSpan, PruningStats, WindowSource, best_first, push_blocks};
 use super::super::bounds::{f32_down, f32_up};
 use super::super::boxes::{BOX_CENTROID_X, BOX_CENTROID_Z, BOX_ENERGY, BOX_SPREAD, BoxTable};
 pub(super) use super::super::boxes::{COARSE_BOX_FRAMES, FINE_BOX_FRAMES};
@@ -484,7 +482,7 @@ impl WindowSource for SequenceWindows<'_> {
         threshold: f64,
         scratch: &mut Self::Scratch,
         out: &mut Vec<f32>,
-    ) -> Result<Opening, SearchError> {
+    ) -> Result<(), SearchError> {
         let index = block.clip_index as usize;
         let first = block.first_window as usize;
         let windows = block.windows as usize;
@@ -501,7 +499,7 @@ impl WindowSource for SequenceWindows<'_> {
         // in reach of the k-th score.
         let reached = |o: &usize| f64::from(out[*o]) <= threshold;
         let (Some(lo), Some(hi)) = ((0..windows).find(reached), (0..windows).rfind(reached)) else {
-            return Ok(Opening::Cheap);
+            return Ok(());
         };
         let whole = sequence_window_bounds(
             self.table,
@@ -515,7 +513,7 @@ impl WindowSource for SequenceWindows<'_> {
         for (bound, &w) in out[lo..=hi].iter_mut().zip(&whole) {
             *bound = bound.max(w);
         }
-        Ok(Opening::Refined)
+        Ok(())
     }
 
     fn exact(
