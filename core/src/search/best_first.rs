@@ -172,22 +172,22 @@ pub(crate) fn best_first<S: WindowSource>(
         // final k-th score are.
         let mut jobs = round_jobs(&round, blocks, &opened, &mut round_buffer);
         stats.blocks_opened += jobs.iter().filter(|job| !job.opened).count();
-        jobs.par_iter_mut()
-            .filter(|job| !job.opened)
-            .try_for_each_init(
-                || (S::Scratch::default(), Vec::new()),
-                |(scratch, fresh), job| {
-                    let block = &blocks[job.block as usize];
-                    source.open(block, threshold, scratch, fresh)?;
-                    debug_assert_eq!(fresh.len(), block.windows as usize);
-                    for (bound, &fresh) in job.bounds.iter_mut().zip(fresh.iter()) {
-                        *bound = usable_bound(fresh);
-                    }
-                    Ok::<_, SearchError>(())
-                },
-            )?;
+        // With an upper bound to lower, the fresh blocks are opened first, so that the windows
+        // scored this round are cut at the lowered threshold; without one, each block is opened
+        // and scored in one pass, which keeps the workers busier.
+        let opened_first = ceiling.is_some();
+        let threshold_before = threshold;
         let threshold = match &mut ceiling {
             Some(ceiling) => {
+                jobs.par_iter_mut()
+                    .filter(|job| !job.opened)
+                    .try_for_each_init(
+                        || (S::Scratch::default(), Vec::new()),
+                        |(scratch, fresh), job| {
+                            let block = &blocks[job.block as usize];
+                            open_job(source, block, threshold, scratch, fresh, job.bounds)
+                        },
+                    )?;
                 ceiling.add(jobs.iter().filter(|job| !job.opened).map(|job| {
                     let block = &blocks[job.block as usize];
                     (block, &*job.bounds)
@@ -202,9 +202,20 @@ pub(crate) fn best_first<S: WindowSource>(
         let evaluated: Vec<Vec<Candidate>> = jobs
             .par_iter_mut()
             .try_fold(
-                || (S::Scratch::default(), Vec::new(), Vec::new()),
-                |(mut scratch, mut offsets, mut out), job| {
+                || (S::Scratch::default(), Vec::new(), Vec::new(), Vec::new()),
+                |(mut scratch, mut fresh, mut offsets, mut out), job| {
                     let block = &blocks[job.block as usize];
+                    if !job.opened && !opened_first {
+                        let bounds = &mut *job.bounds;
+                        open_job(
+                            source,
+                            block,
+                            threshold_before,
+                            &mut scratch,
+                            &mut fresh,
+                            bounds,
+                        )?;
+                    }
                     offsets.clear();
                     offsets.extend((0..job.bounds.len() as u32).filter(|&o| {
                         let bound = job.bounds[o as usize];
@@ -216,10 +227,10 @@ pub(crate) fn best_first<S: WindowSource>(
                     for &o in &offsets {
                         job.bounds[o as usize] = f32::INFINITY;
                     }
-                    Ok::<_, SearchError>((scratch, offsets, out))
+                    Ok::<_, SearchError>((scratch, fresh, offsets, out))
                 },
             )
-            .map(|folded| folded.map(|(_, _, out)| out))
+            .map(|folded| folded.map(|(_, _, _, out)| out))
             .collect::<Result<_, SearchError>>()?;
         for job in &jobs {
             let lowest = job.bounds.iter().copied().fold(f32::INFINITY, f32::min);
@@ -234,6 +245,23 @@ pub(crate) fn best_first<S: WindowSource>(
             scored.extend(candidates);
         }
     }
+}
+
+/// Opens a block: its windows' bounds into `bounds` (`fresh` is the source's buffer).
+fn open_job<S: WindowSource>(
+    source: &S,
+    block: &BlockSpan,
+    threshold: f64,
+    scratch: &mut S::Scratch,
+    fresh: &mut Vec<f32>,
+    bounds: &mut [f32],
+) -> Result<(), SearchError> {
+    source.open(block, threshold, scratch, fresh)?;
+    debug_assert_eq!(fresh.len(), block.windows as usize);
+    for (bound, &fresh) in bounds.iter_mut().zip(fresh.iter()) {
+        *bound = usable_bound(fresh);
+    }
+    Ok(())
 }
 
 /// An upper bound of the k-th score of the full greedy, from the opened blocks' best windows
