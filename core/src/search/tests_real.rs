@@ -111,6 +111,36 @@ fn fast_search_equals_the_reference_on_the_real_clips() {
     assert_eq!(queries, 10);
 }
 
+/// On the real clips, a sensed posture's search scores exactly only a few windows per result,
+/// with the hits of the reference: the opened blocks' quantised scores bound the k-th score from
+/// above, so the first rounds, before any window is scored, do not score whole blocks.
+#[test]
+fn a_sensed_posture_scores_few_windows_exactly_on_the_real_clips() {
+    let db = real_database();
+    let options = SearchOptions::default();
+    let mut rng = StdRng::seed_from_u64(12);
+    let mut scored: Vec<usize> = (0..9)
+        .map(|round| {
+            let index = rng.random_range(0..real_clips().len());
+            let clip = &real_clips()[index].1;
+            let frame = rng.random_range(0..clip.frame_count());
+            let posture = sensed_posture(&mut rng, clip, frame, 0.03, Height::Known);
+            let query = Query::Posture(posture);
+            let label = format!("sensed posture {round}");
+            searched_as_the_reference(db, &query, &options, &label).windows_exact
+        })
+        .collect();
+    scored.sort_unstable();
+    // Without the upper bound, these queries score a median 184 windows and up to 4,343 (whole
+    // first rounds); with it, a median 63 and at most 240.
+    let (median, most) = (scored[scored.len() / 2], scored[scored.len() - 1]);
+    assert!(
+        median <= 10 * options.top_k && most <= 40 * options.top_k,
+        "windows scored exactly for {} results: {scored:?}",
+        options.top_k
+    );
+}
+
 /// Where a sensed posture's standing height comes from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Height {
