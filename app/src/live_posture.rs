@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 use choreo_core::capture::live::LiveTracker;
 use choreo_core::capture::rig::Rig;
-use choreo_core::capture::take::TakeReplay;
+use choreo_core::capture::take::{TakeReplay, TakeSource};
 use choreo_core::capture::track::{DepthFrame, PoseProposals};
 use choreo_core::db::{ClipId, MotionDb};
 use choreo_core::motion::Clip;
@@ -199,6 +199,9 @@ pub struct DatabasePrior {
     stopped: bool,
 }
 
+/// Postures the database pose prior proposes at a time.
+pub const PRIOR_POSTURES: usize = 5;
+
 impl DatabasePrior {
     /// Proposes `count` postures at a time from `finder`.
     pub fn new(finder: PostureFinder, count: usize) -> Self {
@@ -207,6 +210,22 @@ impl DatabasePrior {
             count,
             stopped: false,
         }
+    }
+
+    /// The database at `db_path` as the prior of tracking a take of `source`. A simulated take's
+    /// own clip is left out: a capture session's database does not hold the dance being
+    /// captured, and with it the prior would hand the tracker the answer.
+    pub fn for_take(db_path: &Path, source: &TakeSource) -> anyhow::Result<Self> {
+        let held_out = if source.kind == "simulated" && !source.clip.is_empty() {
+            crate::user_data::open_read_only(db_path)?
+                .find_clip(&source.clip)
+                .ok()
+                .map(|c| c.clip_id)
+        } else {
+            None
+        };
+        let finder = PostureFinder::open_without(db_path, held_out)?;
+        Ok(Self::new(finder, PRIOR_POSTURES))
     }
 }
 

@@ -238,6 +238,8 @@ fn a_simulated_take_is_scored_against_its_truth_with_plots() {
             "swing",
             "--name",
             "tracked-93_04",
+            // The archive's own pose prior, 93_04 itself left out.
+            "--prior",
         ])
         .env_remove("CHOREO_DB")
         .output()
@@ -265,6 +267,11 @@ fn a_simulated_take_is_scored_against_its_truth_with_plots() {
     assert_eq!(stored.category.label(), "Swing");
     let truth = choreo_core::capture::take::read_truth(&take).unwrap();
     let tracked = archive.load_clip(stored.clip_id).unwrap();
+    assert!(
+        tracked.meta.notes.contains("with the database pose prior"),
+        "{}",
+        tracked.meta.notes
+    );
     // The dancer registered from the T-pose stands within 10 cm of the performer's height.
     let performer = archive.find_clip("93_04").unwrap();
     assert!(
@@ -400,6 +407,14 @@ fn calibrate_brings_a_miscalibrated_hex6_take_closer_to_its_truth() {
     );
     assert!(stdout.contains("vs truth"), "{stdout}");
     assert!(stdout.contains("levelled on its floor"), "{stdout}");
+    // Each station's colour camera aligned with its depth sensor, against the truth.
+    for station in 1..=6 {
+        let line = stdout
+            .lines()
+            .find(|l| l.contains(&format!("rgb{station}     aligned with tof{station}")))
+            .unwrap_or_else(|| panic!("rgb{station} aligned: {stdout}"));
+        assert!(line.contains("vs truth at the stage centre"), "{line}");
+    }
     // The written rig against the studio's truth: the front sensor levelled on its floor (a
     // point of the floor under the dancer lies nearer y = 0), the others in the front sensor's
     // frame nearer their true poses.

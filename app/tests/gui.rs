@@ -970,8 +970,10 @@ fn capture_tab_records_a_simulated_take_and_replays_it() {
     );
     app.snapshot("capture");
 
-    // Tracked by Choreo's tracker, and per sensor too, and scored against the simulation's truth.
+    // Tracked by Choreo's tracker with the library's pose prior (the take's own clip left out),
+    // and per sensor too, and scored against the simulation's truth.
     app.click_in_view("Per-sensor skeletons");
+    app.click_in_view("Database pose prior");
     app.click_in_view("Track take");
     app.run_until("the take to be tracked", |a| {
         a.tab::<CaptureTab>().unwrap().tracking().is_some()

@@ -145,7 +145,7 @@ fn the_paper_tracker_follows_a_real_clip_and_beats_the_naive_average() {
     let rig = Rig::preset("hex6").unwrap();
     let studio = studio(&rig, Realism::IDEAL, 0.5, 0.6);
     let variants = [Variant::Paper, Variant::Average];
-    let mut source = StudioFrames::new(&studio, &channels(&variants));
+    let mut source = StudioFrames::new(&studio, &channels(&variants, &TrackerSettings::default()));
     let runs = evaluate(
         &mut source,
         &rig,

@@ -3,14 +3,15 @@
 use std::path::Path;
 
 use choreo_core::capture::archive::{SensorFits, track_source};
-use choreo_core::capture::eval::{REPORTED, Variant, evaluate, score_take};
+use choreo_core::capture::eval::{REPORTED, Variant, evaluate, score_take, truth_at};
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions};
-use choreo_core::capture::track::{MomentSync, TrackerSettings};
+use choreo_core::capture::track::{ChoreoTracker, DepthMoment, MomentSync, TrackerSettings};
 use choreo_core::db::{MotionDb, OpenMode};
 use choreo_core::motion::Clip;
 use choreo_core::sensors::{Channel, FrameSource};
 use choreo_core::skeleton::Joint;
+use glam::Vec3;
 
 fn clip(name: &str) -> Clip {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample-db/choreo.sqlite");
@@ -100,6 +101,7 @@ fn a_take_tracked_per_sensor_once_scores_as_the_harness_tracking_it_again() {
         &rig,
         &TrackerSettings::default(),
         SensorFits::AlsoPerSensor,
+        None,
         &mut |_| {},
     )
     .expect("a tracked take");
@@ -194,4 +196,94 @@ fn bone_lengths_held_from_the_t_pose_keep_the_wrists_on_the_dancer() {
         "wrists within 10 cm {:.1} %",
         wrists.within_pct(1)
     );
+}
+
+#[test]
+fn the_first_moments_teach_the_clothes_so_the_chest_gives_up_the_forearms_points() {
+    // The studio's dancer wears skin on the head, forearms and hands, a red shirt and dark
+    // trousers. The first moments after registration teach each capsule what it wears; from
+    // then on a point of colours a capsule does not wear counts farther from it, so a forearm
+    // on the chest keeps its points.
+    let rig = Rig::preset("hex6").unwrap();
+    let studio = studio(&rig, "05_18", Realism::IDEAL, 0.5);
+    let mut source = StudioFrames::new(&studio, &[Channel::Depth, Channel::Colour])
+        .last_colour_per_moment(&rig.sensors[rig.front].name);
+    let settings = TrackerSettings {
+        colour_cues: true,
+        ..TrackerSettings::default()
+    };
+    let mut sync =
+        MomentSync::with_channels(&rig, source.streams(), settings.moment_channels()).unwrap();
+    let mut tracker = ChoreoTracker::new(rig.clone(), settings);
+    let mut last = None;
+    let mut track = |moment: DepthMoment, tracker: &mut ChoreoTracker| {
+        tracker.track(&moment);
+        last = Some(moment);
+    };
+    while let Some(frame) = source.next_frame().unwrap() {
+        if let Some(moment) = sync.push(frame) {
+            track(moment, &mut tracker);
+        }
+    }
+    if let Some(moment) = sync.finish() {
+        track(moment, &mut tracker);
+    }
+    let moment = last.expect("moments");
+    assert!(!moment.colour.is_empty(), "moments carry colour");
+    let model = tracker.model().expect("registered").clone();
+    let root_m = tracker.pose().expect("tracking").root_m;
+    let views = tracker.views(&moment, root_m.with_y(0.0));
+
+    let truth = studio.truth();
+    let front = &rig.sensors[rig.front].name;
+    let times_s = &truth
+        .streams
+        .iter()
+        .find(|s| s.sensor == *front && s.channel == "depth")
+        .expect("the front depth stream")
+        .capture_times_s;
+    let joints_m = truth_at(truth, times_s[moment.front().sequence as usize]).expect("scored");
+    use Joint::*;
+    // Colour is there to tell the limbs from the torso: the chest (shirt) capsule is ruled out
+    // for points on the true forearms and hands (skin), and rarely for points on the true chest.
+    let chest = model
+        .capsules
+        .iter()
+        .position(|c| (c.from, c.to) == (SpineMid, SpineShoulder))
+        .expect("a chest capsule");
+    let near = |p: Vec3, a: Joint, b: Joint, radius_m: f32| {
+        let (a, b) = (joints_m[a.index()], joints_m[b.index()]);
+        let t = ((p - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+        p.distance(a.lerp(b, t)) < radius_m
+    };
+    let forearms_and_hands = [(ElbowLeft, HandLeft), (ElbowRight, HandRight)];
+    let (mut on_arms, mut arms_without_chest) = (0u32, 0u32);
+    let (mut on_chest, mut chest_without_chest) = (0u32, 0u32);
+    for view in &views {
+        assert_eq!(
+            view.allowed.len(),
+            view.points_m.len(),
+            "every point labelled"
+        );
+        for (i, &p) in view.points_m.iter().enumerate() {
+            let chest_ruled_out = view.allowed(i) & (1 << chest) == 0;
+            if forearms_and_hands.iter().any(|&(a, b)| near(p, a, b, 0.06)) {
+                on_arms += 1;
+                arms_without_chest += u32::from(chest_ruled_out);
+            } else if near(p, SpineMid, SpineShoulder, 0.12) {
+                on_chest += 1;
+                chest_without_chest += u32::from(chest_ruled_out);
+            }
+        }
+    }
+    let share = |n: u32, of: u32| 100.0 * f64::from(n) / f64::from(of.max(1));
+    eprintln!(
+        "the chest ruled out for {arms_without_chest} of {on_arms} forearm and hand points, \
+         {chest_without_chest} of {on_chest} chest points"
+    );
+    assert!(on_arms >= 100 && on_chest >= 100, "{on_arms}, {on_chest}");
+    // Measured (ideal sensors): the chest ruled out for 280 of 311 forearm and hand points and
+    // 144 of 487 chest points (the shirt's own shading and its collar).
+    assert!(share(arms_without_chest, on_arms) >= 75.0);
+    assert!(share(chest_without_chest, on_chest) <= 40.0);
 }

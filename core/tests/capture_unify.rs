@@ -1,10 +1,11 @@
 //! Unification (eqs. 4–7) on simulated takes of a real clip: the static calibration brings every
 //! depth sensor of a miscalibrated hex6 studio closer to its true pose than the rig file has it,
-//! and levels the front sensor on the floor it sees.
+//! levels the front sensor on the floor it sees, and aligns every station's colour camera with
+//! its depth sensor.
 
 use std::path::Path;
 
-use choreo_core::capture::rig::{Rig, RigidTransform};
+use choreo_core::capture::rig::{AIM_M, Rig, RigidTransform};
 use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions, Truth};
 use choreo_core::capture::unify::{CalibrationSettings, Start, calibrate, pose_difference};
 use choreo_core::db::{MotionDb, OpenMode};
@@ -37,7 +38,9 @@ fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
     let studio = Studio::new(&rig, &clip("93_04"), options).expect("a studio");
     assert!(studio.options().realism.miscalibration);
     let truth = studio.truth();
-    let mut source = StudioFrames::new(&studio, &[Channel::Depth]);
+    // Colour too, for the colour cameras' alignment: the last frame before each depth moment.
+    let mut source = StudioFrames::new(&studio, &[Channel::Depth, Channel::Colour])
+        .last_colour_per_moment(&rig.sensors[rig.front].name);
     let settings = CalibrationSettings::default();
     let calibration = calibrate(&mut source, &rig, &settings, &mut |_| {}).expect("a calibration");
     assert_eq!(calibration.sensors.len(), 6, "the six ToF sensors");
@@ -119,4 +122,45 @@ fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
         &levelled.then(&s.front_from_sensor),
     );
     assert!(t < 1e-6 && r < 1e-4);
+
+    // Every station's colour camera: where the stage centre, as its depth sensor truly sees it,
+    // lands in the colour image, through the rig file's poses and through the alignment.
+    assert_eq!(calibration.colour.len(), 6, "one colour camera per station");
+    let (mut before_px, mut after_px) = (0.0, 0.0);
+    for a in &calibration.colour {
+        let world_from = |i: usize| truth.sensors[i].world_from_sensor;
+        let true_camera_from_depth = world_from(a.camera_sensor)
+            .inverse()
+            .then(&world_from(a.station));
+        let in_depth = world_from(a.station).inverse().transform_point(AIM_M);
+        let intrinsics = rig.sensors[a.camera_sensor]
+            .colour
+            .expect("a colour camera");
+        let pixel = |camera_from_depth: &RigidTransform| {
+            let (u, v) = intrinsics
+                .project(camera_from_depth.transform_point(in_depth))
+                .expect("the stage centre in view");
+            glam::Vec2::new(u, v)
+        };
+        let truth_px = pixel(&true_camera_from_depth);
+        let before = pixel(&a.nominal_camera_from_depth).distance(truth_px);
+        let after = pixel(&a.camera_from_depth).distance(truth_px);
+        eprintln!(
+            "{} with {}: the rig file {before:.1} px off, aligned {after:.1} px, {} moments",
+            rig.sensors[a.camera_sensor].name, rig.sensors[a.station].name, a.moments
+        );
+        before_px += before / 6.0;
+        after_px += after / 6.0;
+        assert!(after < 3.5, "{after:.1} px off after the alignment");
+    }
+    eprintln!("mean: the rig file {before_px:.1} px off, aligned {after_px:.1} px");
+    assert!(after_px < 0.4 * before_px);
+    // The corrected rig places each colour camera by its alignment, from its corrected station.
+    let a = &calibration.colour[1];
+    let placed = corrected.sensors[a.camera_sensor]
+        .world_from_sensor
+        .inverse()
+        .then(&corrected.sensors[a.station].world_from_sensor);
+    let (t, r) = pose_difference(&placed, &a.camera_from_depth);
+    assert!(t < 1e-5 && r < 1e-4);
 }

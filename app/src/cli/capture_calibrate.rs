@@ -1,6 +1,8 @@
 //! `choreo capture calibrate TAKE`: the static calibration of a session (paper eqs. 4–7). Every
 //! depth sensor's `front_from_sensor` is estimated once from a take of the dancer, printed as a
 //! correction against the take's rig file, and with `--out` written as a corrected rig file.
+//! Each station's colour camera is aligned with its depth sensor from the same take (for the
+//! colour cues of Choreo's tracker).
 //! A simulated take's truth, when present, is only read to report how far each pose was from it.
 
 use std::io::Write;
@@ -8,11 +10,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context as _;
-use choreo_core::capture::rig::{Rig, RigidTransform};
+use choreo_core::capture::rig::{AIM_M, Rig, RigidTransform};
 use choreo_core::capture::take::{TRUTH_FILE, TakeReplay, read_truth};
-use choreo_core::capture::unify::{Calibration, CalibrationSettings, calibrate, pose_difference};
+use choreo_core::capture::unify::{
+    Calibration, CalibrationSettings, ColourAlignment, calibrate, pose_difference,
+};
 use choreo_core::sensors::Channel;
 use clap::Args;
+use glam::Vec2;
 
 /// Options of `choreo capture calibrate`.
 #[derive(Debug, Args)]
@@ -30,9 +35,8 @@ pub struct CalibrateArgs {
 
 /// Runs `choreo capture calibrate`.
 pub fn run(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    // Unification reads depth only: colour is neither read nor decoded.
+    // Colour is read to align the stations' colour cameras with their depth sensors.
     let mut replay = TakeReplay::open(&args.take)
-        .map(|replay| replay.only_channels(&[Channel::Depth]))
         .with_context(|| format!("opening the take {}", args.take.display()))?;
     let rig = replay.rig().clone();
     writeln!(
@@ -143,6 +147,66 @@ fn report(
         if let Some(truth) = true_front_from(s.sensor) {
             let poses = (&s.nominal_front_from_sensor, &s.front_from_sensor);
             vs_truth(out, poses, &truth, "calibrated")?;
+        }
+        writeln!(out)?;
+    }
+    // A colour camera's frame from its station's depth camera, as the truth has them.
+    let true_camera_from_depth = |a: &ColourAlignment| -> Option<RigidTransform> {
+        let camera = rig.sensors.get(a.camera_sensor)?;
+        if a.camera_sensor == a.station {
+            let name = &camera.name;
+            return truth
+                .as_ref()?
+                .sensors
+                .iter()
+                .find(|s| &s.name == name)?
+                .colour_from_depth;
+        }
+        let world_from_camera =
+            true_world_from(a.camera_sensor)?.then(&camera.sensor_from_camera(Channel::Colour));
+        Some(
+            world_from_camera
+                .inverse()
+                .then(&true_world_from(a.station)?),
+        )
+    };
+    for a in &calibration.colour {
+        let name = |i: usize| rig.sensors.get(i).map_or("?", |x| x.name.as_str());
+        let (_, turn_rad) = pose_difference(&a.nominal_camera_from_depth, &a.camera_from_depth);
+        write!(
+            out,
+            "  {:<8} aligned with {}: turned {:.2}° (its image {:+.1}, {:+.1} px off), {} moments",
+            name(a.camera_sensor),
+            name(a.station),
+            turn_rad.to_degrees(),
+            a.shift_px.x,
+            a.shift_px.y,
+            a.moments,
+        )?;
+        if let (Some(truth), Some(world_from_depth), Some(intrinsics)) = (
+            true_camera_from_depth(a),
+            true_world_from(a.station),
+            rig.sensors.get(a.camera_sensor).and_then(|c| c.colour),
+        ) {
+            // Where the stage centre, as the depth sensor truly sees it, lands in the image.
+            let in_depth = world_from_depth.inverse().transform_point(AIM_M);
+            let pixel = |camera_from_depth: &RigidTransform| {
+                intrinsics
+                    .project(camera_from_depth.transform_point(in_depth))
+                    .map(|(u, v)| Vec2::new(u, v))
+            };
+            if let (Some(t), Some(n), Some(e)) = (
+                pixel(&truth),
+                pixel(&a.nominal_camera_from_depth),
+                pixel(&a.camera_from_depth),
+            ) {
+                write!(
+                    out,
+                    "; vs truth at the stage centre: rig file {:.1} px, aligned {:.1} px",
+                    n.distance(t),
+                    e.distance(t)
+                )?;
+            }
         }
         writeln!(out)?;
     }

@@ -8,17 +8,17 @@ use choreo_core::capture::eval::{
     self, PAPER_WITHIN_10CM, REPORTED, Scores, THRESHOLDS_M, Variant, VariantRun,
 };
 use choreo_core::capture::rig::Rig;
-use choreo_core::capture::studio::{Realism, Studio, StudioFrames, StudioOptions, Truth};
+use choreo_core::capture::studio::{Realism, Studio, StudioOptions, Truth};
 use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth};
 use choreo_core::capture::track::{PaperSettings, PoseProposals, TrackerSettings};
 use choreo_core::capture::unify::{CalibrationSettings, calibrate};
 use choreo_core::db::ClipId;
 use choreo_core::motion::Category;
-use choreo_core::sensors::{Channel, FrameSource};
+use choreo_core::sensors::FrameSource;
 use clap::Args;
 
 use super::Cli;
-use crate::live_posture::{DatabasePrior, PostureFinder};
+use crate::live_posture::{DatabasePrior, PRIOR_POSTURES, PostureFinder};
 
 /// Clips scored by default: one of every dance category, none of them used to tune the tracker
 /// (tuning used 05_06, 93_04 and 60_01).
@@ -31,9 +31,8 @@ pub struct EvalArgs {
     #[arg(long, default_value = "hex6")]
     pub rig: String,
     /// Pipelines to score, comma-separated: choreo, front, fused, average, paper (or all). The
-    /// paper's tracker reads colour, which makes the studio render every colour camera too
-    /// (a default evaluation takes about 1 minute, with paper about 20), so it is asked for by
-    /// name or by all.
+    /// paper's tracker is slow (a default evaluation takes a few minutes, with paper about 20),
+    /// so it is asked for by name or by all.
     #[arg(long, default_value = "choreo,front,fused,average")]
     pub tracker: String,
     /// Database clips to perform, comma-separated (default: one per category).
@@ -63,6 +62,12 @@ pub struct EvalArgs {
     /// the database, as a capture session's database does not hold the dance being captured.
     #[arg(long)]
     pub prior: bool,
+    /// Give Choreo's fits colour cues: what each body part wears is learned in the first moments
+    /// after registration, and a point of other colours counts farther from it. Use it with
+    /// --calibrate, which aligns the stations' colour cameras with their depth sensors (the
+    /// studio then renders colour frames: slower).
+    #[arg(long)]
+    pub colour: bool,
     /// Calibrate the rig from each take first (ICP unification, as `capture calibrate`) and
     /// track with the calibrated rig: the paper's pipeline, for a rig file that is slightly off.
     #[arg(long)]
@@ -86,9 +91,6 @@ struct Settings {
     prior_db: Option<PathBuf>,
 }
 
-/// Postures the database pose prior proposes at a time.
-const PRIOR_POSTURES: usize = 5;
-
 impl Settings {
     /// The database pose prior for a take of `clip`, which is left out of it, when asked for.
     fn prior(&self, clip: Option<ClipId>) -> anyhow::Result<Option<Box<dyn PoseProposals>>> {
@@ -111,7 +113,10 @@ struct TakeResult {
 pub fn run(cli: &Cli, args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let variants = parse_variants(&args.tracker)?;
     let settings = Settings {
-        tracker: TrackerSettings::default(),
+        tracker: TrackerSettings {
+            colour_cues: args.colour,
+            ..TrackerSettings::default()
+        },
         paper: PaperSettings {
             particles: args.particles,
             layers: args.layers,
@@ -222,14 +227,14 @@ fn eval_clips(
             .with_context(|| format!("simulating {name} on {}", rig.name))?;
         let tracked_rig = if args.calibrate {
             calibrated_rig(
-                &mut StudioFrames::new(&studio, &[Channel::Depth]),
+                &mut eval::studio_frames(&studio, &rig, variants, &settings.tracker),
                 &rig,
                 name,
             )?
         } else {
             rig.clone()
         };
-        let mut source = StudioFrames::new(&studio, &eval::channels(variants));
+        let mut source = eval::studio_frames(&studio, &rig, variants, &settings.tracker);
         let runs = score(
             &mut source,
             &tracked_rig,
@@ -257,7 +262,7 @@ fn eval_take(
 ) -> anyhow::Result<(Rig, TakeResult)> {
     let mut replay = TakeReplay::open(take)
         .with_context(|| format!("opening the take {}", take.display()))?
-        .only_channels(&eval::channels(variants));
+        .only_channels(&eval::channels(variants, &settings.tracker));
     let truth = read_truth(take).with_context(|| {
         format!(
             "{} has no ground truth: only simulated takes can be scored",

@@ -7,14 +7,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, bail};
 use choreo_core::capture::archive::{SensorFits, to_clip, track_source};
 use choreo_core::capture::take::TakeReplay;
-use choreo_core::capture::track::TrackerSettings;
+use choreo_core::capture::track::{PoseProposals, TrackerSettings};
 use choreo_core::db::{ImportOutcome, MotionDb};
 use choreo_core::io::bvh;
 use choreo_core::motion::{Category, ClipMeta};
-use choreo_core::sensors::Channel;
 use clap::Args;
 
 use super::Cli;
+use crate::live_posture::DatabasePrior;
 
 /// Options of `choreo capture track`.
 #[derive(Debug, Args)]
@@ -36,6 +36,11 @@ pub struct TrackArgs {
     /// The clip's name (default: the take folder's name).
     #[arg(long)]
     pub name: Option<String>,
+    /// Give the tracker the pose prior of the motion database (--db): where its fit leaves the
+    /// dancer's points unexplained, it restarts from the database's nearest postures. A
+    /// simulated take's own clip is left out of the prior.
+    #[arg(long)]
+    pub prior: bool,
 }
 
 /// Runs `choreo capture track`.
@@ -49,18 +54,27 @@ pub fn run(cli: &Cli, args: &TrackArgs, out: &mut dyn Write) -> anyhow::Result<(
     if args.out.is_none() && !args.archive {
         bail!("say where the clip goes: --out CLIP.bvh, --archive, or both");
     }
-    // The tracker reads depth only: colour is neither read nor decoded.
+    let settings = TrackerSettings::default();
+    // Only what the tracker reads is decoded.
     let mut replay = TakeReplay::open(&args.take)
-        .map(|replay| replay.only_channels(&[Channel::Depth]))
+        .map(|replay| replay.only_channels(&settings.moment_channels().channels()))
         .with_context(|| format!("opening the take {}", args.take.display()))?;
     let rig = replay.rig().clone();
     let source = replay.meta().source.clone();
+    let prior = if args.prior {
+        let db_path = cli.db_path()?;
+        let prior = DatabasePrior::for_take(&db_path, &source)
+            .with_context(|| format!("the pose prior of {}", db_path.display()))?;
+        Some(Box::new(prior) as Box<dyn PoseProposals>)
+    } else {
+        None
+    };
     let bar = indicatif::ProgressBar::new((source.duration_s.max(0.1) * 10.0) as u64).with_style(
         indicatif::ProgressStyle::with_template("tracking {bar:40} {elapsed}<{eta}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let settings = TrackerSettings::default();
-    let tracked = track_source(&mut replay, &rig, &settings, SensorFits::OneFit, &mut |t| {
+    let fits = SensorFits::OneFit;
+    let tracked = track_source(&mut replay, &rig, &settings, fits, prior, &mut |t| {
         bar.set_position((t * 10.0) as u64);
     })
     .with_context(|| format!("tracking {}", args.take.display()))?;
@@ -83,7 +97,12 @@ pub fn run(cli: &Cli, args: &TrackArgs, out: &mut dyn Write) -> anyhow::Result<(
         source: format!("capture take {}", args.take.display()),
         licence: String::new(),
         notes: format!(
-            "tracked by Choreo's tracker on rig {} ({} sensors); from {start_s:.1} s of the take",
+            "tracked by Choreo's tracker{} on rig {} ({} sensors); from {start_s:.1} s of the take",
+            if args.prior {
+                " with the database pose prior"
+            } else {
+                ""
+            },
             rig.name,
             rig.sensors.len()
         ),

@@ -11,7 +11,7 @@ use glam::Quat;
 use super::fusion::{Fusion, FusionRule, Observation};
 use super::rig::Rig;
 use super::track::{
-    ChoreoTracker, DepthMoment, MomentChannels, MomentError, Tracked, TrackerSettings,
+    ChoreoTracker, DepthMoment, MomentError, PoseProposals, Tracked, TrackerSettings,
     for_each_moment,
 };
 use crate::motion::ik::{self, IkError, IkResidual, RotationHints};
@@ -143,15 +143,19 @@ pub enum ArchiveError {
 }
 
 /// Runs Choreo's tracker over every moment of `source` (and the per-sensor trackers when `fits`
-/// asks); `progress(seconds)` after each moment.
+/// asks), its one fit with the pose `prior` when given; `progress(seconds)` after each moment.
 pub fn track_source(
     source: &mut dyn FrameSource,
     rig: &Rig,
     settings: &TrackerSettings,
     fits: SensorFits,
+    prior: Option<Box<dyn PoseProposals>>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<TrackedTake, ArchiveError> {
     let mut tracker = ChoreoTracker::new(rig.clone(), settings.clone());
+    if let Some(prior) = prior {
+        tracker = tracker.with_proposals(prior);
+    }
     let mut per_sensor = match fits {
         SensorFits::OneFit => None,
         SensorFits::AlsoPerSensor => {
@@ -167,7 +171,7 @@ pub fn track_source(
     let mut moments = Vec::new();
     let mut first_ns = None;
     let mut tracker_s = 0.0;
-    for_each_moment(source, rig, MomentChannels::Depth, &mut |moment| {
+    for_each_moment(source, rig, settings.moment_channels(), &mut |moment| {
         let host_ns = moment.front().host_time_ns;
         let time_s = (host_ns - *first_ns.get_or_insert(host_ns)) as f64 * 1e-9;
         let started = std::time::Instant::now();

@@ -13,8 +13,10 @@
 //!   paper's structure;
 //! - `average`: one fit per sensor, naively averaged;
 //! - `paper`: the paper's tracker (eqs. 1–3), a particle filter per RGB-D station on colour and
-//!   depth cues, fused by eq. 8. It alone reads colour: moments carry colour frames only when it
-//!   runs ([`channels`]).
+//!   depth cues, fused by eq. 8.
+//!
+//! Moments carry colour frames only when a variant reads them ([`channels`]): the paper's tracker
+//! always, Choreo's while its colour cues are on.
 //!
 //! A take tracked once already ([`super::archive::track_source`], as the Capture tab does) is
 //! scored by [`score_take`] on the same path: each moment's take time from its front frame's
@@ -25,7 +27,7 @@ use std::time::Instant;
 use super::archive::{PerSensorTracker, TrackedTake};
 use super::fusion::{Fusion, FusionRule};
 use super::rig::Rig;
-use super::studio::Truth;
+use super::studio::{Studio, StudioFrames, Truth};
 use super::track::{
     ChoreoTracker, DepthMoment, MomentChannels, MomentError, PaperSettings, PaperTracker,
     PoseProposals, TrackerSettings, for_each_moment,
@@ -92,19 +94,40 @@ impl Variant {
         Self::ALL.into_iter().find(|v| v.name() == name)
     }
 
-    /// Whether it reads colour (only the paper's tracker does).
-    pub const fn needs_colour(self) -> bool {
-        matches!(self, Self::Paper)
+    /// Whether it reads colour: the paper's tracker always, Choreo's when its colour cues are on.
+    pub const fn reads_colour(self, settings: &TrackerSettings) -> bool {
+        matches!(self, Self::Paper) || settings.colour_cues
     }
 }
 
 /// The channels a source must deliver for `variants`: colour only when one reads it, so
-/// Choreo's variants never pay for rendering or decoding it.
-pub fn channels(variants: &[Variant]) -> Vec<Channel> {
-    if variants.iter().any(|v| v.needs_colour()) {
-        vec![Channel::Depth, Channel::Colour]
+/// a depth-only evaluation never pays for rendering or decoding it.
+pub fn channels(variants: &[Variant], settings: &TrackerSettings) -> Vec<Channel> {
+    moment_channels(variants, settings).channels()
+}
+
+/// The studio's frames for evaluating `variants` on `rig`: the channels they read, and of the
+/// colour frames only those a moment's last colour frame is, unless the paper's tracker (which
+/// steps on every one) runs.
+pub fn studio_frames<'a>(
+    studio: &'a Studio,
+    rig: &Rig,
+    variants: &[Variant],
+    settings: &TrackerSettings,
+) -> StudioFrames<'a> {
+    let frames = StudioFrames::new(studio, &channels(variants, settings));
+    if variants.contains(&Variant::Paper) {
+        frames
     } else {
-        vec![Channel::Depth]
+        frames.last_colour_per_moment(&rig.sensors[rig.front].name)
+    }
+}
+
+fn moment_channels(variants: &[Variant], settings: &TrackerSettings) -> MomentChannels {
+    if variants.iter().any(|v| v.reads_colour(settings)) {
+        MomentChannels::DepthAndColour
+    } else {
+        MomentChannels::Depth
     }
 }
 
@@ -459,11 +482,11 @@ pub fn evaluate_with(
         }
         progress(take_time_s);
     };
-    let moment_channels = if variants.iter().any(|v| v.needs_colour()) {
-        MomentChannels::DepthAndColour
-    } else {
-        MomentChannels::Depth
-    };
-    for_each_moment(source, rig, moment_channels, &mut handle)?;
+    for_each_moment(
+        source,
+        rig,
+        moment_channels(variants, settings),
+        &mut handle,
+    )?;
     Ok(pipelines.into_iter().map(|p| p.run).collect())
 }

@@ -14,13 +14,14 @@ use choreo_core::capture::eval::{VariantRun, score_take};
 use choreo_core::capture::rig::Rig;
 use choreo_core::capture::studio::{Costume, Realism, Studio, StudioOptions, Truth};
 use choreo_core::capture::take::{TakeMeta, TakeReplay, read_truth, record_simulated_take};
-use choreo_core::capture::track::TrackerSettings;
+use choreo_core::capture::track::{PoseProposals, TrackerSettings};
 use choreo_core::db::{ClipId, ImportOutcome, MotionDb, OpenMode};
 use choreo_core::motion::{Category, ClipMeta};
-use choreo_core::sensors::{Channel, FrameSource as _, SensorFrame, StreamInfo};
+use choreo_core::sensors::{FrameSource as _, SensorFrame, StreamInfo};
 
 use super::dbio::{self, DbAccess};
 use super::jobs::Progress;
+use crate::live_posture::DatabasePrior;
 
 /// The folder of the data folder that recorded takes go into.
 pub const TAKES_DIR: &str = "takes";
@@ -248,26 +249,32 @@ pub struct TakeAnalysis {
 }
 
 /// Tracks the take in `dir` on the calling worker thread (with the per-sensor trackers when
-/// `fits` asks), then scores what was tracked when the take has a truth. Progress counts tenths
-/// of a second of take.
+/// `fits` asks, and the pose prior of the database at `prior_db` when given), then scores what
+/// was tracked when the take has a truth. Progress counts tenths of a second of take.
 pub fn analyse_take(
     dir: &Path,
     fits: SensorFits,
+    prior_db: Option<&Path>,
     progress: &Progress,
 ) -> anyhow::Result<TakeAnalysis> {
-    // Choreo's tracker reads depth only: colour is neither read nor decoded.
+    let settings = TrackerSettings::default();
+    // Only what the tracker reads is decoded.
     let mut replay = TakeReplay::open(dir)
-        .map(|replay| replay.only_channels(&[Channel::Depth]))
+        .map(|replay| replay.only_channels(&settings.moment_channels().channels()))
         .with_context(|| format!("opening {}", dir.display()))?;
     let rig = replay.rig().clone();
     let total = (replay.meta().source.duration_s * 10.0).ceil() as usize;
-    let tracked = track_source(
-        &mut replay,
-        &rig,
-        &TrackerSettings::default(),
-        fits,
-        &mut |t| progress.set((t * 10.0) as usize, total),
-    )
+    let prior = match prior_db {
+        Some(path) => {
+            let prior = DatabasePrior::for_take(path, &replay.meta().source)
+                .with_context(|| format!("the pose prior of {}", path.display()))?;
+            Some(Box::new(prior) as Box<dyn PoseProposals>)
+        }
+        None => None,
+    };
+    let tracked = track_source(&mut replay, &rig, &settings, fits, prior, &mut |t| {
+        progress.set((t * 10.0) as usize, total)
+    })
     .with_context(|| format!("tracking {}", dir.display()))?;
     let truth = read_truth(dir).ok();
     let (scores, fused_scores) = match &truth {

@@ -1,7 +1,7 @@
 //! The studio as a live source: frames rendered on demand, in arrival order, as a rig would
 //! deliver them, without writing a take. The harness and benchmarks read it like a take replay.
 
-use std::collections::VecDeque;
+use std::collections::{HashSet, VecDeque};
 
 use rayon::prelude::*;
 
@@ -34,6 +34,42 @@ impl<'a> StudioFrames<'a> {
             jobs,
             ready: VecDeque::new(),
         }
+    }
+}
+
+impl StudioFrames<'_> {
+    /// Keeps, of the colour frames, only the last of each stream that arrives before each of
+    /// `front_sensor`'s depth frames: the frame a tracker reading each moment's latest colour
+    /// reads ([`crate::capture::track::MomentChannels`]), so the harness renders no colour frame
+    /// nobody reads (at 120 fps, three in four).
+    pub fn last_colour_per_moment(mut self, front_sensor: &str) -> Self {
+        let streams = self.studio.streams();
+        let front_times_ns: Vec<i64> = self
+            .jobs
+            .iter()
+            .filter(|job| {
+                let stream = &streams[job.stream];
+                stream.sensor == front_sensor && stream.channel == Channel::Depth
+            })
+            .map(|job| job.host_time_ns)
+            .collect();
+        // Walking back, the first colour frame met of a stream in a moment is its last.
+        let mut seen = HashSet::new();
+        let mut kept: Vec<FrameJob> = self
+            .jobs
+            .iter()
+            .rev()
+            .filter(|job| {
+                streams[job.stream].channel != Channel::Colour || {
+                    let moment = front_times_ns.partition_point(|&t| t < job.host_time_ns);
+                    seen.insert((job.stream, moment))
+                }
+            })
+            .copied()
+            .collect();
+        kept.reverse();
+        self.jobs = kept.into();
+        self
     }
 }
 

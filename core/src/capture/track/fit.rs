@@ -2,7 +2,9 @@
 //!
 //! Terms, all in metres:
 //! - **data**: every foreground point's signed distance to the nearest capsule surface, with
-//!   a Huber loss (flying pixels and the model's shape error are not Gaussian);
+//!   a Huber loss (flying pixels and the model's shape error are not Gaussian). A point goes to
+//!   the capsule nearest it, one whose clothes its colour does not match counting a few
+//!   centimetres farther, when the views carry colour ([`super::colour`]);
 //! - **silhouette** (free space): points along every capsule's axis must project inside each
 //!   view's silhouette; outside, the residual is the distance to it (see [`super::view`]);
 //! - **prior**: each joint's rotation and the root stay near the prediction (zero velocity: the
@@ -20,6 +22,7 @@ use super::body::{
     BodyModel, Capsule, LENGTH_GROUPS, LENGTH_PARAMS_START, PARAMS, Pose, capsule_distance,
     closest_on_segment, length_group, rotation_param, with_length_steps,
 };
+use super::colour::CapsuleMask;
 use super::view::DepthView;
 use crate::skeleton::Skeleton;
 use crate::skeleton::{JOINT_COUNT, Joint, JointPositions};
@@ -39,6 +42,10 @@ pub struct FitSettings {
     /// Weight of the root position (per metre) toward the prediction.
     pub root_prior: f32,
     pub hinge_weight: f32,
+    /// How much farther a capsule counts for a point whose colour its clothes do not have
+    /// ([`super::colour`]): a skin-coloured point goes to a forearm up to this much farther than
+    /// the chest, yet a lost forearm does not drag the other one across the body.
+    pub colour_mismatch_m: f32,
 }
 
 impl Default for FitSettings {
@@ -51,6 +58,7 @@ impl Default for FitSettings {
             rotation_prior: 0.3,
             root_prior: 0.3,
             hinge_weight: 20.0,
+            colour_mismatch_m: 0.05,
         }
     }
 }
@@ -166,18 +174,28 @@ fn point_row(
     }
 }
 
-/// The nearest capsule of a point: (index, signed distance, axis point, outward normal).
+/// The capsule that best explains a point: the nearest, a capsule whose clothes the point's
+/// colour does not match (outside `allowed`) counting `mismatch_m` farther. (index, signed
+/// distance, axis point, outward normal, that cost in metres.)
 #[inline]
-fn nearest_capsule(
+pub(crate) fn nearest_capsule(
     model: &BodyModel,
     positions_m: &JointPositions,
     x: Vec3,
-) -> (usize, f32, Vec3, Vec3) {
-    let mut best = (0, f32::INFINITY, Vec3::ZERO, Vec3::Y);
+    allowed: CapsuleMask,
+    mismatch_m: f32,
+) -> (usize, f32, Vec3, Vec3, f32) {
+    let mut best = (0, f32::INFINITY, Vec3::ZERO, Vec3::Y, f32::INFINITY);
     for (i, capsule) in model.capsules.iter().enumerate() {
         let (d, q, n) = capsule_distance(positions_m, capsule, x);
-        if d < best.1 {
-            best = (i, d, q, n);
+        // Signed: a point inside two capsules goes to the one it is deeper in.
+        let cost_m = if allowed & (1 << i) == 0 {
+            d + mismatch_m
+        } else {
+            d
+        };
+        if cost_m < best.4 {
+            best = (i, d, q, n, cost_m);
         }
     }
     best
@@ -194,14 +212,15 @@ fn linearise(
 ) -> Normal {
     let positions_m = pose.positions(&model.skeleton);
     // Data: every view's points in parallel chunks.
-    let points: Vec<&Vec3> = views.iter().flat_map(|v| v.points_m.iter()).collect();
+    let points: Vec<(Vec3, CapsuleMask)> = views.iter().flat_map(allowed_points).collect();
     let mut normal = points
         .par_chunks(512)
         .map(|chunk| {
             let mut normal = Normal::zero();
             let mut row = Vec::with_capacity(3 + 3 * 8 + 8);
-            for &&x in chunk {
-                let (i, d, q, n) = nearest_capsule(model, &positions_m, x);
+            for &(x, allowed) in chunk {
+                let (i, d, q, n, _) =
+                    nearest_capsule(model, &positions_m, x, allowed, settings.colour_mismatch_m);
                 if d.abs() > settings.outlier_m {
                     // Unexplained: no pull (it may be a prop or another person), but a cost, so
                     // a pose that leaves the dancer's points unexplained is not cheaper.
@@ -405,19 +424,31 @@ fn confidence(model: &BodyModel, pose: &Pose, views: &[DepthView]) -> [f32; JOIN
     confidence
 }
 
-/// The views' points farther than `beyond_m` from every capsule of the body at `pose`: what the
-/// fit leaves unexplained (a limb the body lost, or clutter).
+/// The views' points farther than `beyond_m` from every capsule of the body at `pose` (a
+/// capsule of other clothes counting [`FitSettings::colour_mismatch_m`] farther): what the fit
+/// leaves unexplained (a limb the body lost, or clutter).
 pub fn unexplained_points(
     model: &BodyModel,
     pose: &Pose,
     views: &[DepthView],
     beyond_m: f32,
+    settings: &FitSettings,
 ) -> Vec<Vec3> {
     let positions_m = pose.positions(&model.skeleton);
+    let cost_m =
+        |x, allowed| nearest_capsule(model, &positions_m, x, allowed, settings.colour_mismatch_m).4;
     views
         .iter()
-        .flat_map(|v| v.points_m.iter())
-        .filter(|&&x| nearest_capsule(model, &positions_m, x).1 > beyond_m)
-        .copied()
+        .flat_map(allowed_points)
+        .filter(|&(x, allowed)| cost_m(x, allowed) > beyond_m)
+        .map(|(x, _)| x)
         .collect()
+}
+
+/// A view's points with the capsules that may explain each.
+fn allowed_points(view: &DepthView) -> impl Iterator<Item = (Vec3, CapsuleMask)> + '_ {
+    view.points_m
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| (x, view.allowed(i)))
 }

@@ -2,6 +2,8 @@
 //!
 //! - [`body`]: the tracker's capsule body and its pose (root and world rotations).
 //! - [`view`]: one sensor's frame segmented into the dancer's points and silhouette.
+//! - [`colour`]: which capsules may explain a point, from its colour (clothes learned at
+//!   registration), and the stations' colour cameras.
 //! - [`fit`]: model fitting over all views at once (Levenberg–Marquardt).
 //! - [`sync`]: depth frames of free-running sensors grouped into moments.
 //! - [`tracker`]: Choreo's tracker: registration from a T-pose, then a fit per moment.
@@ -9,6 +11,7 @@
 //!   depth cues, the baseline the harness reports.
 
 pub mod body;
+pub mod colour;
 pub mod fit;
 pub mod paper;
 pub mod sync;

@@ -8,7 +8,8 @@
 //! Colour is carried only when asked for ([`MomentChannels::DepthAndColour`]): the paper's
 //! tracker steps once per 120 fps colour frame, so a moment then also holds every colour frame
 //! that arrived since the previous moment, up to the front depth frame's arrival. Choreo's
-//! tracker reads depth alone, and its moments never copy a colour frame.
+//! tracker reads only the last of them, for its colour cues; without those its moments never
+//! copy a colour frame.
 
 use crate::capture::rig::Rig;
 use crate::sensors::{Channel, FrameImage, FrameSource, FrameSourceError, SensorFrame, StreamInfo};
@@ -44,6 +45,16 @@ pub enum MomentChannels {
     DepthAndColour,
 }
 
+impl MomentChannels {
+    /// The source channels these moments are built from.
+    pub fn channels(self) -> Vec<Channel> {
+        match self {
+            Self::Depth => vec![Channel::Depth],
+            Self::DepthAndColour => vec![Channel::Depth, Channel::Colour],
+        }
+    }
+}
+
 /// Depth from every sensor at about one instant, and the colour frames that led up to it.
 #[derive(Clone, Debug)]
 pub struct DepthMoment {
@@ -60,6 +71,11 @@ impl DepthMoment {
     /// The front sensor's frame.
     pub fn front(&self) -> &DepthFrame {
         &self.frames[0]
+    }
+
+    /// The last colour frame of rig sensor `sensor`: the one nearest the depth in time.
+    pub fn latest_colour(&self, sensor: usize) -> Option<&ColourFrame> {
+        self.colour.iter().rfind(|c| c.sensor == sensor)
     }
 }
 

@@ -30,8 +30,9 @@ use std::time::Instant;
 use glam::{Quat, Vec3};
 
 use super::body::{BodyModel, Limb, Pose, torso_facing};
+use super::colour::{Camera, ColourCounts, ColourModel, station_camera};
 use super::fit::{Fit, FitSettings, fit, unexplained_points};
-use super::sync::DepthMoment;
+use super::sync::{DepthMoment, MomentChannels};
 use super::view::{DepthView, Volume};
 use crate::capture::rig::Rig;
 use crate::skeleton::{JOINT_COUNT, Joint, JointPositions, Skeleton};
@@ -51,6 +52,10 @@ pub struct TrackerSettings {
     /// Bone lengths known beforehand (a dancer registered earlier in the session, or the
     /// harness's true lengths, labelled so); registration then measures only where they stand.
     pub known_skeleton: Option<Skeleton>,
+    /// Whether a point whose colour a capsule's clothes do not have counts farther from it
+    /// ([`super::colour`]); the moments then carry colour. Off by default: on calibrated takes it
+    /// has not yet beaten depth alone on every category (see `capture eval --colour`).
+    pub colour_cues: bool,
 }
 
 impl Default for TrackerSettings {
@@ -62,6 +67,18 @@ impl Default for TrackerSettings {
             fit: FitSettings::default(),
             registration_iterations: 30,
             known_skeleton: None,
+            colour_cues: false,
+        }
+    }
+}
+
+impl TrackerSettings {
+    /// What the tracker's moments must carry: colour too while its colour cues are on.
+    pub fn moment_channels(&self) -> MomentChannels {
+        if self.colour_cues {
+            MomentChannels::DepthAndColour
+        } else {
+            MomentChannels::Depth
         }
     }
 }
@@ -102,12 +119,23 @@ pub struct ChoreoTracker {
     settings: TrackerSettings,
     model: Option<BodyModel>,
     pose: Option<Pose>,
+    /// Per rig sensor: its station's colour camera (rig index, camera), for colour cues.
+    colour_cameras: Vec<Option<(usize, Camera)>>,
+    /// The registered body's clothes, once learned ([`LEARN_COLOUR_MOMENTS`]).
+    colours: Option<ColourModel>,
+    /// The colours seen so far on each capsule, while they are being learned.
+    colour_counts: Option<ColourCounts>,
     /// Where to look for a person before one is registered (the stage centre by default).
     entry_centre_m: Vec3,
     times: StageTimes,
     /// The pose prior from the motion database, when the tracker was given one.
     proposals: Option<Box<dyn PoseProposals>>,
 }
+
+/// Moments from registration on whose fits teach the colour cues what the dancer wears: the
+/// registration's T-pose alone shows some parts in few pixels, and each moment's colour noise
+/// and edges differ.
+const LEARN_COLOUR_MOMENTS: usize = 10;
 
 /// Fewest foreground points over all views that count as a person.
 pub(crate) const MIN_PERSON_POINTS: usize = 150;
@@ -118,11 +146,17 @@ const START_MAX_SHIFT_M: f32 = 0.25;
 
 impl ChoreoTracker {
     pub fn new(rig: Rig, settings: TrackerSettings) -> Self {
+        let colour_cameras: Vec<_> = (0..rig.sensors.len())
+            .map(|i| station_camera(&rig, i).filter(|_| settings.colour_cues))
+            .collect();
         Self {
             rig,
             settings,
             model: None,
             pose: None,
+            colour_cameras,
+            colours: None,
+            colour_counts: None,
             entry_centre_m: Vec3::ZERO,
             times: StageTimes::default(),
             proposals: None,
@@ -152,13 +186,14 @@ impl ChoreoTracker {
         self.model.as_ref()
     }
 
-    /// The segmented views of a moment around `centre_m`.
+    /// The segmented views of a moment around `centre_m`, each point with the capsules that may
+    /// explain it once the dancer's colours are known.
     pub fn views(&self, moment: &DepthMoment, centre_m: Vec3) -> Vec<DepthView> {
         let volume = Volume {
             floor_m: self.settings.floor_m,
             ..Volume::around(centre_m)
         };
-        moment
+        let mut views: Vec<DepthView> = moment
             .frames
             .iter()
             .filter(|f| {
@@ -170,16 +205,26 @@ impl ChoreoTracker {
             .filter_map(|frame| {
                 let sensor = self.rig.sensors.get(frame.sensor)?;
                 let intrinsics = sensor.depth?;
-                Some(DepthView::new(
+                let mut view = DepthView::new(
                     frame.sensor,
                     intrinsics,
                     &sensor.world_from_sensor,
                     &frame.depth_mm,
                     &volume,
                     self.settings.points_per_view,
-                ))
+                );
+                if let Some((camera_sensor, camera)) = &self.colour_cameras[frame.sensor]
+                    && let Some(colour) = moment.latest_colour(*camera_sensor)
+                {
+                    view.sample_colours(camera, &colour.rgb);
+                }
+                Some(view)
             })
-            .collect()
+            .collect();
+        if let Some(colours) = &self.colours {
+            colours.label(&mut views);
+        }
+        views
     }
 
     /// Tracks one moment: `None` until a person has been registered, or while none is seen.
@@ -238,6 +283,9 @@ impl ChoreoTracker {
             }
         };
         model.skeleton = fitted.skeleton.clone();
+        if self.colours.is_none() {
+            self.learn_colours(&model, &fitted.pose, &views);
+        }
         self.model = Some(model);
         Some(self.accept(fitted))
     }
@@ -288,6 +336,22 @@ impl ChoreoTracker {
             joints_m,
             confidence: fitted.confidence,
             world_rotations: fitted.pose.world,
+        }
+    }
+
+    /// Counts the colours on every capsule with the body at `pose`, the moment's fit, and after
+    /// [`LEARN_COLOUR_MOMENTS`] moments learns what the dancer wears from them.
+    fn learn_colours(&mut self, model: &BodyModel, pose: &Pose, views: &[DepthView]) {
+        if views.iter().all(|v| v.colours.is_empty()) {
+            return;
+        }
+        let counts = self
+            .colour_counts
+            .get_or_insert_with(|| ColourCounts::new(model));
+        counts.add(model, pose, views);
+        if counts.moments() >= LEARN_COLOUR_MOMENTS {
+            self.colours = counts.model();
+            self.colour_counts = None;
         }
     }
 
@@ -364,7 +428,13 @@ impl ChoreoTracker {
     /// leaves its own points behind): each limb that could reach them is tried straight out to
     /// the farthest one in reach, briefly fitted, and kept when the energy falls.
     fn recover(&self, model: &BodyModel, fitted: Fit, previous: &Pose, views: &[DepthView]) -> Fit {
-        let unexplained = unexplained_points(model, &fitted.pose, views, UNEXPLAINED_M);
+        let unexplained = unexplained_points(
+            model,
+            &fitted.pose,
+            views,
+            UNEXPLAINED_M,
+            &self.settings.fit,
+        );
         if unexplained.len() < MIN_UNEXPLAINED {
             return fitted;
         }
@@ -424,7 +494,7 @@ fn propose(
     proposals: &mut dyn PoseProposals,
     settings: &TrackerSettings,
 ) -> Fit {
-    let unexplained = unexplained_points(model, &fitted.pose, views, UNEXPLAINED_M);
+    let unexplained = unexplained_points(model, &fitted.pose, views, UNEXPLAINED_M, &settings.fit);
     if unexplained.len() < MIN_UNEXPLAINED_FOR_PROPOSALS {
         return fitted;
     }

@@ -15,6 +15,7 @@
 
 use glam::{Vec2, Vec3};
 
+use super::colour::{ANY_CAPSULE, Camera, CapsuleMask};
 use crate::capture::rig::{Intrinsics, RigidTransform};
 
 /// Where the dancer can be: a vertical cylinder on the floor.
@@ -71,6 +72,11 @@ pub struct DepthView {
     pub points_m: Vec<Vec3>,
     /// How many foreground pixels the view has before thinning.
     pub foreground_count: usize,
+    /// Per point, its colour in the station's colour camera ([`Self::sample_colours`]); empty
+    /// when the moment brought no colour for this view.
+    pub colours: Vec<Option<[u8; 3]>>,
+    /// Per point, the capsules that may explain it ([`super::colour::ColourModel::label`]); empty when any may.
+    pub allowed: Vec<CapsuleMask>,
 }
 
 /// How far outside the silhouette, in pixels, still counts as inside.
@@ -131,7 +137,24 @@ impl DepthView {
             distance_px,
             points_m,
             foreground_count,
+            colours: Vec::new(),
+            allowed: Vec::new(),
         }
+    }
+
+    /// Reads every point's colour where it lands in `camera`'s frame `rgb`.
+    pub fn sample_colours(&mut self, camera: &Camera, rgb: &[u8]) {
+        self.colours = self
+            .points_m
+            .iter()
+            .map(|&p| camera.colour_at(rgb, p))
+            .collect();
+    }
+
+    /// The capsules that may explain point `i`.
+    #[inline]
+    pub fn allowed(&self, i: usize) -> CapsuleMask {
+        self.allowed.get(i).copied().unwrap_or(ANY_CAPSULE)
     }
 
     /// The silhouette residual of a body point: its distance outside the silhouette in metres at

@@ -18,14 +18,15 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::cloud::{Cloud, CloudSettings};
+use super::colour::{ColourAligner, ColourAlignment, place_colour_cameras};
 use super::floor::{fit_plane, floor_candidates, levelling};
 use super::icp::{IcpPair, IcpResult, IcpSettings, icp};
 use super::prealign::{Landmarks, prealign};
 use crate::capture::rig::{Rig, RigidTransform};
 use crate::capture::track::sync::SyncError;
 use crate::capture::track::view::Volume;
-use crate::capture::track::{DepthMoment, MomentSync};
-use crate::sensors::{FrameSource, FrameSourceError};
+use crate::capture::track::{DepthMoment, MomentChannels, MomentSync};
+use crate::sensors::{Channel, FrameSource, FrameSourceError};
 
 /// How a session is calibrated.
 #[derive(Clone, Debug, PartialEq)]
@@ -112,12 +113,15 @@ pub struct Calibration {
     /// The world correction that levels the front sensor's floor ([`super::floor`]), when it saw
     /// enough of it.
     pub levelling: Option<RigidTransform>,
+    /// The stations' colour cameras aligned with their depth sensors ([`super::colour`]), when
+    /// the take brought colour.
+    pub colour: Vec<ColourAlignment>,
 }
 
 impl Calibration {
     /// The rig with every calibrated sensor placed by the front sensor's pose (the rig file's,
-    /// levelled on the floor it sees) and its estimated `front_from_sensor`; other sensors
-    /// (colour only) as they were.
+    /// levelled on the floor it sees) and its estimated `front_from_sensor`, and every aligned
+    /// colour camera placed from its station; other colour cameras as they were.
     pub fn corrected_rig(&self, rig: &Rig) -> Rig {
         let mut corrected = rig.clone();
         let Some(nominal) = rig.sensors.get(rig.front).map(|s| s.world_from_sensor) else {
@@ -131,6 +135,7 @@ impl Calibration {
                 sensor.world_from_sensor = world_from_front.then(&calibration.front_from_sensor);
             }
         }
+        place_colour_cameras(&mut corrected, &self.colour);
         corrected
     }
 }
@@ -174,11 +179,31 @@ pub fn collect_clouds(
     settings: &CalibrationSettings,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<MomentClouds>, CalibrationError> {
-    let mut sync = MomentSync::new(rig, source.streams())?;
+    collect(source, rig, settings, None, progress)
+}
+
+/// [`collect_clouds`], scoring each moment's colour alignment into `aligner` too (the source must
+/// then deliver colour).
+fn collect(
+    source: &mut dyn FrameSource,
+    rig: &Rig,
+    settings: &CalibrationSettings,
+    mut aligner: Option<&mut ColourAligner>,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<MomentClouds>, CalibrationError> {
+    let channels = if aligner.is_some() {
+        MomentChannels::DepthAndColour
+    } else {
+        MomentChannels::Depth
+    };
+    let mut sync = MomentSync::with_channels(rig, source.streams(), channels)?;
     let mut centre_m = Vec3::ZERO;
     let mut moments = Vec::new();
     let mut push = |moment: DepthMoment, moments: &mut Vec<MomentClouds>| {
         let (clouds, centre) = moment_clouds(&moment, rig, centre_m, settings);
+        if let Some(aligner) = aligner.as_deref_mut() {
+            aligner.add(rig, &moment, &Volume::around(centre));
+        }
         centre_m = centre;
         moments.push(clouds);
         progress(moments.len());
@@ -268,15 +293,32 @@ fn moment_clouds(
     )
 }
 
-/// Calibrates every depth sensor of `rig` from the take (or live source) `source`.
+/// Calibrates every depth sensor of `rig` from the take (or live source) `source`, and aligns
+/// the stations' colour cameras with them when the source delivers colour.
 pub fn calibrate(
     source: &mut dyn FrameSource,
     rig: &Rig,
     settings: &CalibrationSettings,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Calibration, CalibrationError> {
-    let moments = collect_clouds(source, rig, settings, progress)?;
-    calibrate_clouds(&moments, rig, settings)
+    let mut aligner = ColourAligner::new(rig);
+    let colour = !aligner.is_empty()
+        && source
+            .streams()
+            .iter()
+            .any(|stream| stream.channel == Channel::Colour);
+    let moments = collect(
+        source,
+        rig,
+        settings,
+        colour.then_some(&mut aligner),
+        progress,
+    )?;
+    let mut calibration = calibrate_clouds(&moments, rig, settings)?;
+    if colour {
+        calibration.colour = aligner.alignments();
+    }
+    Ok(calibration)
 }
 
 /// Calibrates from clouds already collected.
@@ -412,6 +454,7 @@ pub fn calibrate_clouds(
         moments_used: moments.len(),
         landmark_moment,
         levelling,
+        colour: Vec::new(),
     })
 }
 

@@ -5,12 +5,14 @@
 //! - [`icp`]: point-to-point ICP with the closed-form SVD step (eqs. 5–7), rejecting pairs by
 //!   distance and normals, over many (source, target) pairs at once.
 //! - [`prealign`]: the pre-alignment R_N from the plane of the head and the two hands.
+//! - [`colour`]: each station's colour camera aligned with its depth sensor, from the take.
 //! - [`floor`]: the front sensor's floor plane, and the correction that levels it at y = 0.
 //! - [`calibrate`]: static calibration of a session: each sensor's `front_from_sensor` from the
 //!   moments of a take, registered outward from the front sensor, then refined all against all.
 
 pub mod calibrate;
 pub mod cloud;
+pub mod colour;
 pub mod floor;
 pub mod grid;
 pub mod icp;
@@ -21,5 +23,6 @@ pub use self::calibrate::{
     calibrate, calibrate_clouds, collect_clouds, pose_difference,
 };
 pub use self::cloud::{Cloud, CloudSettings, voxel_average};
+pub use self::colour::{ColourAligner, ColourAlignment};
 pub use self::icp::{IcpPair, IcpResult, IcpSettings, PairStats, TargetPoint, icp, kabsch};
 pub use self::prealign::{Landmarks, prealign};

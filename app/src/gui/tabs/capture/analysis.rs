@@ -283,6 +283,7 @@ impl CaptureTab {
         ui.heading("Tracking");
         let analysis = &mut self.analysis;
         let per_sensor = &mut self.settings.per_sensor_skeletons;
+        let pose_prior = &mut self.settings.pose_prior;
         match &analysis.running {
             Some((progress, _)) => {
                 ui.add(
@@ -296,6 +297,12 @@ impl CaptureTab {
                     "Also track with one tracker per depth sensor and fuse their skeletons by eq. 8 \
                      (the paper's structure): about twice the tracking time",
                 );
+                ui.checkbox(pose_prior, "Database pose prior")
+                    .on_hover_text(
+                        "Where the fit leaves the dancer's points unexplained, restart it from the \
+                     motion database's nearest postures (a simulated take's own clip left out): \
+                     about twice the tracking time",
+                    );
                 if ui
                     .button("Track take")
                     .on_hover_text("Choreo's tracker over every depth frame; scored against the truth of a simulated take")
@@ -308,8 +315,9 @@ impl CaptureTab {
                     } else {
                         SensorFits::OneFit
                     };
+                    let prior_db = pose_prior.then(|| ctx.services.catalog().db_path.clone());
                     let job = Job::spawn("track-take", ui.ctx(), move || {
-                        analyse_take(&dir, fits, &worker_progress)
+                        analyse_take(&dir, fits, prior_db.as_deref(), &worker_progress)
                     });
                     analysis.running = Some((progress, job));
                     analysis.result = None;

@@ -40,6 +40,9 @@ pub struct CaptureSettings {
     /// Track a take per depth sensor too (each sensor's skeleton and their eq. 8 fusion); it
     /// about doubles the tracking time, so it is asked for.
     pub per_sensor_skeletons: bool,
+    /// Give the tracker the motion database's pose prior (restarts from the nearest database
+    /// postures where the fit leaves points unexplained); it about doubles the tracking time.
+    pub pose_prior: bool,
     /// Draw the replayed take's point cloud on the stage (it can hide the skeletons).
     pub show_cloud: bool,
     /// Camera of the rig view.
@@ -54,6 +57,7 @@ impl Default for CaptureSettings {
             registration_s: 1.0,
             full_realism: true,
             per_sensor_skeletons: false,
+            pose_prior: false,
             show_cloud: true,
             stage: StageView::default(),
         }

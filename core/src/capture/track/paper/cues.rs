@@ -25,8 +25,9 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::capture::rig::{Intrinsics, RigidTransform};
+use crate::capture::rig::Intrinsics;
 use crate::capture::track::body::Capsule;
+use crate::capture::track::colour::Camera;
 use crate::capture::track::view::{DepthView, chamfer_distance};
 use crate::skeleton::JointPositions;
 
@@ -177,45 +178,12 @@ impl CapsuleCues {
     }
 }
 
-/// A camera's model and pose.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Camera {
-    pub intrinsics: Intrinsics,
-    pub camera_from_world: RigidTransform,
-}
-
-impl Camera {
-    /// The pixel a world point projects to and its depth, when in front of the camera.
-    #[inline]
-    fn project(&self, point_m: Vec3) -> Option<(Vec2, f32)> {
-        let p = self.camera_from_world.transform_point(point_m);
-        if p.z < 0.1 {
-            return None;
-        }
-        let (u, v) = self.intrinsics.project(p)?;
-        Some((Vec2::new(u, v), p.z))
-    }
-
-    /// The row-major index of the pixel nearest to pixel coordinates, when inside the image.
-    #[inline]
-    fn pixel(&self, at: Vec2) -> Option<usize> {
-        if at.x < -0.5 || at.y < -0.5 {
-            return None;
-        }
-        // Truncating a non-negative value rounds it (`f32::round` is a libm call here, and
-        // this runs for every sample of every particle).
-        let (column, row) = ((at.x + 0.5) as usize, (at.y + 0.5) as usize);
-        let width = self.intrinsics.width_px as usize;
-        (column < width && row < self.intrinsics.height_px as usize).then(|| row * width + column)
-    }
-}
-
 /// Where the depth foreground lands in a colour camera: the dancer's pixels for the fallback,
 /// and the pixels far enough from the dancer to learn the background from.
 pub struct DancerMask {
     /// Colour pixels within a depth pixel's footprint of a foreground point.
     dancer: Vec<bool>,
-    /// Per cell of [`CELL_PX`]²: whether no foreground point is within [`LEARN_MARGIN_PX`].
+    /// Per cell of [`CELL_PX`]²: whether no foreground point is within the learning margin.
     far_cells: Vec<bool>,
     cells_x: usize,
 }
@@ -224,13 +192,19 @@ pub struct DancerMask {
 const CELL_PX: usize = 4;
 /// How far from the projected depth foreground a pixel must be to be learned as background: the
 /// depth frame is held over four colour frames, in which a fast wrist moves about this far.
-const LEARN_MARGIN_PX: f32 = 28.0;
+pub const LEARN_MARGIN_PX: f32 = 28.0;
 /// Radius of a depth point's footprint in the colour image, pixels.
 const SPLAT_PX: i32 = 3;
 
 impl DancerMask {
-    /// The foreground points of `view` projected into `camera`.
+    /// The foreground points of `view` projected into `camera`, the room learned
+    /// [`LEARN_MARGIN_PX`] from them.
     pub fn new(view: &DepthView, camera: &Camera) -> Self {
+        Self::with_margin(view, camera, LEARN_MARGIN_PX)
+    }
+
+    /// [`Self::new`], the room learned `margin_px` from the dancer.
+    pub fn with_margin(view: &DepthView, camera: &Camera, margin_px: f32) -> Self {
         let width = camera.intrinsics.width_px as usize;
         let height = camera.intrinsics.height_px as usize;
         let (cells_x, cells_y) = (width.div_ceil(CELL_PX), height.div_ceil(CELL_PX));
@@ -261,7 +235,7 @@ impl DancerMask {
         }
         let far_cells = chamfer_distance(&cells, cells_x, cells_y)
             .into_iter()
-            .map(|d| d * CELL_PX as f32 > LEARN_MARGIN_PX)
+            .map(|d| d * CELL_PX as f32 > margin_px)
             .collect();
         Self {
             dancer,
@@ -321,17 +295,24 @@ impl ColourBackground {
         }
     }
 
-    /// Whether pixel `i` of `rgb` shows the dancer.
+    /// Whether pixel `i` of `rgb` shows the dancer, by the projected depth foreground where the
+    /// room there was never seen empty.
     #[inline]
     fn foreground(&self, rgb: &[u8], i: usize, mask: &DancerMask) -> bool {
-        if !self.learned[i] {
-            return mask.dancer[i];
+        self.differs(rgb, i).unwrap_or(mask.dancer[i])
+    }
+
+    /// Whether pixel `i` of `rgb` differs from the empty room; `None` where the room was never
+    /// seen empty (or `rgb` is short).
+    #[inline]
+    pub fn differs(&self, rgb: &[u8], i: usize) -> Option<bool> {
+        if !*self.learned.get(i)? {
+            return None;
         }
         let mean = self.mean[i];
-        let difference: f32 = (0..3)
-            .map(|c| (f32::from(rgb[3 * i + c]) - mean[c]).abs())
-            .sum();
-        difference > FOREGROUND_STEPS
+        let pixel = rgb.get(3 * i..3 * i + 3)?;
+        let difference: f32 = (0..3).map(|c| (f32::from(pixel[c]) - mean[c]).abs()).sum();
+        Some(difference > FOREGROUND_STEPS)
     }
 }
 

@@ -3,7 +3,7 @@
 //! fused by eq. 8 ([`crate::capture::fusion`]) in the harness, as the paper does.
 //!
 //! - **Stations.** A station is a depth sensor and the colour camera beside it (its own for a
-//!   Kinect, else the nearest colour-only sensor within [`STATION_RADIUS_M`]: the hex6 rig's RGB
+//!   Kinect, else the nearest colour-only sensor within [`super::colour::STATION_RADIUS_M`]: the hex6 rig's RGB
 //!   camera 15 cm above each ToF sensor). A station without one tracks on depth alone.
 //! - **Registration.** The paper takes its initial skeleton from a Kinect facing the dancer in a
 //!   T-pose. Here it is Choreo's own T-pose registration ([`ChoreoTracker`], every sensor, one
@@ -28,20 +28,17 @@ pub mod filter;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use self::cues::{Camera, ColourBackground, ColourImage, DancerMask, ReferenceCues, StationImages};
+use self::cues::{ColourBackground, ColourImage, DancerMask, ReferenceCues, StationImages};
 pub use self::filter::PaperSettings;
 use self::filter::{Particle, StationFilter};
 use super::body::{BodyModel, Pose};
+use super::colour::{Camera, station_camera};
 use super::sync::DepthMoment;
 use super::tracker::{ChoreoTracker, TrackerSettings};
 use super::view::{DepthView, Volume};
 use crate::capture::fusion::Observation;
 use crate::capture::rig::Rig;
-use crate::sensors::Channel;
 use crate::skeleton::{JOINT_COUNT, Joint};
-
-/// How far a colour-only sensor may stand from a depth sensor to be its station's camera.
-pub const STATION_RADIUS_M: f32 = 0.5;
 
 /// The paper's per-station particle-filter tracker.
 pub struct PaperTracker {
@@ -280,48 +277,21 @@ impl Station {
     }
 }
 
-/// Every depth sensor of `rig` with its colour camera: its own, else the nearest colour-only
-/// sensor within [`STATION_RADIUS_M`].
+/// Every depth sensor of `rig` with its station's colour camera.
 fn stations(rig: &Rig) -> Vec<Station> {
     rig.sensors
         .iter()
         .enumerate()
         .filter(|(_, s)| s.depth.is_some())
-        .map(|(depth_sensor, sensor)| {
-            let position_m = sensor.world_from_sensor.translation_m;
-            let colour_sensor = if sensor.colour.is_some() {
-                Some(depth_sensor)
-            } else {
-                rig.sensors
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, s)| s.depth.is_none() && s.colour.is_some())
-                    .map(|(i, s)| (i, s.world_from_sensor.translation_m.distance(position_m)))
-                    .filter(|(_, d)| *d <= STATION_RADIUS_M)
-                    .min_by(|a, b| a.1.total_cmp(&b.1))
-                    .map(|(i, _)| i)
-            };
-            let colour = colour_sensor.and_then(|i| {
-                let sensor = &rig.sensors[i];
-                let intrinsics = sensor.colour?;
-                let world_from_camera = sensor
-                    .world_from_sensor
-                    .then(&sensor.sensor_from_camera(Channel::Colour));
-                Some(StationColour {
-                    sensor: i,
-                    camera: Camera {
-                        intrinsics,
-                        camera_from_world: world_from_camera.inverse(),
-                    },
-                    background: ColourBackground::new(&intrinsics),
-                    last_rgb: None,
-                })
-            });
-            Station {
-                depth_sensor,
-                colour,
-                filter: None,
-            }
+        .map(|(depth_sensor, _)| Station {
+            depth_sensor,
+            colour: station_camera(rig, depth_sensor).map(|(sensor, camera)| StationColour {
+                sensor,
+                camera,
+                background: ColourBackground::new(&camera.intrinsics),
+                last_rgb: None,
+            }),
+            filter: None,
         })
         .collect()
 }
