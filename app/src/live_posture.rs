@@ -200,7 +200,7 @@ pub struct DatabasePrior {
 }
 
 /// Postures the database pose prior proposes at a time.
-pub const PRIOR_POSTURES: usize = 5;
+const PRIOR_POSTURES: usize = 5;
 
 impl DatabasePrior {
     /// Proposes `count` postures at a time from `finder`.
@@ -224,6 +224,12 @@ impl DatabasePrior {
         } else {
             None
         };
+        Self::open_without(db_path, held_out)
+    }
+
+    /// The database at `db_path` without the clip `held_out` as the prior
+    /// ([`PostureFinder::open_without`]).
+    pub fn open_without(db_path: &Path, held_out: Option<ClipId>) -> anyhow::Result<Self> {
         let finder = PostureFinder::open_without(db_path, held_out)?;
         Ok(Self::new(finder, PRIOR_POSTURES))
     }

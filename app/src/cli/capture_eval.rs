@@ -18,7 +18,7 @@ use choreo_core::sensors::FrameSource;
 use clap::Args;
 
 use super::Cli;
-use crate::live_posture::{DatabasePrior, PRIOR_POSTURES, PostureFinder};
+use crate::live_posture::DatabasePrior;
 
 /// Clips scored by default: one of every dance category, none of them used to tune the tracker
 /// (tuning used 05_06, 93_04 and 60_01).
@@ -97,8 +97,7 @@ impl Settings {
         let Some(path) = &self.prior_db else {
             return Ok(None);
         };
-        let finder = PostureFinder::open_without(path, clip)?;
-        Ok(Some(Box::new(DatabasePrior::new(finder, PRIOR_POSTURES))))
+        Ok(Some(Box::new(DatabasePrior::open_without(path, clip)?)))
     }
 }
 
@@ -271,7 +270,10 @@ fn eval_take(
     })?;
     let rig = if calibrated {
         let name = take.display().to_string();
-        calibrated_rig(&mut TakeReplay::open(take)?, replay.rig(), &name)?
+        // The channels the tracking reads: colour cameras are aligned only when colour is read.
+        let channels = eval::channels(variants, &settings.tracker);
+        let mut calibration_replay = TakeReplay::open(take)?.only_channels(&channels);
+        calibrated_rig(&mut calibration_replay, replay.rig(), &name)?
     } else {
         replay.rig().clone()
     };

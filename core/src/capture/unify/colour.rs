@@ -50,7 +50,7 @@ pub struct ColourAlignment {
     pub camera_from_depth: RigidTransform,
     /// How far the colour image was off where depth points project, in pixels.
     pub shift_px: Vec2,
-    /// Moments whose silhouette edge was scored.
+    /// Moments scored.
     pub moments: usize,
 }
 

@@ -192,7 +192,7 @@ pub struct DancerMask {
 const CELL_PX: usize = 4;
 /// How far from the projected depth foreground a pixel must be to be learned as background: the
 /// depth frame is held over four colour frames, in which a fast wrist moves about this far.
-pub const LEARN_MARGIN_PX: f32 = 28.0;
+const LEARN_MARGIN_PX: f32 = 28.0;
 /// Radius of a depth point's footprint in the colour image, pixels.
 const SPLAT_PX: i32 = 3;
 

@@ -3,8 +3,8 @@
 //! fused by eq. 8 ([`crate::capture::fusion`]) in the harness, as the paper does.
 //!
 //! - **Stations.** A station is a depth sensor and the colour camera beside it (its own for a
-//!   Kinect, else the nearest colour-only sensor within [`super::colour::STATION_RADIUS_M`]: the hex6 rig's RGB
-//!   camera 15 cm above each ToF sensor). A station without one tracks on depth alone.
+//!   Kinect, else the nearest colour-only sensor within [`super::colour::STATION_RADIUS_M`]: the
+//!   hex6 rig's RGB camera 15 cm above each ToF sensor). A station without one tracks on depth alone.
 //! - **Registration.** The paper takes its initial skeleton from a Kinect facing the dancer in a
 //!   T-pose. Here it is Choreo's own T-pose registration ([`ChoreoTracker`], every sensor, one
 //!   moment), so both trackers start from the same skeleton and bone lengths and the comparison
