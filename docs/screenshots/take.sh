@@ -29,7 +29,8 @@ shoot() { # shoot <choreo args...> -- <xdotool steps: "click X Y" | "wait S" | "
 shoot -- shot start click 640 334 wait 2 click 200 172 wait 4 shot library \
   click 145 12 wait 2 click 640 279 wait 30 shot compose \
   click 512 457 wait 2 click 512 435 wait 2 click 707 547 wait 4 shot compose-dancers
-shoot -- click 312 12 wait 2 click 58 470 wait 150 click 22 596 wait 1 click 53 619 wait 150 shot capture
+shoot -- click 312 12 wait 2 click 58 470 wait 150 click 22 596 wait 1 click 22 619 wait 1 \
+  click 53 642 wait 200 shot capture
 shoot --kiosk -- shot kiosk
 # A recorded visitor as the kiosk's sensor: they step up, are tracked, hold 60_01's pose, and the
 # search finds it.
