@@ -407,6 +407,11 @@ fn calibrate_brings_a_miscalibrated_hex6_take_closer_to_its_truth() {
     );
     assert!(stdout.contains("vs truth"), "{stdout}");
     assert!(stdout.contains("levelled on its floor"), "{stdout}");
+    let tof2 = stdout
+        .lines()
+        .find(|l| l.contains("tof2") && l.contains("correction"))
+        .unwrap_or_default();
+    assert!(tof2.contains("levelled on its floor"), "{tof2}");
     // Each station's colour camera aligned with its depth sensor, against the truth.
     for station in 1..=6 {
         let line = stdout

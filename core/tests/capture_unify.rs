@@ -78,7 +78,8 @@ fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
         // Measured (seed 3, full realism): 0.6–0.8 cm to the surface.
         assert!(fit.rms_m < 0.015, "rms {}", fit.rms_m);
     }
-    // Measured (seed 3): before 6.5 cm 1.55°, after 2.5 cm 0.59° on average.
+    // Measured (seed 3): before 6.5 cm 1.55°, after 1.5 cm 0.31° on average (ICP alone, before
+    // every sensor was levelled on its floor: 2.5 cm 0.59°).
     eprintln!(
         "mean: before {:.2} cm {:.2}°, after {:.2} cm {:.2}°",
         before_cm / 5.0,
@@ -86,6 +87,7 @@ fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
         after_cm / 5.0,
         after_deg / 5.0
     );
+    assert!(after_deg / 5.0 < 0.45, "mean {:.2}°", after_deg / 5.0);
     // The front sensor is levelled on the floor it sees: a point on the floor at the dancer's
     // feet lies nearer y = 0 through the levelled pose than through the rig file's.
     let levelling = calibration
@@ -122,6 +124,27 @@ fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
         &levelled.then(&s.front_from_sensor),
     );
     assert!(t < 1e-6 && r < 1e-4);
+    // Every other sensor is levelled on its own floor too: the true floor around the dancer, as
+    // each sensor truly sees it, lies near y = 0 through the corrected rig. Measured (seed 3):
+    // up to 14.8 cm off through the rig file, at most 0.36 cm calibrated.
+    for s in &calibration.sensors[1..] {
+        assert!(s.levelled, "{} levelled", rig.sensors[s.sensor].name);
+        let true_world_from_sensor = truth.sensors[s.sensor].world_from_sensor;
+        let rig_file = levelled.then(&s.nominal_front_from_sensor);
+        for (x_m, z_m) in [(0.0, 0.0), (1.0, -0.6), (-1.0, 0.6), (0.6, 1.0)] {
+            let in_sensor = true_world_from_sensor
+                .inverse()
+                .transform_point(glam::Vec3::new(x_m, 0.0, z_m));
+            let height_cm = |pose: &RigidTransform| 100.0 * pose.transform_point(in_sensor).y;
+            let after = height_cm(&corrected.sensors[s.sensor].world_from_sensor);
+            eprintln!(
+                "{} floor at ({x_m}, {z_m}): rig file {:.2} cm, calibrated {after:.2} cm",
+                rig.sensors[s.sensor].name,
+                height_cm(&rig_file)
+            );
+            assert!(after.abs() < 1.0, "{after:.2} cm off the floor");
+        }
+    }
 
     // Every station's colour camera: where the stage centre, as its depth sensor truly sees it,
     // lands in the colour image, through the rig file's poses and through the alignment.

@@ -144,6 +144,9 @@ fn report(
             fit.overlap_ratio * 100.0,
             fit.rms_m * 100.0,
         )?;
+        if s.levelled {
+            write!(out, ", levelled on its floor")?;
+        }
         if let Some(truth) = true_front_from(s.sensor) {
             let poses = (&s.nominal_front_from_sensor, &s.front_from_sensor);
             vs_truth(out, poses, &truth, "calibrated")?;

@@ -12,7 +12,9 @@
 //! others, which spreads the chain's error instead of piling it on the last sensor. A jump to
 //! the R_N start needs as much overlap as would have kept the rig file's pose. Last, the front
 //! sensor, whose frame every other sensor now inherits, is levelled on the floor it sees
-//! ([`super::floor`]): ICP cannot see the rig file's error in the front sensor itself.
+//! ([`super::floor`]): ICP cannot see the rig file's error in the front sensor itself. So is
+//! every other sensor, about the dancer, since ICP fits the dancer's centre well but leaves a
+//! sensor's tilt a degree or two off.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -91,6 +93,8 @@ pub struct SensorCalibration {
     pub fit: Option<IcpResult>,
     /// Moments in which the sensor's cloud was fitted.
     pub moments: usize,
+    /// Whether, after ICP, the sensor was levelled on the floor it sees.
+    pub levelled: bool,
 }
 
 impl SensorCalibration {
@@ -163,12 +167,13 @@ pub enum CalibrationError {
 #[derive(Clone, Debug, Default)]
 pub struct MomentClouds {
     pub clouds: Vec<Option<Cloud>>,
-    /// The front sensor's floor candidates, in the world as the rig file places that sensor.
-    pub front_floor_m: Vec<Vec3>,
+    /// Per rig sensor, its floor candidates (near y = 0 as the rig file places the sensor), in
+    /// the sensor's own frame.
+    pub floors_m: Vec<Vec<Vec3>>,
 }
 
-/// Every this many pixels of the front sensor's frames are floor candidates (a take has many
-/// moments, so fewer per moment than a kiosk takes from its one frame).
+/// Every this many pixels of a depth frame are floor candidates (a take has many moments, so
+/// fewer per moment than a kiosk takes from its one frame).
 const FLOOR_STRIDE: usize = 4;
 
 /// The clouds of every moment of `source` (depth streams of `rig`). `progress` gets the number of
@@ -229,16 +234,9 @@ fn moment_clouds(
 ) -> (MomentClouds, Vec3) {
     let front = moment.front();
     let mut centre_m = centre_m;
-    let mut front_floor_m = Vec::new();
     if let Some(sensor) = rig.sensors.get(front.sensor)
         && let Some(intrinsics) = sensor.depth
     {
-        front_floor_m = floor_candidates(
-            &front.depth_mm,
-            &intrinsics,
-            &sensor.world_from_sensor,
-            FLOOR_STRIDE,
-        );
         // Twice: the second volume is centred on what the first found.
         for _ in 0..2 {
             let cloud = Cloud::of_dancer(
@@ -262,35 +260,39 @@ fn moment_clouds(
     }
     let volume = Volume::around(centre_m);
     let max_skew_ns = (settings.max_skew_s * 1e9) as i64;
-    let built: Vec<(usize, Cloud)> = moment
+    let built: Vec<(usize, Cloud, Vec<Vec3>)> = moment
         .frames
         .par_iter()
         .filter(|f| (f.host_time_ns - front.host_time_ns).abs() <= max_skew_ns)
         .filter_map(|f| {
             let sensor = rig.sensors.get(f.sensor)?;
+            let intrinsics = sensor.depth?;
+            let world_from_sensor = &sensor.world_from_sensor;
             let cloud = Cloud::of_dancer(
                 &f.depth_mm,
-                &sensor.depth?,
-                &sensor.world_from_sensor,
+                &intrinsics,
+                world_from_sensor,
                 &volume,
                 &settings.cloud,
             );
-            Some((f.sensor, cloud))
+            let sensor_from_world = world_from_sensor.inverse();
+            let floor_m =
+                floor_candidates(&f.depth_mm, &intrinsics, world_from_sensor, FLOOR_STRIDE)
+                    .into_iter()
+                    .map(|p| sensor_from_world.transform_point(p))
+                    .collect();
+            Some((f.sensor, cloud, floor_m))
         })
         .collect();
     let mut clouds = vec![None; rig.sensors.len()];
-    for (sensor, cloud) in built {
+    let mut floors_m = vec![Vec::new(); rig.sensors.len()];
+    for (sensor, cloud, floor_m) in built {
         if !cloud.is_empty() {
             clouds[sensor] = Some(cloud);
         }
+        floors_m[sensor] = floor_m;
     }
-    (
-        MomentClouds {
-            clouds,
-            front_floor_m,
-        },
-        centre_m,
-    )
+    (MomentClouds { clouds, floors_m }, centre_m)
 }
 
 /// Calibrates every depth sensor of `rig` from the take (or live source) `source`, and aligns
@@ -430,6 +432,7 @@ pub fn calibrate_clouds(
         start: Start::Reference,
         fit: None,
         moments: moments.len(),
+        levelled: false,
     }];
     for &sensor in &depth_sensors {
         let result = results[sensor];
@@ -440,14 +443,16 @@ pub fn calibrate_clouds(
             start: result.map_or(Start::RigFile, |r| r.0),
             fit: result.map(|r| r.1),
             moments: result.map_or(0, |r| r.2),
+            levelled: false,
         });
     }
-    let floor_m: Vec<Vec3> = moments
-        .iter()
-        .flat_map(|m| m.front_floor_m.iter().copied())
-        .collect();
-    let levelling =
-        fit_plane(&floor_m).and_then(|floor| levelling(&floor, world_from_front.translation_m));
+    let levelling = fit_plane(&floor_in_world(&moments, front, &world_from_front))
+        .and_then(|floor| levelling(&floor, world_from_front.translation_m));
+    level_on_floors(
+        &mut sensors,
+        &moments,
+        &levelling.map_or(world_from_front, |l| l.then(&world_from_front)),
+    );
     Ok(Calibration {
         sensors,
         moments_read: all.len(),
@@ -456,6 +461,57 @@ pub fn calibrate_clouds(
         levelling,
         colour: Vec::new(),
     })
+}
+
+/// `sensor`'s floor candidates over `moments`, in the world as `world_from_sensor` places it.
+fn floor_in_world(
+    moments: &[&MomentClouds],
+    sensor: usize,
+    world_from_sensor: &RigidTransform,
+) -> Vec<Vec3> {
+    moments
+        .iter()
+        .filter_map(|m| m.floors_m.get(sensor))
+        .flatten()
+        .map(|p| world_from_sensor.transform_point(*p))
+        .collect()
+}
+
+/// Levels every calibrated sensor on the floor it sees, as the front sensor is: ICP between
+/// views that share only strips of the body leaves sensors a degree or two tilted (it fits the
+/// dancer's centre to a centimetre, but a 2° tilt lifts the floor 3.5 cm a metre from the
+/// dancer, which the tracker's stage volume then takes for the feet). The floor fixes pitch,
+/// roll and height; the rotation is about the dancer's mean place, so what ICP fitted there
+/// holds, and yaw and the place on the floor stay ICP's.
+fn level_on_floors(
+    sensors: &mut [SensorCalibration],
+    moments: &[&MomentClouds],
+    world_from_front: &RigidTransform,
+) {
+    let front_from_world = world_from_front.inverse();
+    for calibration in sensors.iter_mut().filter(|c| c.fit.is_some()) {
+        let world_from_sensor = world_from_front.then(&calibration.front_from_sensor);
+        let dancer_m: Vec<Vec3> = moments
+            .iter()
+            .filter_map(|m| m.clouds.get(calibration.sensor)?.as_ref())
+            .flat_map(|c| c.points_m.iter())
+            .map(|p| world_from_sensor.transform_point(*p))
+            .collect();
+        if dancer_m.is_empty() {
+            continue;
+        }
+        let pivot_m = dancer_m.iter().sum::<Vec3>() / dancer_m.len() as f32;
+        let floor = fit_plane(&floor_in_world(
+            moments,
+            calibration.sensor,
+            &world_from_sensor,
+        ));
+        if let Some(correction) = floor.and_then(|floor| levelling(&floor, pivot_m)) {
+            calibration.front_from_sensor =
+                front_from_world.then(&correction).then(&world_from_sensor);
+            calibration.levelled = true;
+        }
+    }
 }
 
 /// ICP of one sensor's clouds against the union of `reference` sensors' clouds at the same

@@ -8,8 +8,8 @@
 //! the floor are not seen by the floor and stay as given.
 //!
 //! The kiosk levels its one sensor before the first visitor ([`floor_from_depth`]); calibration
-//! levels the front sensor, whose frame ICP carries to every other sensor
-//! ([`super::calibrate`]).
+//! levels every sensor after ICP, the others about the dancer rather than the sensor so that what
+//! ICP fitted there holds ([`super::calibrate`]).
 
 use glam::{Quat, Vec3};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
@@ -112,7 +112,8 @@ fn plane_through(points: &[Vec3]) -> Option<Plane> {
 }
 
 /// The world-space correction that levels `floor_in_world` at y = 0: the smallest rotation about
-/// `pivot_m` (the sensor, which keeps its place over the floor), then a lift; `None` when the
+/// `pivot_m` (the sensor, which then keeps its place over the floor, or where the pose is known
+/// best), then a lift; `None` when the
 /// plane is too steep to be the floor.
 pub fn levelling(floor_in_world: &Plane, pivot_m: Vec3) -> Option<RigidTransform> {
     if floor_in_world.normal.angle_between(Vec3::Y) > MAX_TILT_RAD {
