@@ -106,6 +106,8 @@ impl TwoBoneChain {
     /// Solves the chain for a target: bends the middle joint so the start–end distance matches
     /// the target's, then swings the chain about the start joint to point at the target. The
     /// chain never stretches beyond `max_reach_ratio` of its full length (clamped to [0.5, 1]).
+    // Inlined so a batch of solves is one tight loop (see `synth::foot_contact::pin_feet`).
+    #[inline]
     pub fn solve(&self, target_m: Vec3, max_reach_ratio: f32) -> TwoBoneIkCorrection {
         let Self {
             start_m,

@@ -4,7 +4,7 @@
 use glam::{Quat, Vec2, Vec3};
 use rayon::prelude::*;
 
-use crate::motion::two_bone_ik_job::{TwoBoneChain, TwoBoneIkJob};
+use crate::motion::two_bone_ik_job::{TwoBoneChain, TwoBoneIkCorrection, TwoBoneIkJob};
 use crate::motion::{Clip, fk};
 use crate::skeleton::{JOINT_COUNT, Joint, Skeleton};
 
@@ -245,35 +245,50 @@ pub fn pin_feet<'b>(
             targets[k][side] = target;
         }
     }
-    // IK, frame by frame in parallel.
+    // IK in parallel batches: each batch gathers its planted legs, then solves them in one tight
+    // loop of independent solves (whose square roots and divisions the processor overlaps,
+    // where solving frame by frame waits on each in turn), then applies them.
     local_rotations[first * JOINT_COUNT..frames.end * JOINT_COUNT]
-        .par_chunks_mut(JOINT_COUNT)
-        .zip(out_pins[frames.clone()].par_iter_mut())
-        .zip(targets.par_iter())
-        .zip(input.stances.par_iter())
+        .par_chunks_mut(IK_BATCH_FRAMES * JOINT_COUNT)
+        .zip(out_pins[frames.clone()].par_chunks_mut(IK_BATCH_FRAMES))
+        .zip(targets.par_chunks(IK_BATCH_FRAMES))
+        .zip(input.stances.par_chunks(IK_BATCH_FRAMES))
         .enumerate()
-        .with_min_len(64)
-        .for_each(|(k, (((pose, pins), target), stance))| {
-            if target.iter().all(Option::is_none) {
-                *pins = [FootPin::Free; 2];
-                return;
-            }
-            let frame = first + k;
-            let body = body_at(frame);
-            for (side, target) in target.iter().enumerate() {
-                pins[side] = match target {
-                    None => FootPin::Free,
-                    Some(target_m) => body.pin(
-                        side,
-                        *target_m,
-                        input.root_positions_m[frame],
-                        stance.yaw,
-                        pose,
-                    ),
-                };
-            }
-        });
+        .for_each_init(
+            || (Vec::new(), Vec::new()),
+            |(legs, corrections), (batch, (((poses, pins), targets), stances))| {
+                let batch_first = first + batch * IK_BATCH_FRAMES;
+                legs.clear();
+                for (k, ((pins, target), stance)) in
+                    pins.iter_mut().zip(targets).zip(stances).enumerate()
+                {
+                    *pins = [FootPin::Free; 2];
+                    if target.iter().all(Option::is_none) {
+                        continue;
+                    }
+                    let frame = batch_first + k;
+                    let body = body_at(frame);
+                    for (side, target) in target.iter().enumerate() {
+                        let Some(target_m) = target else { continue };
+                        let root_m = input.root_positions_m[frame];
+                        match body.leg_to_pin(side, *target_m, root_m, stance.yaw) {
+                            Some(leg) => legs.push((k, leg)),
+                            None => pins[side] = FootPin::Unreached,
+                        }
+                    }
+                }
+                corrections.clear();
+                corrections.extend(legs.iter().map(|(_, leg)| leg.solve()));
+                for ((k, leg), correction) in legs.iter().zip(corrections.iter()) {
+                    let pose = &mut poses[k * JOINT_COUNT..(k + 1) * JOINT_COUNT];
+                    pins[*k][leg.side] = leg.apply(correction, pose);
+                }
+            },
+        );
 }
+
+/// Output frames per batch of IK solves.
+const IK_BATCH_FRAMES: usize = 64;
 
 /// Where one foot is held after a frame (what [`pin_feet`] resumes from).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -332,25 +347,54 @@ impl BodyFrame {
         Self { tilt, legs }
     }
 
-    /// Moves foot `side`'s ankle by two-bone IK to the floor position `target_m` (world), at the
-    /// height the motion gives it, for a root at `root_m` facing `yaw`; returns what happened.
-    fn pin(
+    /// The IK problem of moving foot `side`'s ankle to the floor position `target_m` (world), at
+    /// the height the motion gives it, for a root at `root_m` facing `yaw`; `None` when the leg
+    /// has a zero-length bone (the foot cannot be moved).
+    fn leg_to_pin(
         &self,
         side: usize,
         target_m: Vec2,
         root_m: Vec3,
         yaw: Quat,
-        local: &mut [Quat],
-    ) -> FootPin {
+    ) -> Option<LegToPin<'_>> {
         let leg = &self.legs[side];
-        let Some(ik) = &leg.ik else {
-            return FootPin::Unreached;
-        };
+        let ik = leg.ik.as_ref()?;
         let mut target_in_heading_m =
             yaw.inverse() * Vec3::new(target_m.x - root_m.x, 0.0, target_m.y - root_m.z);
         target_in_heading_m.y = ik.end_m().y;
-        let correction = ik.solve(target_in_heading_m, 1.0);
-        TwoBoneIkJob::apply(&correction, LEGS[side], self.tilt, leg.chain_world, local);
+        Some(LegToPin {
+            side,
+            body: self,
+            ik,
+            target_in_heading_m,
+        })
+    }
+}
+
+/// One leg of a [`BodyFrame`] to move by IK to a target in the body's heading frame.
+struct LegToPin<'b> {
+    side: usize,
+    body: &'b BodyFrame,
+    ik: &'b TwoBoneChain,
+    target_in_heading_m: Vec3,
+}
+
+impl LegToPin<'_> {
+    fn solve(&self) -> TwoBoneIkCorrection {
+        self.ik.solve(self.target_in_heading_m, 1.0)
+    }
+
+    /// Turns the leg's joints in the pose's local rotations by a correction from
+    /// [`Self::solve`]; returns what happened to the foot.
+    fn apply(&self, correction: &TwoBoneIkCorrection, local: &mut [Quat]) -> FootPin {
+        let leg = &self.body.legs[self.side];
+        TwoBoneIkJob::apply(
+            correction,
+            LEGS[self.side],
+            self.body.tilt,
+            leg.chain_world,
+            local,
+        );
         if correction.reached {
             FootPin::Pinned
         } else {

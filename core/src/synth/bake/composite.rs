@@ -16,9 +16,9 @@ use super::super::composition::PlacedClip;
 use super::super::foot_contact::{
     self, BodyFrame, FootPin, FootPlanting, PinFrames, PinState, Stance,
 };
-use super::super::path::{FloorPath, PathCursor};
+use super::super::path::{FloorPath, PathCursor, PathSample};
 use super::cache::{BlendedFrame, ClipBodies};
-use super::placement::{Placement, RootPose, SourceClip, root_pose};
+use super::placement::{Placement, RootPose, SourceClip, root_pose_sampled, travel_arc_m};
 use super::{Bake, ClipAnalysis};
 use crate::skeleton::JOINT_COUNT;
 
@@ -44,20 +44,38 @@ impl FrameContext<'_> {
         }
     }
 
-    pub(super) fn root_pose(
+    /// [`root_pose_sampled`] of a mixed source frame, seen at timeline frame `t`.
+    fn root_pose(
         &self,
         source: FrameSource,
         t: i64,
-        cursor: &mut PathCursor,
+        sample: impl FnOnce(f32) -> PathSample,
     ) -> RootPose {
-        root_pose(
-            self.path,
+        root_pose_sampled(
             &self.source(source.clip_index),
             &self.placements[source.clip_index as usize],
             source.source_frame as usize,
             t,
-            cursor,
+            sample,
         )
+    }
+
+    /// The arc positions at which output frame mixed as `mix` samples the path (see
+    /// [`travel_arc_m`]), in the order [`compose_frame`] samples them.
+    fn travel_arcs_m(&self, mix: &FrameMix) -> impl Iterator<Item = f32> {
+        let sources = if mix.is_blend() {
+            [Some(mix.from), Some(mix.to)]
+        } else {
+            [Some(mix.from), None]
+        };
+        sources.into_iter().flatten().filter_map(|source| {
+            let index = source.clip_index as usize;
+            travel_arc_m(
+                &self.source(source.clip_index),
+                &self.placements[index],
+                source.source_frame as usize,
+            )
+        })
     }
 
     /// The blended frame at timeline frame `t` of a blend.
@@ -138,15 +156,34 @@ fn compose_frames(
         .zip(contacts.par_chunks_mut(CHUNK_FRAMES))
         .zip(stances.par_chunks_mut(CHUNK_FRAMES))
         .enumerate()
-        .for_each(
-            |(chunk, ((((roots, rotations), arcs), contacts), stances))| {
+        .for_each_init(
+            Vec::new,
+            |path_samples, (chunk, ((((roots, rotations), arcs), contacts), stances))| {
                 let start = from + chunk * CHUNK_FRAMES;
+                // The chunk's path lookups first, in one loop of independent lookups (which the
+                // processor overlaps, where between the rest of each frame it waits on each).
                 let mut cursor = PathCursor::default();
+                path_samples.clear();
+                path_samples.extend(
+                    mixes[start..start + roots.len()]
+                        .iter()
+                        .flat_map(|mix| context.travel_arcs_m(mix))
+                        .map(|arc_m| context.path.sample_near(arc_m, &mut cursor)),
+                );
+                let mut path_samples = path_samples.iter();
+                // One sample was taken per lookup the frames make, so the batch never runs short;
+                // if it did, sampling afresh gives the same sample.
+                let mut sample = |arc_m| {
+                    path_samples
+                        .next()
+                        .copied()
+                        .unwrap_or_else(|| context.path.sample(arc_m))
+                };
                 for (k, root) in roots.iter_mut().enumerate() {
                     let i = start + k;
                     let mix = &mixes[i];
                     let pose = &mut rotations[k * JOINT_COUNT..(k + 1) * JOINT_COUNT];
-                    let composed = compose_frame(context, mix, i, pose, &mut cursor);
+                    let composed = compose_frame(context, mix, i, pose, &mut sample);
                     *root = composed.root_m;
                     arcs[k] = composed.arc_m;
                     let dominant = mix.dominant();
@@ -189,16 +226,17 @@ struct ComposedFrame {
     pub(super) arc_m: f32,
 }
 
-/// One output frame: writes its 21 local rotations.
+/// One output frame: writes its 21 local rotations. `sample` gives the path samples at the
+/// frame's [`FrameContext::travel_arcs_m`], in order.
 fn compose_frame(
     context: &FrameContext<'_>,
     mix: &FrameMix,
     frame: usize,
     out: &mut [Quat],
-    cursor: &mut PathCursor,
+    sample: &mut impl FnMut(f32) -> PathSample,
 ) -> ComposedFrame {
     let t = context.first_frame + frame as i64;
-    let a = context.root_pose(mix.from, t, cursor);
+    let a = context.root_pose(mix.from, t, &mut *sample);
     if !mix.is_blend() {
         let yaw = Quat::from_rotation_y(a.facing_rad);
         out.copy_from_slice(
@@ -213,7 +251,7 @@ fn compose_frame(
             arc_m: a.arc_m,
         };
     }
-    let b = context.root_pose(mix.to, t, cursor);
+    let b = context.root_pose(mix.to, t, sample);
     let w = mix.weight;
     let blended = context.blended(mix, t);
     let yaw = Quat::from_rotation_y(a.facing_rad + (b.facing_rad - a.facing_rad) * w);

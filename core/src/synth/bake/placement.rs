@@ -18,6 +18,7 @@ use super::super::blend::{Timeline, ease_in_out};
 use super::super::composition::{Composition, PlacedClip};
 use super::super::floor_angle::{rotate_to, wrap_angle};
 use super::super::path::{FloorPath, PathCursor, PathSample};
+use super::super::travel::ClipTravel;
 use super::{ClipAnalysis, SETTLE_S};
 use crate::motion::ARCHIVE_FPS;
 use crate::skeleton::Skeleton;
@@ -139,6 +140,38 @@ pub(super) fn root_pose(
     t: i64,
     cursor: &mut PathCursor,
 ) -> RootPose {
+    root_pose_sampled(source, placement, frame, t, |arc_m| {
+        path.sample_near(arc_m, cursor)
+    })
+}
+
+/// The arc position of a travelling clip's root at one of its source frames (where [`root_pose`]
+/// samples the path); `None` for a clip placed in place, which samples none.
+pub(super) fn travel_arc_m(
+    source: &SourceClip<'_>,
+    placement: &Placement,
+    frame: usize,
+) -> Option<f32> {
+    placement
+        .in_place
+        .is_none()
+        .then(|| progress_arc_m(&source.analysis.travel, placement, frame))
+}
+
+fn progress_arc_m(travel: &ClipTravel, placement: &Placement, frame: usize) -> f32 {
+    let i = placement.in_frame;
+    placement.origin_arc_m + placement.scale * (travel.progress_m[frame] - travel.progress_m[i])
+}
+
+/// [`root_pose`] with the path sample at an arc position from `sample` (called at most once, at
+/// the root's [`travel_arc_m`]), so a batch of frames can look the path up in one loop.
+pub(super) fn root_pose_sampled(
+    source: &SourceClip<'_>,
+    placement: &Placement,
+    frame: usize,
+    t: i64,
+    sample: impl FnOnce(f32) -> PathSample,
+) -> RootPose {
     let SourceClip { placed, analysis } = *source;
     let travel = &analysis.travel;
     let source_root = placed.clip.root_positions_m[frame];
@@ -155,10 +188,9 @@ pub(super) fn root_pose(
         }
         None => {
             let i = placement.in_frame;
-            let arc_m =
-                placement.origin_arc_m + r * (travel.progress_m[frame] - travel.progress_m[i]);
+            let arc_m = progress_arc_m(travel, placement, frame);
             let lateral_m = r * (travel.lateral_m[frame] - travel.lateral_m[i]);
-            let at = path.sample_near(arc_m, cursor);
+            let at = sample(arc_m);
             let left = Vec2::new(at.tangent.y, -at.tangent.x);
             (
                 at.position_m
