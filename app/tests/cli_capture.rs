@@ -412,6 +412,10 @@ fn calibrate_brings_a_miscalibrated_hex6_take_closer_to_its_truth() {
         .find(|l| l.contains("tof2") && l.contains("correction"))
         .unwrap_or_default();
     assert!(tof2.contains("levelled on its floor"), "{tof2}");
+    assert!(
+        stdout.contains("placed on the stage by every sensor's rig-file pose"),
+        "{stdout}"
+    );
     // Each station's colour camera aligned with its depth sensor, against the truth.
     for station in 1..=6 {
         let line = stdout

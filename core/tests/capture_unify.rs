@@ -115,13 +115,29 @@ fn calibration_brings_every_miscalibrated_sensor_closer_to_the_truth() {
         );
         assert!(after < 0.5, "{after:.2} cm off after levelling");
     }
-    // The corrected rig places the front sensor levelled and the others by the estimates.
+    // The whole rig is then placed on the stage by every sensor's rig-file pose: the stage
+    // centre, as the front sensor truly sees it, lands nearer the stage centre than through the
+    // front sensor's levelled pose alone, whose yaw error the floor cannot see.
+    let placement = calibration
+        .placement
+        .expect("six sensors to place the rig by");
+    let placed = placement.then(&levelled);
+    let in_front = true_front.inverse().transform_point(AIM_M);
+    let off_cm = |pose: &RigidTransform| 100.0 * pose.transform_point(in_front).distance(AIM_M);
+    eprintln!(
+        "the stage centre: levelled {:.2} cm off, placed {:.2} cm",
+        off_cm(&levelled),
+        off_cm(&placed)
+    );
+    // Measured (seed 3): 3.2 cm off levelled, 1.1 cm placed.
+    assert!(off_cm(&placed) < 0.6 * off_cm(&levelled));
+    // The corrected rig places the front sensor so and the others by the estimates.
     let corrected = calibration.corrected_rig(&rig);
-    assert_eq!(corrected.sensors[rig.front].world_from_sensor, levelled);
+    assert_eq!(corrected.sensors[rig.front].world_from_sensor, placed);
     let s = &calibration.sensors[1];
     let (t, r) = pose_difference(
         &corrected.sensors[s.sensor].world_from_sensor,
-        &levelled.then(&s.front_from_sensor),
+        &placed.then(&s.front_from_sensor),
     );
     assert!(t < 1e-6 && r < 1e-4);
     // Every other sensor is levelled on its own floor too: the true floor around the dancer, as

@@ -126,6 +126,31 @@ fn report(
             "  {front_name:<8} not levelled: too little floor in view"
         )?,
     }
+    if let Some(placement) = calibration.placement {
+        let (shift_m, turn_rad) = pose_difference(&RigidTransform::IDENTITY, &placement);
+        write!(
+            out,
+            "  rig      placed on the stage by every sensor's rig-file pose: turned {:.2}°, shifted {:.2} cm",
+            turn_rad.to_degrees(),
+            shift_m * 100.0
+        )?;
+        // Where the stage centre, as the front sensor truly sees it, lands through the front
+        // sensor's pose before and after the placement.
+        if let Some(truth) = true_world_from(rig.front) {
+            let placed = calibration.corrected_rig(rig).sensors[rig.front].world_from_sensor;
+            let unplaced = placement.inverse().then(&placed);
+            let in_front = truth.inverse().transform_point(AIM_M);
+            let off_cm =
+                |pose: &RigidTransform| 100.0 * pose.transform_point(in_front).distance(AIM_M);
+            write!(
+                out,
+                "; vs truth, the stage centre: levelled {:.2} cm off, placed {:.2} cm",
+                off_cm(&unplaced),
+                off_cm(&placed)
+            )?;
+        }
+        writeln!(out)?;
+    }
     for s in &calibration.sensors {
         let name = rig.sensors.get(s.sensor).map_or("?", |x| x.name.as_str());
         let Some(fit) = s.fit else {

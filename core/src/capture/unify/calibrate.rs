@@ -16,7 +16,7 @@
 //! every other sensor, about the dancer, since ICP fits the dancer's centre well but leaves a
 //! sensor's tilt a degree or two off.
 
-use glam::Vec3;
+use glam::{Quat, Vec3};
 use rayon::prelude::*;
 
 use super::cloud::{Cloud, CloudSettings};
@@ -117,6 +117,10 @@ pub struct Calibration {
     /// The world correction that levels the front sensor's floor ([`super::floor`]), when it saw
     /// enough of it.
     pub levelling: Option<RigidTransform>,
+    /// The turn about the vertical and the shift across the floor that then place the whole
+    /// calibrated rig on the stage as every sensor's rig-file pose has it ([`stage_placement`]),
+    /// when there are sensors to place it by.
+    pub placement: Option<RigidTransform>,
     /// The stations' colour cameras aligned with their depth sensors ([`super::colour`]), when
     /// the take brought colour.
     pub colour: Vec<ColourAlignment>,
@@ -124,16 +128,20 @@ pub struct Calibration {
 
 impl Calibration {
     /// The rig with every calibrated sensor placed by the front sensor's pose (the rig file's,
-    /// levelled on the floor it sees) and its estimated `front_from_sensor`, and every aligned
-    /// colour camera placed from its station; other colour cameras as they were.
+    /// levelled on the floor it sees, then the whole rig placed on the stage) and its estimated
+    /// `front_from_sensor`, and every aligned colour camera placed from its station; other colour
+    /// cameras as they were.
     pub fn corrected_rig(&self, rig: &Rig) -> Rig {
         let mut corrected = rig.clone();
         let Some(nominal) = rig.sensors.get(rig.front).map(|s| s.world_from_sensor) else {
             return corrected;
         };
-        let world_from_front = self
+        let mut world_from_front = self
             .levelling
             .map_or(nominal, |levelling| levelling.then(&nominal));
+        if let Some(placement) = self.placement {
+            world_from_front = placement.then(&world_from_front);
+        }
         for calibration in &self.sensors {
             if let Some(sensor) = corrected.sensors.get_mut(calibration.sensor) {
                 sensor.world_from_sensor = world_from_front.then(&calibration.front_from_sensor);
@@ -448,17 +456,16 @@ pub fn calibrate_clouds(
     }
     let levelling = fit_plane(&floor_in_world(&moments, front, &world_from_front))
         .and_then(|floor| levelling(&floor, world_from_front.translation_m));
-    level_on_floors(
-        &mut sensors,
-        &moments,
-        &levelling.map_or(world_from_front, |l| l.then(&world_from_front)),
-    );
+    let levelled_front = levelling.map_or(world_from_front, |l| l.then(&world_from_front));
+    level_on_floors(&mut sensors, &moments, &levelled_front);
+    let placement = stage_placement(rig, &sensors, &levelled_front);
     Ok(Calibration {
         sensors,
         moments_read: all.len(),
         moments_used: moments.len(),
         landmark_moment,
         levelling,
+        placement,
         colour: Vec::new(),
     })
 }
@@ -512,6 +519,53 @@ fn level_on_floors(
             calibration.levelled = true;
         }
     }
+}
+
+/// Where each sensor's view is compared for the stage placement: its place, and the point it
+/// aims at (so its turn counts as well as its place).
+const PLACEMENT_POINTS_M: [Vec3; 2] = [Vec3::ZERO, Vec3::new(0.0, 0.0, 3.0)];
+
+/// The turn about the vertical and the shift across the floor that best fit the calibrated rig
+/// (`world_from_front` then each `front_from_sensor`) onto every sensor's rig-file pose, each
+/// sensor's place and aim point weighed alike; `None` with fewer than two sensors.
+///
+/// Calibration fixes the sensors relative to the front one, but the front sensor's own rig-file
+/// error (a yaw the floor cannot see: 0.7° turns the dancer 4 cm at 3 m) would otherwise move
+/// the whole capture off the stage. The rig file's errors are the operator's, independent per
+/// sensor, so their best fit places the rig on the stage better than any one sensor does.
+pub fn stage_placement(
+    rig: &Rig,
+    sensors: &[SensorCalibration],
+    world_from_front: &RigidTransform,
+) -> Option<RigidTransform> {
+    let pairs: Vec<(Vec3, Vec3)> = sensors
+        .iter()
+        .filter_map(|s| {
+            let nominal = rig.sensors.get(s.sensor)?.world_from_sensor;
+            Some((world_from_front.then(&s.front_from_sensor), nominal))
+        })
+        .flat_map(|(calibrated, nominal)| {
+            PLACEMENT_POINTS_M.map(|p| (calibrated.transform_point(p), nominal.transform_point(p)))
+        })
+        .collect();
+    if pairs.len() < 2 * PLACEMENT_POINTS_M.len() {
+        return None;
+    }
+    let n = pairs.len() as f32;
+    let from_mean = pairs.iter().map(|p| p.0).sum::<Vec3>().with_y(0.0) / n;
+    let to_mean = pairs.iter().map(|p| p.1).sum::<Vec3>().with_y(0.0) / n;
+    // The yaw θ maximising Σ b · R_y(θ) a over the centred floor positions (2-D Procrustes).
+    let (mut cos_sum, mut sin_sum) = (0.0, 0.0);
+    for (a, b) in &pairs {
+        let (a, b) = (*a - from_mean, *b - to_mean);
+        cos_sum += a.x * b.x + a.z * b.z;
+        sin_sum += a.z * b.x - a.x * b.z;
+    }
+    let rotation = Quat::from_rotation_y(sin_sum.atan2(cos_sum));
+    Some(RigidTransform {
+        translation_m: to_mean - rotation * from_mean,
+        rotation,
+    })
 }
 
 /// ICP of one sensor's clouds against the union of `reference` sensors' clouds at the same
