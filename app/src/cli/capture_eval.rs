@@ -57,8 +57,8 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Give Choreo's one fit the database pose prior: where its fit leaves points unexplained,
-    /// it restarts from the database's postures nearest the tracked one (ankles gain, wrists
-    /// lose a little, the fit takes twice as long). The clip the take performs is left out of
+    /// it restarts from the database's postures nearest the tracked one (on calibrated takes it
+    /// changes little, and the fit takes twice as long). The clip the take performs is left out of
     /// the database, as a capture session's database does not hold the dance being captured.
     #[arg(long)]
     pub prior: bool,

@@ -21,9 +21,11 @@
 //! still unexplained after the restarts, the motion database's postures nearest the tracked one
 //! are fitted too, turned to the tracked torso and placed at its root, and the best kept when
 //! the energy falls. On the harness's eight held-out takes (hex6, every imperfection, seed 1,
-//! calibrated rig, each take's own clip left out of the database) it lifted ankles within 10 cm
-//! from 95.2 to 99.1 % but cost wrists (89.6 → 88.4 %, all of it on the two ballet takes) and
-//! half the frame rate, so it is asked for (`capture eval --prior`), not the default.
+//! rig calibrated, levelled and placed on the stage, each take's own clip left out of the
+//! database) it changed wrists within 10 cm not at all (92.6 %) and ankles from 98.3 to 97.7 %
+//! at less than half the frame rate, so it is asked for (`capture eval --prior`), not the default.
+//! (Before every sensor was levelled on its floor it lifted ankles from 95.2 to 99.1 %, probably
+//! by recovering feet from the floor that leaked into tilted sensors' views.)
 
 use std::time::Instant;
 
