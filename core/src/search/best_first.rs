@@ -32,7 +32,7 @@
 //! in one arena ([`OpenedBounds`]) between rounds.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 
@@ -104,6 +104,10 @@ const FIRST_BATCH_PER_RESULT: usize = 8;
 /// beyond what the final k-th score needs.
 const MAX_BATCH: usize = 4096;
 
+/// Blocks a worker takes at least: a round of fewer runs on the query's own thread, since waking
+/// a second worker costs about what opening a hundred blocks does.
+const PARALLEL_MIN_JOBS: usize = 256;
+
 /// The greedy non-overlapping top `k` of the blocks' windows (see the module docs), best first.
 /// `block_bounds[b]` bounds every window of `blocks[b]` below; NaN and +∞ bounds count as −∞.
 pub(crate) fn best_first<S: WindowSource>(
@@ -133,7 +137,7 @@ pub(crate) fn best_first<S: WindowSource>(
     // priority only changes while it is out of the frontier.
     let mut priority = block_bounds;
     let mut frontier = Frontier::new(&priority);
-    let mut opened = OpenedBounds::default();
+    let mut opened = OpenedBounds::new(blocks.len());
     let mut round_buffer = Vec::new();
     let mut scored: Vec<Candidate> = Vec::new();
     let mut batch = FIRST_BATCH_PER_RESULT * k;
@@ -180,6 +184,7 @@ pub(crate) fn best_first<S: WindowSource>(
         let threshold = match &mut ceiling {
             Some(ceiling) => {
                 jobs.par_iter_mut()
+                    .with_min_len(PARALLEL_MIN_JOBS)
                     .filter(|job| !job.opened)
                     .try_for_each_init(
                         || (S::Scratch::default(), Vec::new()),
@@ -201,6 +206,7 @@ pub(crate) fn best_first<S: WindowSource>(
         });
         let evaluated: Vec<Vec<Candidate>> = jobs
             .par_iter_mut()
+            .with_min_len(PARALLEL_MIN_JOBS)
             .try_fold(
                 || (S::Scratch::default(), Vec::new(), Vec::new(), Vec::new()),
                 |(mut scratch, mut fresh, mut offsets, mut out), job| {
@@ -333,26 +339,33 @@ impl Ceiling {
 
 /// The per-window bounds of the opened blocks that still have windows left to evaluate, in one
 /// buffer (a block is opened once, so its windows take the same place all along).
-#[derive(Default)]
 struct OpenedBounds {
-    /// Block number → where its windows' bounds start in `bounds`.
-    start: HashMap<u32, usize>,
+    /// Block number → one past where its windows' bounds start in `bounds` (0: not opened). A
+    /// zeroed table costs nothing until written, unlike a hash map's hashing per block.
+    start: Vec<u32>,
     bounds: Vec<f32>,
 }
 
 impl OpenedBounds {
+    fn new(blocks: usize) -> Self {
+        Self {
+            start: vec![0; blocks],
+            bounds: Vec::new(),
+        }
+    }
+
     /// The bounds of an opened block's windows, if it was opened.
     fn get(&self, block: u32, windows: usize) -> Option<&[f32]> {
-        let &start = self.start.get(&block)?;
+        let start = (self.start[block as usize] as usize).checked_sub(1)?;
         Some(&self.bounds[start..start + windows])
     }
 
     /// Keeps (or updates) an opened block's window bounds.
     fn keep(&mut self, block: u32, bounds: &[f32]) {
-        match self.start.get(&block) {
-            Some(&start) => self.bounds[start..start + bounds.len()].copy_from_slice(bounds),
+        match (self.start[block as usize] as usize).checked_sub(1) {
+            Some(start) => self.bounds[start..start + bounds.len()].copy_from_slice(bounds),
             None => {
-                self.start.insert(block, self.bounds.len());
+                self.start[block as usize] = self.bounds.len() as u32 + 1;
                 self.bounds.extend_from_slice(bounds);
             }
         }
@@ -414,6 +427,9 @@ struct Frontier {
 /// Blocks moved from the rest into the heap at a time, at least.
 const TIER_BLOCKS: usize = 4096;
 
+/// Priorities sampled to place a tier (its place need not be exact, only cheap to find).
+const TIER_SAMPLE: usize = 1024;
+
 impl Frontier {
     fn new(priority: &[f32]) -> Self {
         let mut frontier = Self {
@@ -434,7 +450,7 @@ impl Frontier {
             self.tier = f32::INFINITY;
         } else {
             // The tier from a sample: about `wanted` blocks lie at or below it.
-            let step = (self.rest.len() / 8192).max(1);
+            let step = (self.rest.len() / TIER_SAMPLE).max(1);
             let mut sample: Vec<f32> = self
                 .rest
                 .iter()

@@ -123,6 +123,11 @@ impl BoxTable {
         self.spread_max
     }
 
+    /// The first box of clip `index` in the table (the number of boxes for one past the last).
+    pub(crate) fn clip_first_box(&self, index: usize) -> usize {
+        self.clip_first_box[index]
+    }
+
     /// The columns of clip `index` from its box `first`, each running on to the end of the table
     /// (past the clip's boxes into the next clip's and the padding).
     pub(crate) fn clip_columns(&self, index: usize, first: usize) -> [&[f32]; BOX_COLUMNS] {

@@ -302,7 +302,7 @@ pub(crate) fn database_of(clips: &[(ClipId, Clip)]) -> Database {
     }
 }
 
-fn random_database(rng: &mut StdRng, clip_count: usize) -> Database {
+pub(crate) fn random_database(rng: &mut StdRng, clip_count: usize) -> Database {
     let categories = [Category::Ballet, Category::Latin, Category::Modern];
     let clips: Vec<(ClipId, Clip)> = (0..clip_count)
         .map(|i| {

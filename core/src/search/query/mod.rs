@@ -158,10 +158,13 @@ pub fn search_with_stats(
 ) -> Result<(Vec<SearchHit>, PruningStats), SearchError> {
     options.validate()?;
     let variants = query_variants(query, options)?;
-    let (picks, stats) = match query {
-        Query::Posture(_) => search_posture(table, windows, &variants, options)?,
-        Query::Sequence(_) => search_sequence(table, windows, &variants, options)?,
-    };
+    // The query runs on one of the pool's workers: its rounds hand work to the pool a dozen
+    // times, and from a thread outside it every hand-off waits on a wake-up of a sleeping worker
+    // and another of this thread (tens of microseconds each on a loaded machine).
+    let (picks, stats) = rayon::scope(|_| match query {
+        Query::Posture(_) => search_posture(table, windows, &variants, options),
+        Query::Sequence(_) => search_sequence(table, windows, &variants, options),
+    })?;
     let hits = picks
         .into_iter()
         .map(|c| SearchHit {
@@ -287,7 +290,6 @@ pub(super) fn window_lower_bounds(
         Query::Sequence(_) => {
             // An opened block's windows get the largest of the coarse and fine box bounds and the
             // frame bound.
-            let mut scores = Vec::new();
             let mut bounds: Vec<Vec<f32>> = Vec::new();
             for box_frames in [
                 super::boxes::COARSE_BOX_FRAMES,
@@ -295,8 +297,11 @@ pub(super) fn window_lower_bounds(
             ] {
                 let boxes = windows.box_table(table, &options.weights, box_frames)?;
                 let queries = sequence::BoxQueries::new(table, boxes, &variants, options);
-                for (i, &(index, windows)) in clips.iter().enumerate() {
-                    let b = queries.bounds(index, 0..windows, options.align, &mut scores);
+                for (i, b) in queries
+                    .clip_bounds(&clips, options.align)
+                    .into_iter()
+                    .enumerate()
+                {
                     match bounds.get_mut(i) {
                         Some(kept) => kept.iter_mut().zip(b).for_each(|(k, b)| *k = k.max(b)),
                         None => bounds.push(b),
