@@ -204,6 +204,11 @@ pub(crate) fn best_first<S: WindowSource>(
         let cut = frontier.peek(&priority).map_or(threshold, |b| {
             threshold.min(f64::from(priority[b as usize]))
         });
+        // Until k windows are picked the threshold is +∞, and a source refines a window's bound
+        // only up to the threshold, so every block opened meanwhile would get its windows'
+        // costliest bounds (and the rounds would open blocks without a k-th score to stop at):
+        // each block then also scores its most promising window, which gives the next round one.
+        let seed = threshold == f64::INFINITY;
         let evaluated: Vec<Vec<Candidate>> = jobs
             .par_iter_mut()
             .with_min_len(PARALLEL_MIN_JOBS)
@@ -222,6 +227,12 @@ pub(crate) fn best_first<S: WindowSource>(
                             bounds,
                         )?;
                     }
+                    let cut = if seed {
+                        let lowest = job.bounds.iter().copied().fold(f32::INFINITY, f32::min);
+                        cut.max(f64::from(lowest))
+                    } else {
+                        cut
+                    };
                     offsets.clear();
                     offsets.extend((0..job.bounds.len() as u32).filter(|&o| {
                         let bound = job.bounds[o as usize];
