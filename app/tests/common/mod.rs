@@ -143,11 +143,17 @@ impl TestApp {
         self.run_until("the workers to settle", settled);
     }
 
-    /// Hides the pointer, settles and compares with `tests/snapshots/<name>.png`.
+    /// Hides the pointer, settles and compares with `tests/snapshots/<name>.png`: the frame as
+    /// the app's window shows it, over the app's clear colour (the harness clears to
+    /// transparent; the app's panels leave the clear colour to show through).
     pub fn snapshot(&mut self, name: &str) {
         self.harness.remove_cursor();
         self.settle();
-        self.harness.snapshot_options(name, &snapshot_options());
+        let mut image = self.harness.render().expect("rendering the snapshot");
+        let visuals = self.harness.ctx.global_style().visuals.clone();
+        let clear = eframe::App::clear_color(self.harness.state(), &visuals);
+        over_clear_color(&mut image, clear);
+        egui_kittest::image_snapshot_options(&image, name, &snapshot_options());
     }
 
     /// Clicks the (first) widget with this accessibility label and lets the app settle. Search
@@ -187,5 +193,23 @@ impl TestApp {
         self.harness.drop_at(to);
         self.harness.step();
         self.harness.run_ok();
+    }
+}
+
+/// Composites `image` (premultiplied alpha, as the harness renders it) over an opaque `clear`
+/// colour (gamma-encoded RGBA in [0, 1], eframe's `clear_color`), as a window cleared to it
+/// blends the same frame.
+fn over_clear_color(rgba: &mut [u8], clear: [f32; 4]) {
+    let [r, g, b, _] = clear.map(|c| c * 255.0);
+    for pixel in rgba.chunks_exact_mut(4) {
+        let uncovered = 1.0 - f32::from(pixel[3]) / 255.0;
+        let blend = |p: u8, c: f32| (f32::from(p) + c * uncovered).round().min(255.0) as u8;
+        let covered = [
+            blend(pixel[0], r),
+            blend(pixel[1], g),
+            blend(pixel[2], b),
+            255,
+        ];
+        pixel.copy_from_slice(&covered);
     }
 }

@@ -37,6 +37,7 @@ pub struct OffscreenEgui {
     depth_format: Option<wgpu::TextureFormat>,
     readback: wgpu::Buffer,
     padded_bytes_per_row: u32,
+    clear_color: wgpu::Color,
     time_s: f64,
 }
 
@@ -116,6 +117,7 @@ impl OffscreenEgui {
             depth_format,
             readback,
             padded_bytes_per_row,
+            clear_color: wgpu::Color::BLACK,
             time_s: 0.0,
         })
     }
@@ -128,6 +130,13 @@ impl OffscreenEgui {
     /// The wgpu device, queue and egui renderer (register paint-callback resources here).
     pub fn render_state(&self) -> &RenderState {
         &self.render_state
+    }
+
+    /// Clears each frame to `rgba` (gamma-encoded, in [0, 1]) instead of black, as eframe clears
+    /// its window to `eframe::App::clear_color`.
+    pub fn set_clear_color(&mut self, rgba: [f32; 4]) {
+        let [r, g, b, a] = rgba.map(f64::from);
+        self.clear_color = wgpu::Color { r, g, b, a };
     }
 
     /// egui's pass as configured here, for the stage.
@@ -208,7 +217,7 @@ impl OffscreenEgui {
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            load: wgpu::LoadOp::Clear(self.clear_color),
                             store: wgpu::StoreOp::Store,
                         },
                     })],

@@ -214,6 +214,8 @@ fn open_example_app(
     };
     let mut app = ChoreoApp::new(&cc, options);
     let ctx = window.ctx().clone();
+    // As eframe clears the app's window.
+    window.set_clear_color(app.clear_color(&ctx.global_style().visuals));
     app.perform(&ctx, AppAction::OpenExample);
     let ready = |app: &ChoreoApp| {
         !app.project.doc.clips.is_empty()

@@ -19,6 +19,7 @@ use crate::gui::model::{AppAction, ImportSettings, ProjectSession};
 use crate::gui::tabs::compose::ComposeTab;
 use crate::gui::tabs::{self, Tab, TabContext};
 use crate::gui::widgets::map_dialog::{MapDialogView, map_dialog_ui};
+use crate::gui::widgets::panels;
 use crate::gui::workers::autosave::Autosave;
 use crate::gui::workers::dbio::DbAccess;
 use crate::gui::workers::jobs::Job;
@@ -283,6 +284,10 @@ fn apply_theme(ctx: &egui::Context, theme: Theme) {
 }
 
 impl eframe::App for ChoreoApp {
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        panels::clear_color(visuals)
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.poll_jobs(&ctx);
@@ -290,48 +295,56 @@ impl eframe::App for ChoreoApp {
         self.shortcuts(&ctx, &mut actions);
         self.kiosk_frame(&ctx, &mut actions);
 
-        egui::Panel::top("menu").show(ui, |ui| {
-            if self.kiosk.is_some() {
-                self.kiosk_bar_ui(ui, &mut actions);
-            } else {
-                self.menu_bar_ui(ui, &mut actions);
-            }
-        });
-        egui::Panel::bottom("status").show(ui, |ui| self.status_bar_ui(ui));
-        egui::CentralPanel::default().show(ui, |ui| match self.screen {
-            Screen::Start => {
-                let view = start::StartView {
-                    recent_projects: &self.state.recent_projects,
-                    recovery: self.autosave.recovery_available(),
-                    example: self.options.example_project.is_some(),
-                    kiosk: self.kiosk.is_some(),
-                    clip_count: self.services.clips().len(),
-                };
-                start::start_screen_ui(ui, &view, &mut actions);
-            }
-            Screen::Tabs => {
-                let mut tab_ctx = TabContext {
-                    services: &mut self.services,
-                    project: &self.project,
-                    actions: &mut actions,
-                    import: &mut self.state.import,
-                    data_dir: &self.options.data_dir,
-                    kiosk: self.kiosk.is_some(),
-                    export_allowed: self
-                        .kiosk
-                        .as_ref()
-                        .is_some_and(|k| k.config.export_dir().is_some()),
-                    reduce_motion: self.state.reduce_motion,
-                };
-                let showing = self
-                    .tabs
-                    .iter_mut()
-                    .find(|tab| tab.name() == self.state.tab);
-                if let Some(tab) = showing {
-                    tab.ui(ui, &mut tab_ctx);
+        egui::Panel::top("menu")
+            .frame(panels::side_panel_frame(ui.style()))
+            .show(ui, |ui| {
+                if self.kiosk.is_some() {
+                    self.kiosk_bar_ui(ui, &mut actions);
+                } else {
+                    self.menu_bar_ui(ui, &mut actions);
                 }
-            }
-        });
+            });
+        egui::Panel::bottom("status")
+            .frame(panels::side_panel_frame(ui.style()))
+            .show(ui, |ui| self.status_bar_ui(ui));
+        egui::CentralPanel::default()
+            .frame(panels::central_panel_frame(ui.style()))
+            .show(ui, |ui| {
+                panels::over_clear_color_ui(ui, |ui| match self.screen {
+                    Screen::Start => {
+                        let view = start::StartView {
+                            recent_projects: &self.state.recent_projects,
+                            recovery: self.autosave.recovery_available(),
+                            example: self.options.example_project.is_some(),
+                            kiosk: self.kiosk.is_some(),
+                            clip_count: self.services.clips().len(),
+                        };
+                        start::start_screen_ui(ui, &view, &mut actions);
+                    }
+                    Screen::Tabs => {
+                        let mut tab_ctx = TabContext {
+                            services: &mut self.services,
+                            project: &self.project,
+                            actions: &mut actions,
+                            import: &mut self.state.import,
+                            data_dir: &self.options.data_dir,
+                            kiosk: self.kiosk.is_some(),
+                            export_allowed: self
+                                .kiosk
+                                .as_ref()
+                                .is_some_and(|k| k.config.export_dir().is_some()),
+                            reduce_motion: self.state.reduce_motion,
+                        };
+                        let showing = self
+                            .tabs
+                            .iter_mut()
+                            .find(|tab| tab.name() == self.state.tab);
+                        if let Some(tab) = showing {
+                            tab.ui(ui, &mut tab_ctx);
+                        }
+                    }
+                })
+            });
 
         self.map_dialog(&ctx, &mut actions);
 

@@ -13,6 +13,7 @@ use choreo_core::synth::{CharacterChoice, SourceClip};
 
 use super::{Tab, TabContext};
 use crate::gui::model::{AppAction, ImportPick};
+use crate::gui::widgets::panels;
 use crate::gui::widgets::stage::{self, StageDancer};
 use crate::gui::widgets::transport::{Playback, transport_ui};
 use crate::gui::workers::bake::root_speed_points;
@@ -361,10 +362,13 @@ impl Tab for LibraryTab {
 
     fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
         egui::Panel::left("library list")
+            .frame(panels::side_panel_frame(ui.style()))
             .resizable(true)
             .default_size(400.0)
             .show(ui, |ui| self.list_ui(ui, ctx));
-        egui::CentralPanel::default().show(ui, |ui| self.preview_ui(ui, ctx));
+        egui::CentralPanel::default()
+            .frame(panels::central_panel_frame(ui.style()))
+            .show(ui, |ui| self.preview_ui(ui, ctx));
     }
 
     fn save(&self, storage: &mut dyn eframe::Storage) {

@@ -5,6 +5,7 @@ pub mod dance_plot;
 pub mod dancers;
 pub mod mannequin;
 pub mod map_dialog;
+pub mod panels;
 pub mod path_canvas;
 pub mod stage;
 pub mod stick_figure;

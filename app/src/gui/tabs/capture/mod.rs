@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use choreo_core::capture::rig::Rig;
 
 use super::{Tab, TabContext};
+use crate::gui::widgets::panels;
 use crate::gui::widgets::transport::Playback;
 use crate::gui::workers::capture::{ReplayFrames, ReplayWorker, TakeListing};
 use crate::gui::workers::jobs::{Job, Progress};
@@ -198,6 +199,7 @@ impl Tab for CaptureTab {
             ctx.services.refresh(&egui_ctx);
         }
         egui::Panel::left("capture controls")
+            .frame(panels::side_panel_frame(ui.style()))
             .resizable(true)
             .default_size(380.0)
             .show(ui, |ui| {
@@ -211,7 +213,9 @@ impl Tab for CaptureTab {
                     self.analysis_ui(ui, ctx);
                 });
             });
-        egui::CentralPanel::default().show(ui, |ui| self.view_ui(ui, ctx));
+        egui::CentralPanel::default()
+            .frame(panels::central_panel_frame(ui.style()))
+            .show(ui, |ui| self.view_ui(ui, ctx));
     }
 
     fn busy(&self, _project: &crate::gui::model::ProjectSession) -> bool {

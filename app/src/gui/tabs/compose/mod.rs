@@ -18,6 +18,7 @@ use choreo_core::search::Doubt;
 use super::{Tab, TabContext};
 use crate::gui::model::ProjectSession;
 use crate::gui::widgets::mannequin::Mannequin;
+use crate::gui::widgets::panels;
 use crate::gui::widgets::transport::Playback;
 use crate::gui::workers::bake::{BakeWorker, Baked};
 use crate::gui::workers::dbio::DbAccess;
@@ -247,6 +248,7 @@ impl Tab for ComposeTab {
     fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut TabContext<'_>) {
         let project = ctx.project;
         egui::Panel::left("compose input")
+            .frame(panels::side_panel_frame(ui.style()))
             .resizable(true)
             .default_size(360.0)
             .show(ui, |ui| {
@@ -254,7 +256,9 @@ impl Tab for ComposeTab {
                 ui.separator();
                 self.results_ui(ui, ctx, project);
             });
-        egui::CentralPanel::default().show(ui, |ui| self.editor_ui(ui, ctx));
+        egui::CentralPanel::default()
+            .frame(panels::central_panel_frame(ui.style()))
+            .show(ui, |ui| self.editor_ui(ui, ctx));
     }
 
     fn after_frame(&mut self, ctx: &egui::Context, services: &Services, project: &ProjectSession) {
