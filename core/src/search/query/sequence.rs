@@ -22,7 +22,8 @@
 //! That is the frame kernel run over box means, `N_f / L` boxes a window.
 //!
 //! Windows starting `r` frames before a box boundary share the query's grouping (`r` in
-//! `0..L`), so each phase `r` is one kernel pass over consecutive boxes. Every window gets the
+//! `0..L`), so each phase `r` is one kernel pass over consecutive boxes (over a run of clips at
+//! once: most clips of a real archive are a few seconds long). Every window gets the
 //! bound of [`COARSE_BOX_FRAMES`]; the windows of an opened block that of [`FINE_BOX_FRAMES`]
 //! and, where that does not rule them out, that of all their frames in `f32`.
 
