@@ -56,6 +56,11 @@ pub(crate) trait WindowSource: Sync {
     /// Per-worker buffers.
     type Scratch: Default + Send;
 
+    /// Blocks a worker takes at least: a round of fewer runs on the query's own thread, since
+    /// waking a second worker costs tens of microseconds (as much as opening a few hundred blocks
+    /// of a single posture, or a few of a sequence).
+    const MIN_BLOCKS_PER_WORKER: usize;
+
     /// Lower bounds of the scores of the block's windows, one per window, into `out`. Windows
     /// whose bound is found above `threshold` (the k-th score so far) may keep a cheaper, looser
     /// bound.
@@ -103,10 +108,6 @@ const FIRST_BATCH_PER_RESULT: usize = 8;
 /// Most blocks per round: enough to keep the cores busy, few enough that a round does little
 /// beyond what the final k-th score needs.
 const MAX_BATCH: usize = 4096;
-
-/// Blocks a worker takes at least: a round of fewer runs on the query's own thread, since waking
-/// a second worker costs about what opening a hundred blocks does.
-const PARALLEL_MIN_JOBS: usize = 256;
 
 /// The greedy non-overlapping top `k` of the blocks' windows (see the module docs), best first.
 /// `block_bounds[b]` bounds every window of `blocks[b]` below; NaN and +∞ bounds count as −∞.
@@ -184,7 +185,7 @@ pub(crate) fn best_first<S: WindowSource>(
         let threshold = match &mut ceiling {
             Some(ceiling) => {
                 jobs.par_iter_mut()
-                    .with_min_len(PARALLEL_MIN_JOBS)
+                    .with_min_len(S::MIN_BLOCKS_PER_WORKER)
                     .filter(|job| !job.opened)
                     .try_for_each_init(
                         || (S::Scratch::default(), Vec::new()),
@@ -211,7 +212,7 @@ pub(crate) fn best_first<S: WindowSource>(
         let seed = threshold == f64::INFINITY;
         let evaluated: Vec<Vec<Candidate>> = jobs
             .par_iter_mut()
-            .with_min_len(PARALLEL_MIN_JOBS)
+            .with_min_len(S::MIN_BLOCKS_PER_WORKER)
             .try_fold(
                 || (S::Scratch::default(), Vec::new(), Vec::new(), Vec::new()),
                 |(mut scratch, mut fresh, mut offsets, mut out), job| {
@@ -331,6 +332,10 @@ impl Ceiling {
             // Bounds are rounded to `f32` downwards: the value before that rounding lies below
             // the next `f32` up.
             let upper = f64::from(bound.next_up()) + self.width;
+            if upper > self.score {
+                // It cannot lower the bound.
+                continue;
+            }
             self.windows.push(Candidate {
                 score: upper,
                 clip_id: ClipId(i64::from(block.clip_index)),
@@ -560,6 +565,7 @@ mod tests {
 
     impl WindowSource for Scripted<'_> {
         type Scratch = ();
+        const MIN_BLOCKS_PER_WORKER: usize = 1;
 
         fn open(
             &self,

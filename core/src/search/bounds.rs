@@ -135,7 +135,10 @@ impl BlockSummaries {
         use rayon::prelude::*;
         const CHUNK: usize = 64 * LANES;
         let mut out = vec![f32::INFINITY; self.stride];
+        // A worker takes 16k blocks at least (about 50 µs): a smaller table is scanned on the
+        // query's own thread rather than waking another.
         out.par_chunks_mut(CHUNK)
+            .with_min_len(16)
             .enumerate()
             .for_each(|(chunk, out)| {
                 pulp::Arch::new().dispatch(BoundScan {

@@ -108,6 +108,7 @@ struct PostureWindows<'a> {
 
 impl WindowSource for PostureWindows<'_> {
     type Scratch = (Vec<f32>, Vec<f32>);
+    const MIN_BLOCKS_PER_WORKER: usize = 256;
 
     fn open(
         &self,

@@ -566,6 +566,7 @@ struct SequenceWindows<'a> {
 
 impl WindowSource for SequenceWindows<'_> {
     type Scratch = SequenceScratch;
+    const MIN_BLOCKS_PER_WORKER: usize = 4;
 
     fn open(
         &self,
