@@ -30,6 +30,7 @@ mod best_first;
 mod bounds;
 mod boxes;
 mod doubt;
+mod frontier;
 mod kernel;
 mod layout;
 pub mod pose_json;
