@@ -2,6 +2,7 @@
 //! query over box means, run over whole runs of clips for every window, or over one opened
 //! block's windows.
 
+use std::ops::Range;
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -115,36 +116,12 @@ impl BoxQueries {
     pub(in crate::search::query) fn bounds(
         &self,
         index: usize,
-        windows: std::ops::Range<usize>,
+        windows: Range<usize>,
         align: Align,
         scores: &mut Vec<f32>,
     ) -> Vec<f32> {
-        let box_frames = self.boxes.box_frames();
-        let mut bounds = vec![f32::INFINITY; windows.len()];
-        for variant in &self.phases {
-            for (phase, (frames, totals)) in variant.iter().enumerate() {
-                // Windows `t = b L − phase` from the first at or after `windows.start`.
-                let first_box = (windows.start + phase).div_ceil(box_frames);
-                let first_window = first_box * box_frames - phase;
-                if first_window >= windows.end {
-                    continue;
-                }
-                let count = (windows.end - 1 - first_window) / box_frames + 1;
-                let columns = self.boxes.clip_columns(index, first_box);
-                let extras = FrameExtras {
-                    energy: columns[BOX_ENERGY],
-                    centroid: [columns[BOX_CENTROID_X], columns[BOX_CENTROID_Z]],
-                    spread: Some(columns[BOX_SPREAD]),
-                };
-                let features: [&[f32]; FEATURE_DIMS] = std::array::from_fn(|d| columns[d]);
-                kernel::subset_scores(&features, &extras, count, frames, totals, align, scores);
-                for (i, &s) in scores.iter().enumerate() {
-                    let t = first_window + i * box_frames - windows.start;
-                    bounds[t] = bounds[t].min(s);
-                }
-            }
-        }
-        bounds
+        let mut bounds = self.run_bounds(&[(index, windows)], align, scores);
+        bounds.pop().unwrap_or_default()
     }
 
     /// The box bounds of every window of each of `clips` (`(index, windows)`, in table order),
@@ -156,68 +133,91 @@ impl BoxQueries {
     ) -> Vec<Vec<f32>> {
         box_runs(clips, &self.boxes)
             .par_iter()
-            .map_init(Vec::new, |scores, run| self.run_bounds(run, align, scores))
+            .map_init(Vec::new, |scores, run| {
+                let run: Vec<(usize, Range<usize>)> = run
+                    .iter()
+                    .map(|&(index, windows)| (index, 0..windows))
+                    .collect();
+                self.run_bounds(&run, align, scores)
+            })
             .collect::<Vec<_>>()
             .into_iter()
             .flatten()
             .collect()
     }
 
-    /// The box bounds of every window of a run of clips that follow one another in the box table
-    /// (`(index, windows)`, see [`box_runs`]), the smallest over the variants: one kernel pass per
-    /// variant and phase over all the run's boxes, since most clips of a real archive are a few
-    /// seconds long and alone would fill a fraction of one lane block per pass.
+    /// The box bounds of windows of one clip, or of a run of clips that follow one another in
+    /// the box table (`(index, windows)`, see [`box_runs`]), the smallest over the variants: one
+    /// kernel pass per variant and phase over the run's boxes, since most clips of a real
+    /// archive are a few seconds long and alone would fill a fraction of one lane block per pass.
     fn run_bounds(
         &self,
-        run: &[(usize, usize)],
+        run: &[(usize, Range<usize>)],
         align: Align,
         scores: &mut Vec<f32>,
     ) -> Vec<Vec<f32>> {
         let box_frames = self.boxes.box_frames();
-        let (first_clip, last_clip) = (run[0].0, run[run.len() - 1].0);
-        let start = self.boxes.clip_first_box(first_clip);
-        let boxes = self.boxes.clip_first_box(last_clip + 1) - start;
-        let columns = self.boxes.clip_columns(first_clip, 0);
-        let extras = FrameExtras {
-            energy: columns[BOX_ENERGY],
-            centroid: [columns[BOX_CENTROID_X], columns[BOX_CENTROID_Z]],
-            spread: Some(columns[BOX_SPREAD]),
-        };
-        let features: [&[f32]; FEATURE_DIMS] = std::array::from_fn(|d| columns[d]);
         let mut bounds: Vec<Vec<f32>> = run
             .iter()
-            .map(|&(_, windows)| vec![f32::INFINITY; windows])
+            .map(|(_, windows)| vec![f32::INFINITY; windows.len()])
             .collect();
+        let (Some((first_clip, _)), Some((last_clip, _))) = (run.first(), run.last()) else {
+            return bounds;
+        };
+        let run_start = self.boxes.clip_first_box(*first_clip);
+        let run_end = self.boxes.clip_first_box(last_clip + 1);
         for variant in &self.phases {
             for (phase, (frames, totals)) in variant.iter().enumerate() {
-                // Windows `t = b L − phase`, from the first with `b L ≥ phase`; score `p` is of
-                // the windows whose first whole box is the run's box `p`.
-                let first_box = phase.div_ceil(box_frames);
-                let first_window = first_box * box_frames - phase;
-                let positions = |index: usize, windows: usize| {
-                    let first = self.boxes.clip_first_box(index) - start + first_box;
-                    first..first + windows.saturating_sub(first_window).div_ceil(box_frames)
+                // Windows `t = b L − phase` from the first at or after each range's start, `b`
+                // the window's first whole box: the first window, and the boxes (in the table)
+                // of the scores of the range's windows.
+                let positions = |index: usize, windows: &Range<usize>| {
+                    let first_box = (windows.start + phase).div_ceil(box_frames);
+                    let first_window = first_box * box_frames - phase;
+                    let first = self.boxes.clip_first_box(index) + first_box;
+                    let count = windows
+                        .end
+                        .saturating_sub(first_window)
+                        .div_ceil(box_frames);
+                    (first_window, first..first + count)
                 };
-                let count = run
-                    .iter()
-                    .map(|&(index, windows)| positions(index, windows).end)
-                    .max()
-                    .unwrap_or(0);
+                let spans = || {
+                    run.iter()
+                        .map(|(index, windows)| positions(*index, windows).1)
+                        .filter(|span| !span.is_empty())
+                };
+                let (Some(lo), Some(hi)) = (
+                    spans().map(|span| span.start).min(),
+                    spans().map(|span| span.end).max(),
+                ) else {
+                    continue;
+                };
                 // A window's boxes lie in its clip, so the kernel reads inside the run (a query
                 // too short for a whole box reads nothing, and its windows may start in a
                 // clip's tail past the last box).
                 debug_assert!(
                     frames.is_empty()
-                        || count + frames.iter().map(|f| f.offset).max().unwrap_or(0) <= boxes
+                        || hi + frames.iter().map(|f| f.offset).max().unwrap_or(0) <= run_end
                 );
-                kernel::subset_scores(&features, &extras, count, frames, totals, align, scores);
-                for (&(index, windows), bounds) in run.iter().zip(&mut bounds) {
-                    let positions = positions(index, windows);
-                    for (t, &s) in (first_window..windows)
+                let columns = self.boxes.clip_columns(*first_clip, lo - run_start);
+                let extras = FrameExtras {
+                    energy: columns[BOX_ENERGY],
+                    centroid: [columns[BOX_CENTROID_X], columns[BOX_CENTROID_Z]],
+                    spread: Some(columns[BOX_SPREAD]),
+                };
+                let features: [&[f32]; FEATURE_DIMS] = std::array::from_fn(|d| columns[d]);
+                kernel::subset_scores(&features, &extras, hi - lo, frames, totals, align, scores);
+                for ((index, windows), bounds) in run.iter().zip(&mut bounds) {
+                    let (first_window, span) = positions(*index, windows);
+                    if span.is_empty() {
+                        continue;
+                    }
+                    for (t, &s) in (first_window..windows.end)
                         .step_by(box_frames)
-                        .zip(&scores[positions])
+                        .zip(&scores[span.start - lo..span.end - lo])
                     {
-                        bounds[t] = bounds[t].min(s);
+                        let bound = &mut bounds[t - windows.start];
+                        *bound = bound.min(s);
                     }
                 }
             }
@@ -259,8 +259,8 @@ mod tests {
     use crate::motion::Category;
 
     /// The coarse pass scores runs of clips in one kernel pass each; every window's bound must be
-    /// the one its clip gets alone, whatever the runs (gaps where a category is left out, runs cut
-    /// at [`RUN_BOXES`]).
+    /// the one its clip gets alone (and a block of its windows), whatever the runs (gaps where a
+    /// category is left out, runs cut at [`RUN_BOXES`]).
     #[test]
     fn bounds_over_runs_of_clips_equal_each_clips_own() {
         let mut rng = StdRng::seed_from_u64(7);
@@ -302,6 +302,14 @@ mod tests {
                         together.iter().map(|b| b.to_bits()).collect::<Vec<_>>(),
                         alone.iter().map(|b| b.to_bits()).collect::<Vec<_>>(),
                         "clip {index}, {box_frames}-frame boxes, {align:?}"
+                    );
+                    // And an opened block's windows get the same bounds as in their whole clip.
+                    let block = windows / 3..(windows / 3 + 32).min(windows);
+                    let part = queries.bounds(index, block.clone(), align, &mut scores);
+                    assert_eq!(
+                        part.iter().map(|b| b.to_bits()).collect::<Vec<_>>(),
+                        alone[block].iter().map(|b| b.to_bits()).collect::<Vec<_>>(),
+                        "clip {index}, a block of its windows"
                     );
                 }
             }
