@@ -24,6 +24,7 @@
 //! the worst rounding of that arithmetic.
 
 use super::best_first::{BlockSpan, push_blocks};
+use super::huge_pages::HugeBuffer;
 use super::layout::{BLOCK_WINDOWS, ENERGY_DIM, WINDOW_DIMS};
 use super::score::{Align, SearchWeights};
 use crate::motion::features::{FEATURE_DIMS, NORMAL_COUNT, PostureFeatures, VECTOR_COUNT};
@@ -78,7 +79,7 @@ pub(crate) struct BlockSummaries {
     blocks: Vec<BlockSpan>,
     /// First block of each clip (and the total at the end).
     clip_first_block: Vec<usize>,
-    fields: Vec<f32>,
+    fields: HugeBuffer<f32>,
     /// Blocks rounded up to whole lane groups.
     stride: usize,
 }
@@ -94,7 +95,7 @@ impl BlockSummaries {
         }
         clip_first_block.push(blocks.len());
         let stride = blocks.len().div_ceil(LANES) * LANES;
-        let mut fields = vec![0.0; SUMMARY_FIELDS * stride];
+        let mut fields = HugeBuffer::zeroed(SUMMARY_FIELDS * stride);
         for (b, summary) in per_clip.iter().flatten().enumerate() {
             for (f, &value) in summary.iter().enumerate() {
                 fields[f * stride + b] = value;

@@ -12,6 +12,7 @@
 
 use super::SearchError;
 use super::bounds::f32_up;
+use super::huge_pages::HugeBuffer;
 use super::kernel::SEQUENCE_BLOCK;
 use super::score::SearchWeights;
 use super::table::FeatureTable;
@@ -41,7 +42,7 @@ pub(crate) struct BoxTable {
     /// First box of each clip (and the total at the end).
     clip_first_box: Vec<usize>,
     /// Column-major: column `c` of box `b` at `columns[c * stride + b]`.
-    columns: Vec<f32>,
+    columns: HugeBuffer<f32>,
     /// Boxes plus [`SEQUENCE_BLOCK`] of padding, so the kernel's whole lane blocks stay inside.
     stride: usize,
     /// The largest spread (for rounding margins).
@@ -83,7 +84,7 @@ impl BoxTable {
                     .collect())
             })
             .collect::<Result<_, SearchError>>()?;
-        let mut columns = vec![0.0; BOX_COLUMNS * stride];
+        let mut columns = HugeBuffer::zeroed(BOX_COLUMNS * stride);
         let mut spread_max = 0.0f64;
         for (b, values) in per_clip.iter().flatten().enumerate() {
             for (c, &v) in values.iter().enumerate() {

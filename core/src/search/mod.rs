@@ -31,6 +31,7 @@ mod bounds;
 mod boxes;
 mod doubt;
 mod frontier;
+mod huge_pages;
 mod kernel;
 mod layout;
 pub mod pose_json;

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
+use super::huge_pages::HugeBuffer;
 use super::{ClipId, SearchError};
 use crate::db::StoredFeatures;
 use crate::motion::features::{FEATURE_DIMS, NORMAL_COUNT, PostureFeatures, VECTOR_COUNT};
@@ -40,7 +41,7 @@ impl ClipRange {
 
 /// The per-frame columns: in memory, or in a file (read per clip).
 enum FrameStore {
-    Memory(Vec<f32>),
+    Memory(HugeBuffer<f32>),
     File { file: std::fs::File, path: PathBuf },
 }
 
@@ -387,7 +388,7 @@ impl FeatureTableBuilder {
     /// The table.
     pub fn finish(self) -> FeatureTable {
         let stride = self.frame_count + COLUMN_PAD_FRAMES;
-        let mut data = vec![0.0; FEATURE_DIMS * stride];
+        let mut data = HugeBuffer::zeroed(FEATURE_DIMS * stride);
         let mut ranges = [[0.0f32; 2]; FEATURE_DIMS];
         for (d, column) in self.columns.iter().enumerate() {
             data[d * stride..d * stride + column.len()].copy_from_slice(column);

@@ -20,6 +20,7 @@ use super::SearchError;
 use super::best_first::BlockSpan;
 use super::bounds::{BlockSummaries, summarise_clip};
 use super::boxes::BoxTable;
+use super::huge_pages::HugeBuffer;
 use super::kernel::{self, FoldedTerms};
 use super::layout::{BLOCK_WINDOWS, ENERGY_DIM, WINDOW_DIMS};
 use super::score::{Align, PostureTerms, QueryTotals, SearchWeights, Taper};
@@ -105,7 +106,7 @@ pub struct WindowTable {
     /// Block-major, as the search reads them: block `b`'s codes of dimension `d` for its
     /// windows `w < BLOCK_WINDOWS` at `codes[b * BLOCK_CODES + d * BLOCK_WINDOWS + w]` (zero past
     /// a short last block).
-    codes: Vec<u16>,
+    codes: HugeBuffer<u16>,
     offset: [f64; WINDOW_DIMS],
     step: [f64; WINDOW_DIMS],
     /// Largest |value| of each dimension.
@@ -172,7 +173,7 @@ impl WindowTable {
         step[ENERGY_DIM] = energy_max / f64::from(u16::MAX);
         max_abs[ENERGY_DIM] = energy_max;
 
-        let mut codes = vec![0u16; block_total * BLOCK_CODES];
+        let mut codes = HugeBuffer::zeroed(block_total * BLOCK_CODES);
         let mut summaries = Vec::with_capacity(clips.len());
         let mut batch_start = 0;
         while batch_start < clips.len() {
