@@ -76,8 +76,8 @@ pub(crate) trait WindowSource: Sync {
         None
     }
 
-    /// The exact candidates of the block's windows `offsets` (window `first_window + offset`),
-    /// appended to `out`.
+    /// The exact candidates of the block's windows `offsets` (rising; window `first_window +
+    /// offset`), appended to `out`.
     fn exact(
         &self,
         block: &BlockSpan,
@@ -248,10 +248,14 @@ pub(crate) fn best_first<S: WindowSource>(
             )
             .map(|folded| folded.map(|(_, _, _, out)| out))
             .collect::<Result<_, SearchError>>()?;
+        // The upper bound of the k-th score only falls, and the search ends once nothing pending
+        // is bounded at or below it: a block whose windows left all lie above it is done. (Most
+        // blocks a large table opens are, and keeping them would only grow the heap.)
+        let live_limit = ceiling.as_ref().map_or(f64::INFINITY, Ceiling::score);
         for job in &jobs {
             let lowest = job.bounds.iter().copied().fold(f32::INFINITY, f32::min);
             priority[job.block as usize] = lowest;
-            if lowest < f32::INFINITY {
+            if lowest < f32::INFINITY && f64::from(lowest) <= live_limit {
                 opened.keep(job.block, job.bounds);
                 frontier.push(job.block, lowest);
             }
