@@ -142,14 +142,21 @@ impl WindowSource for PostureWindows<'_> {
         out: &mut Vec<Candidate>,
     ) -> Result<(), SearchError> {
         let clip = &self.table.clips()[block.clip_index as usize];
-        let first = block.first_window as usize;
-        let span = first..first + block.windows as usize - 1 + self.options.window_frames as usize;
+        let (Some(&first_offset), Some(&last_offset)) = (offsets.first(), offsets.last()) else {
+            return Ok(());
+        };
+        // Only the frames of the windows asked for (offsets rise): the rest of a large table's
+        // block would be read from its column file for nothing.
+        let first = (block.first_window + first_offset) as usize;
+        let span = first
+            ..(block.first_window + last_offset) as usize + self.options.window_frames as usize;
         let columns = self
             .table
             .frame_columns(block.clip_index as usize, span, frames)?;
         let weights = &self.options.weights;
         for &offset in offsets {
-            let values = exact_window_values(&columns, offset as usize, &self.taper, weights);
+            let t = (offset - first_offset) as usize;
+            let values = exact_window_values(&columns, t, &self.taper, weights);
             out.push(best_candidate(
                 self.variants,
                 clip.clip_id,
