@@ -33,7 +33,7 @@
 
 use rayon::prelude::*;
 
-use super::frontier::Frontier;
+use super::frontier::{Entry, Frontier};
 use super::score::Alignment;
 use super::topk::{Candidate, greedy_top_k};
 use super::{ClipId, SearchError};
@@ -132,11 +132,10 @@ pub(crate) fn best_first<S: WindowSource>(
     }
     // Each block's priority: its bound until opened, then the smallest bound of its windows not
     // yet evaluated (+∞ when none is left). Every window not evaluated scores at least its
-    // block's priority. The frontier holds each block with a finite priority once; a block's
-    // priority only changes while it is out of the frontier.
-    let mut priority = block_bounds;
-    let mut frontier = Frontier::new(&priority);
-    let mut opened = OpenedBounds::new(blocks.len());
+    // block's priority. The frontier holds each block with a finite priority once: blocks not
+    // yet taken with their bounds, blocks put back with their new priority.
+    let mut frontier = Frontier::new(&block_bounds);
+    let mut opened = OpenedBounds::default();
     let mut round_buffer = Vec::new();
     let mut scored: Vec<Candidate> = Vec::new();
     let mut batch = FIRST_BATCH_PER_RESULT * k;
@@ -151,11 +150,11 @@ pub(crate) fn best_first<S: WindowSource>(
             f64::INFINITY
         };
         let threshold = kth_score.min(ceiling.as_ref().map_or(f64::INFINITY, Ceiling::score));
-        let mut round: Vec<u32> = Vec::new();
+        let mut round: Vec<Entry> = Vec::new();
         while round.len() < batch {
-            match frontier.peek(&priority) {
-                Some(b) if f64::from(priority[b as usize]) <= threshold => {
-                    round.push(b);
+            match frontier.peek(&block_bounds) {
+                Some(entry) if f64::from(entry.priority) <= threshold => {
+                    round.push(entry);
                     frontier.pop();
                 }
                 _ => break,
@@ -174,7 +173,7 @@ pub(crate) fn best_first<S: WindowSource>(
         // windows are evaluated in rising order of their bounds (in batches) and few beyond the
         // final k-th score are.
         let mut jobs = round_jobs(&round, blocks, &opened, &mut round_buffer);
-        stats.blocks_opened += jobs.iter().filter(|job| !job.opened).count();
+        stats.blocks_opened += jobs.iter().filter(|job| !job.opened()).count();
         // With an upper bound to lower, the fresh blocks are opened first, so that the windows
         // scored this round are cut at the lowered threshold; without one, each block is opened
         // and scored in one pass, which keeps the workers busier.
@@ -184,7 +183,7 @@ pub(crate) fn best_first<S: WindowSource>(
             Some(ceiling) => {
                 jobs.par_iter_mut()
                     .with_min_len(S::MIN_BLOCKS_PER_WORKER)
-                    .filter(|job| !job.opened)
+                    .filter(|job| !job.opened())
                     .try_for_each_init(
                         || (S::Scratch::default(), Vec::new()),
                         |(scratch, fresh), job| {
@@ -192,7 +191,7 @@ pub(crate) fn best_first<S: WindowSource>(
                             open_job(source, block, threshold, scratch, fresh, job.bounds)
                         },
                     )?;
-                ceiling.add(jobs.iter().filter(|job| !job.opened).map(|job| {
+                ceiling.add(jobs.iter().filter(|job| !job.opened()).map(|job| {
                     let block = &blocks[job.block as usize];
                     (block, &*job.bounds)
                 }));
@@ -200,9 +199,9 @@ pub(crate) fn best_first<S: WindowSource>(
             }
             None => threshold,
         };
-        let cut = frontier.peek(&priority).map_or(threshold, |b| {
-            threshold.min(f64::from(priority[b as usize]))
-        });
+        let cut = frontier
+            .peek(&block_bounds)
+            .map_or(threshold, |entry| threshold.min(f64::from(entry.priority)));
         // Until k windows are picked the threshold is +∞, and a source refines a window's bound
         // only up to the threshold, so every block opened meanwhile would get its windows'
         // costliest bounds (and the rounds would open blocks without a k-th score to stop at):
@@ -215,7 +214,7 @@ pub(crate) fn best_first<S: WindowSource>(
                 || (S::Scratch::default(), Vec::new(), Vec::new(), Vec::new()),
                 |(mut scratch, mut fresh, mut offsets, mut out), job| {
                     let block = &blocks[job.block as usize];
-                    if !job.opened && !opened_first {
+                    if !job.opened() && !opened_first {
                         let bounds = &mut *job.bounds;
                         open_job(
                             source,
@@ -254,10 +253,9 @@ pub(crate) fn best_first<S: WindowSource>(
         let live_limit = ceiling.as_ref().map_or(f64::INFINITY, Ceiling::score);
         for job in &jobs {
             let lowest = job.bounds.iter().copied().fold(f32::INFINITY, f32::min);
-            priority[job.block as usize] = lowest;
             if lowest < f32::INFINITY && f64::from(lowest) <= live_limit {
-                opened.keep(job.block, job.bounds);
-                frontier.push(job.block, lowest);
+                let tag = opened.keep(job.tag, job.bounds);
+                frontier.push(job.block, lowest, tag);
             }
         }
         for candidates in evaluated {
@@ -356,35 +354,32 @@ impl Ceiling {
 }
 
 /// The per-window bounds of the opened blocks that still have windows left to evaluate, in one
-/// buffer (a block is opened once, so its windows take the same place all along).
+/// buffer (a block is opened once, so its windows take the same place all along). A block's place
+/// travels with it through the frontier as its tag: one past where its bounds start (0: not
+/// opened), so no table indexed by block number is read or written per block.
+#[derive(Default)]
 struct OpenedBounds {
-    /// Block number → one past where its windows' bounds start in `bounds` (0: not opened). A
-    /// zeroed table costs nothing until written, unlike a hash map's hashing per block.
-    start: Vec<u32>,
     bounds: Vec<f32>,
 }
 
 impl OpenedBounds {
-    fn new(blocks: usize) -> Self {
-        Self {
-            start: vec![0; blocks],
-            bounds: Vec::new(),
-        }
-    }
-
-    /// The bounds of an opened block's windows, if it was opened.
-    fn get(&self, block: u32, windows: usize) -> Option<&[f32]> {
-        let start = (self.start[block as usize] as usize).checked_sub(1)?;
+    /// The bounds of an opened block's windows, if `tag` is an opened block's.
+    fn get(&self, tag: u32, windows: usize) -> Option<&[f32]> {
+        let start = (tag as usize).checked_sub(1)?;
         Some(&self.bounds[start..start + windows])
     }
 
-    /// Keeps (or updates) an opened block's window bounds.
-    fn keep(&mut self, block: u32, bounds: &[f32]) {
-        match (self.start[block as usize] as usize).checked_sub(1) {
-            Some(start) => self.bounds[start..start + bounds.len()].copy_from_slice(bounds),
+    /// Keeps (or updates) an opened block's window bounds; its tag.
+    fn keep(&mut self, tag: u32, bounds: &[f32]) -> u32 {
+        match (tag as usize).checked_sub(1) {
+            Some(start) => {
+                self.bounds[start..start + bounds.len()].copy_from_slice(bounds);
+                tag
+            }
             None => {
-                self.start[block as usize] = self.bounds.len() as u32 + 1;
+                let tag = self.bounds.len() as u32 + 1;
                 self.bounds.extend_from_slice(bounds);
+                tag
             }
         }
     }
@@ -394,14 +389,21 @@ impl OpenedBounds {
 /// workers allocate nothing per block).
 struct RoundJob<'a> {
     block: u32,
-    /// Whether `bounds` holds the block's window bounds already (else it is to be opened).
-    opened: bool,
+    /// Where the block's bounds are kept ([`OpenedBounds`]; 0 before it is opened).
+    tag: u32,
     bounds: &'a mut [f32],
+}
+
+impl RoundJob<'_> {
+    /// Whether `bounds` holds the block's window bounds already (else it is to be opened).
+    fn opened(&self) -> bool {
+        self.tag != 0
+    }
 }
 
 /// The jobs of a round's blocks, their bounds in `buffer`.
 fn round_jobs<'a>(
-    round: &[u32],
+    round: &[Entry],
     blocks: &[BlockSpan],
     opened: &OpenedBounds,
     buffer: &'a mut Vec<f32>,
@@ -410,23 +412,22 @@ fn round_jobs<'a>(
     buffer.resize(
         round
             .iter()
-            .map(|&b| blocks[b as usize].windows as usize)
+            .map(|entry| blocks[entry.block as usize].windows as usize)
             .sum(),
         f32::NEG_INFINITY,
     );
     let mut rest: &mut [f32] = buffer;
     let mut jobs = Vec::with_capacity(round.len());
-    for &block in round {
-        let windows = blocks[block as usize].windows as usize;
+    for entry in round {
+        let windows = blocks[entry.block as usize].windows as usize;
         let (bounds, tail) = std::mem::take(&mut rest).split_at_mut(windows);
         rest = tail;
-        let known = opened.get(block, windows);
-        if let Some(known) = known {
+        if let Some(known) = opened.get(entry.tag, windows) {
             bounds.copy_from_slice(known);
         }
         jobs.push(RoundJob {
-            block,
-            opened: known.is_some(),
+            block: entry.block,
+            tag: entry.tag,
             bounds,
         });
     }

@@ -6,11 +6,22 @@ use std::collections::BinaryHeap;
 
 /// The blocks not yet done, smallest priority first: a heap of the best ones and an unsorted
 /// rest, all of whose priorities exceed `tier`, moved into the heap a slice at a time (a heap of
-/// millions of blocks costs more to build than most queries take).
+/// millions of blocks costs more to build than most queries take). The heap's entries carry their
+/// priority and what the search keeps of an opened block, so that taking one reads nothing indexed
+/// by block number (on a large table, a cache miss each).
 pub(crate) struct Frontier {
-    heap: BinaryHeap<Reverse<(u32, u32)>>,
+    heap: BinaryHeap<Reverse<(u32, u32, u32)>>,
     rest: Vec<u32>,
     tier: f32,
+}
+
+/// A block in the frontier.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Entry {
+    pub(crate) block: u32,
+    pub(crate) priority: f32,
+    /// What the search gave [`Frontier::push`] (0 for a block not yet taken).
+    pub(crate) tag: u32,
 }
 
 /// Blocks moved from the rest into the heap at a time, at least.
@@ -55,7 +66,7 @@ impl Frontier {
             let p = priority[b as usize];
             let keep = p > tier;
             if !keep {
-                moved.push(Reverse((sortable(p), b)));
+                moved.push(Reverse((sortable(p), b, 0)));
             }
             keep
         });
@@ -65,11 +76,14 @@ impl Frontier {
     }
 
     /// The block with the smallest priority, left in the frontier.
-    pub(crate) fn peek(&mut self, priority: &[f32]) -> Option<u32> {
+    pub(crate) fn peek(&mut self, priority: &[f32]) -> Option<Entry> {
+        let tier = sortable(self.tier);
         loop {
             match self.heap.peek() {
-                Some(Reverse((_, b))) if priority[*b as usize] <= self.tier => return Some(*b),
-                _ if self.rest.is_empty() => return self.heap.peek().map(|Reverse((_, b))| *b),
+                Some(&Reverse(entry)) if entry.0 <= tier => return Some(entry_of(entry)),
+                _ if self.rest.is_empty() => {
+                    return self.heap.peek().map(|&Reverse(entry)| entry_of(entry));
+                }
                 _ => self.refill(priority),
             }
         }
@@ -80,9 +94,19 @@ impl Frontier {
         self.heap.pop();
     }
 
-    /// Puts a block back with a new priority (not below the smallest in the frontier).
-    pub(crate) fn push(&mut self, block: u32, priority: f32) {
-        self.heap.push(Reverse((sortable(priority), block)));
+    /// Puts a block back with a new priority (not below the smallest in the frontier) and a
+    /// non-zero `tag`, which [`Frontier::peek`] gives back with it.
+    pub(crate) fn push(&mut self, block: u32, priority: f32, tag: u32) {
+        debug_assert_ne!(tag, 0);
+        self.heap.push(Reverse((sortable(priority), block, tag)));
+    }
+}
+
+fn entry_of((key, block, tag): (u32, u32, u32)) -> Entry {
+    Entry {
+        block,
+        priority: from_sortable(key),
+        tag,
     }
 }
 
@@ -93,5 +117,41 @@ fn sortable(x: f32) -> u32 {
         !bits
     } else {
         bits | (1 << 31)
+    }
+}
+
+/// The `f32` whose [`sortable`] key is `key`.
+fn from_sortable(key: u32) -> f32 {
+    f32::from_bits(if key >> 31 == 1 {
+        key & !(1 << 31)
+    } else {
+        !key
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sortable_keys_order_as_the_numbers_and_give_them_back() {
+        let values = [
+            f32::NEG_INFINITY,
+            -3.5e7,
+            -1.0,
+            -f32::MIN_POSITIVE,
+            -0.0,
+            0.0,
+            1e-30,
+            2.5,
+            f32::MAX,
+            f32::INFINITY,
+        ];
+        for pair in values.windows(2) {
+            assert!(sortable(pair[0]) <= sortable(pair[1]), "{pair:?}");
+        }
+        for v in values {
+            assert_eq!(from_sortable(sortable(v)).to_bits(), v.to_bits());
+        }
     }
 }
