@@ -77,10 +77,11 @@ impl Frontier {
 
     /// The block with the smallest priority, left in the frontier.
     pub(crate) fn peek(&mut self, priority: &[f32]) -> Option<Entry> {
-        let tier = sortable(self.tier);
         loop {
             match self.heap.peek() {
-                Some(&Reverse(entry)) if entry.0 <= tier => return Some(entry_of(entry)),
+                Some(&Reverse(entry)) if entry.0 <= sortable(self.tier) => {
+                    return Some(entry_of(entry));
+                }
                 _ if self.rest.is_empty() => {
                     return self.heap.peek().map(|&Reverse(entry)| entry_of(entry));
                 }
@@ -131,7 +132,39 @@ fn from_sortable(key: u32) -> f32 {
 
 #[cfg(test)]
 mod tests {
+    use rand::rngs::StdRng;
+    use rand::{Rng as _, SeedableRng as _};
+
     use super::*;
+
+    /// Over several tiers, with blocks put back: every block comes out once per time it went in,
+    /// in rising priority, with the priority and tag it went in with.
+    #[test]
+    fn blocks_come_out_in_rising_priority_across_tiers() {
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut priority: Vec<f32> = (0..3 * TIER_BLOCKS * 40)
+            .map(|_| rng.random_range(0.0..100.0))
+            .collect();
+        priority[7] = f32::INFINITY; // never in the frontier
+        let mut frontier = Frontier::new(&priority);
+        let (mut last, mut taken, mut put_back) = (f32::NEG_INFINITY, 0, 0);
+        while let Some(entry) = frontier.peek(&priority) {
+            frontier.pop();
+            assert!(entry.priority >= last, "{} after {last}", entry.priority);
+            last = entry.priority;
+            taken += 1;
+            if entry.tag == 0 {
+                assert_eq!(entry.priority, priority[entry.block as usize]);
+                if entry.block % 5 == 0 {
+                    frontier.push(entry.block, entry.priority + 0.5, entry.block + 1);
+                    put_back += 1;
+                }
+            } else {
+                assert_eq!(entry.tag, entry.block + 1);
+            }
+        }
+        assert_eq!(taken, priority.len() - 1 + put_back);
+    }
 
     #[test]
     fn sortable_keys_order_as_the_numbers_and_give_them_back() {
