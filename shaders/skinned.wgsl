@@ -46,3 +46,11 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     let visibility = sun_visibility(sun_ndc(in.world_pos, n));
     return vec4<f32>(finish(radiance(in.color, light, visibility), fog_amount(in.world_pos)), 1.0);
 }
+
+// Dancers in the mirror, seen small through tinted glass: neither highlights nor shadows show
+// there, and each costs per pixel on software rasterisers.
+@fragment
+fn fs_reflected(in: VertexOut) -> @location(0) vec4<f32> {
+    let light = irradiance(in.normal, in.world_pos, 0.0);
+    return vec4<f32>(finish(radiance(in.color, light, 1.0), fog_amount(in.world_pos)), 1.0);
+}

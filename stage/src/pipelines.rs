@@ -272,12 +272,14 @@ impl Pipelines {
             samples: pass.samples,
             topology: wgpu::PrimitiveTopology::TriangleList,
         };
-        let wound = |spec: PipelineSpec<'_>| Wound {
+        // `mirrored_fragment`: the reflection's own fragment entry, if it has one.
+        let wound = |spec: PipelineSpec<'_>, mirrored_fragment: Option<&'static str>| Wound {
             direct: pipeline(device, &spec),
             mirrored: pipeline(
                 device,
                 &PipelineSpec {
                     winding: Winding::Mirrored,
+                    fragment_entry: mirrored_fragment.or(spec.fragment_entry),
                     ..spec
                 },
             ),
@@ -310,11 +312,17 @@ impl Pipelines {
                 )
             },
         );
-        let floor = wound(base("stage floor", &floor_module, "vs_main", "fs_main"));
-        let scenery = wound(PipelineSpec {
-            buffers: &scenery_buffers,
-            ..base("stage scenery", &scenery_module, "vs_main", "fs_main")
-        });
+        let floor = wound(
+            base("stage floor", &floor_module, "vs_main", "fs_main"),
+            None,
+        );
+        let scenery = wound(
+            PipelineSpec {
+                buffers: &scenery_buffers,
+                ..base("stage scenery", &scenery_module, "vs_main", "fs_main")
+            },
+            None,
+        );
         let glass = pipeline(
             device,
             &PipelineSpec {
@@ -331,11 +339,14 @@ impl Pipelines {
                 )
             },
         );
-        let skinned = wound(PipelineSpec {
-            buffers: &skinned_buffers,
-            layouts: &skinned_layouts,
-            ..base("stage dancers", &skinned_module, "vs_main", "fs_main")
-        });
+        let skinned = wound(
+            PipelineSpec {
+                buffers: &skinned_buffers,
+                layouts: &skinned_layouts,
+                ..base("stage dancers", &skinned_module, "vs_main", "fs_main")
+            },
+            Some("fs_reflected"),
+        );
         let shadow = pipeline(
             device,
             &PipelineSpec {

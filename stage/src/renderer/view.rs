@@ -8,8 +8,9 @@ use crate::gpu_types::{FrameUniform, GpuMarker};
 use crate::pipelines::{DEPTH_FORMAT, STAGE_COLOR_FORMAT};
 use crate::{Markers, StagePreset};
 
-/// Largest shadow map edge, in texels (fitted around the dancers, so 1024 gives about 5 mm).
-const MAX_SHADOW_MAP_PX: u32 = 1024;
+/// Largest shadow map edge, in texels (fitted around the dancers, so 512 gives about 1 cm; the
+/// floor samples it per pixel, and on software rasterisers 1024 cost a tenth of the empty window).
+const MAX_SHADOW_MAP_PX: u32 = 512;
 
 /// Views not prepared for this many frames are dropped with their textures.
 pub(super) const VIEW_MAX_IDLE_FRAMES: u64 = 3;
