@@ -169,25 +169,12 @@ impl CallbackTrait for StageCallback {
 
     fn paint(
         &self,
-        info: egui::PaintCallbackInfo,
+        _info: egui::PaintCallbackInfo,
         render_pass: &mut wgpu::RenderPass<'static>,
         callback_resources: &CallbackResources,
     ) {
         if let Some(stage) = callback_resources.get::<StageRenderer>() {
-            let viewport = info.viewport_in_pixels();
-            // egui's scissor for this callback, kept inside the target as egui keeps it.
-            let scissor = info.clip_rect_in_pixels();
-            let [width, height] = info.screen_size_px.map(|v| v as i32);
-            let x0 = scissor.left_px.clamp(0, width);
-            let y0 = scissor.top_px.clamp(0, height);
-            let x1 = (scissor.left_px + scissor.width_px).clamp(x0, width);
-            let y1 = (scissor.top_px + scissor.height_px).clamp(y0, height);
-            stage.paint(
-                self.view,
-                render_pass,
-                [viewport.left_px, viewport.top_px],
-                [x0, y0, x1 - x0, y1 - y0].map(|v| v as u32),
-            );
+            stage.paint(self.view, render_pass);
         }
     }
 }

@@ -73,10 +73,14 @@ fn fog_amount(world_pos: vec3<f32>) -> f32 {
 
 // Fog, exposure and tone mapping: linear radiance → the colour written to the target.
 fn finish(radiance: vec3<f32>, fog: f32) -> vec3<f32> {
+    return encode_for_target(tone_map(radiance, fog));
+}
+
+// Fog, exposure and tone mapping: linear radiance → linear display colour in [0, 1].
+fn tone_map(radiance: vec3<f32>, fog: f32) -> vec3<f32> {
     let x = mix(radiance, frame.horizon_color.rgb, fog) * frame.sun_color.w;
     // Narkowicz's ACES fit.
-    let mapped = clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), vec3<f32>(0.0), vec3<f32>(1.0));
-    return encode_for_target(mapped);
+    return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), vec3<f32>(0.0), vec3<f32>(1.0));
 }
 
 // sRGB-encodes for a non-sRGB target (egui's preference); an sRGB target encodes in hardware.

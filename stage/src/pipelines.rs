@@ -7,6 +7,12 @@ use super::shaders;
 pub const STAGE_COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 /// Depth format of the offscreen stage and of the sun's shadow map.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// The attachments of the mirror's reflection image (single-sampled: the glass filters it).
+pub(super) const REFLECTION_PASS: PassFormat = PassFormat {
+    color: STAGE_COLOR_FORMAT,
+    depth: DEPTH_FORMAT,
+    samples: 1,
+};
 
 /// The attachments of the pass the 3D scene is drawn in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,11 +30,11 @@ pub(super) struct Layouts {
     pub frame_shadow: wgpu::BindGroupLayout,
     /// Group 1: skinning matrices and dancer records.
     pub dancers: wgpu::BindGroupLayout,
-    /// The composite pass: the stage image and its sampler.
-    pub composite: wgpu::BindGroupLayout,
+    /// An image and its sampler: the composite's stage image, the glass's reflection.
+    pub image: wgpu::BindGroupLayout,
 }
 
-/// Which way round front faces wind: reflected geometry (the mirror pass) flips it.
+/// Which way round front faces wind: reflected geometry (the reflection pass) flips it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Winding {
     Direct,
@@ -44,29 +50,23 @@ impl Winding {
     }
 }
 
-/// Direct and mirrored variants of a pipeline.
-pub(super) struct Wound {
-    pub direct: wgpu::RenderPipeline,
-    pub mirrored: wgpu::RenderPipeline,
-}
-
-impl Wound {
-    pub fn get(&self, winding: Winding) -> &wgpu::RenderPipeline {
-        match winding {
-            Winding::Direct => &self.direct,
-            Winding::Mirrored => &self.mirrored,
-        }
-    }
+/// The pipelines of the dancers and the set, for one pass and winding.
+pub(super) struct ScenePipelines {
+    pub skinned: wgpu::RenderPipeline,
+    pub floor: wgpu::RenderPipeline,
+    pub scenery: wgpu::RenderPipeline,
 }
 
 /// The pipelines of the 3D scene, for one pass format.
 pub(super) struct Pipelines {
     pub sky: wgpu::RenderPipeline,
     pub depth_reset: wgpu::RenderPipeline,
-    pub floor: Wound,
-    pub scenery: Wound,
+    /// The dancers and the set in the view's pass.
+    pub direct: ScenePipelines,
+    /// The same mirrored, into the reflection image (`REFLECTION_PASS`).
+    pub reflected: ScenePipelines,
+    /// The mirror glass over the reflection image.
     pub glass: wgpu::RenderPipeline,
-    pub skinned: Wound,
     pub shadow: wgpu::RenderPipeline,
     /// Marker points (instanced squares) and lines.
     pub marker_points: wgpu::RenderPipeline,
@@ -137,8 +137,8 @@ impl Layouts {
             label: Some("stage dancers"),
             entries: &[storage_entry(0), storage_entry(1)],
         });
-        let composite = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("stage composite"),
+        let image = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("stage image"),
             entries: &[
                 wgpu::BindGroupLayoutEntry {
                     binding: 0,
@@ -162,7 +162,7 @@ impl Layouts {
             frame,
             frame_shadow,
             dancers,
-            composite,
+            image,
         }
     }
 }
@@ -272,17 +272,28 @@ impl Pipelines {
             samples: pass.samples,
             topology: wgpu::PrimitiveTopology::TriangleList,
         };
-        // `mirrored_fragment`: the reflection's own fragment entry, if it has one.
-        let wound = |spec: PipelineSpec<'_>, mirrored_fragment: Option<&'static str>| Wound {
-            direct: pipeline(device, &spec),
-            mirrored: pipeline(
+        // A main-pass pipeline's reflected twin: mirrored, into the reflection image, with
+        // `fragment_entry`.
+        let reflected_twin = |spec: PipelineSpec<'_>, fragment_entry| {
+            pipeline(
                 device,
                 &PipelineSpec {
+                    fragment_entry: Some(fragment_entry),
+                    color: Some(wgpu::ColorTargetState {
+                        format: REFLECTION_PASS.color,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    }),
+                    depth: Some(depth_state(
+                        REFLECTION_PASS.depth,
+                        true,
+                        wgpu::CompareFunction::Less,
+                    )),
                     winding: Winding::Mirrored,
-                    fragment_entry: mirrored_fragment.or(spec.fragment_entry),
+                    samples: REFLECTION_PASS.samples,
                     ..spec
                 },
-            ),
+            )
         };
 
         // Drawn last at the far plane: only pixels nothing else covered run it.
@@ -312,25 +323,31 @@ impl Pipelines {
                 )
             },
         );
-        let floor = wound(
-            base("stage floor", &floor_module, "vs_main", "fs_main"),
-            None,
-        );
-        let scenery = wound(
-            PipelineSpec {
-                buffers: &scenery_buffers,
-                ..base("stage scenery", &scenery_module, "vs_main", "fs_main")
-            },
-            None,
-        );
+        let floor = base("stage floor", &floor_module, "vs_main", "fs_main");
+        let scenery = PipelineSpec {
+            buffers: &scenery_buffers,
+            ..base("stage scenery", &scenery_module, "vs_main", "fs_main")
+        };
+        let skinned = PipelineSpec {
+            buffers: &skinned_buffers,
+            layouts: &skinned_layouts,
+            ..base("stage dancers", &skinned_module, "vs_main", "fs_main")
+        };
+        let direct = ScenePipelines {
+            skinned: pipeline(device, &skinned),
+            floor: pipeline(device, &floor),
+            scenery: pipeline(device, &scenery),
+        };
+        let reflected = ScenePipelines {
+            skinned: reflected_twin(skinned, "fs_reflected"),
+            floor: reflected_twin(floor, "fs_main"),
+            scenery: reflected_twin(scenery, "fs_main"),
+        };
         let glass = pipeline(
             device,
             &PipelineSpec {
                 buffers: &scenery_buffers,
-                color: target(
-                    Some(wgpu::BlendState::ALPHA_BLENDING),
-                    wgpu::ColorWrites::ALL,
-                ),
+                layouts: &[&layouts.frame, &layouts.image],
                 ..base(
                     "stage mirror glass",
                     &scenery_module,
@@ -338,14 +355,6 @@ impl Pipelines {
                     "fs_glass",
                 )
             },
-        );
-        let skinned = wound(
-            PipelineSpec {
-                buffers: &skinned_buffers,
-                layouts: &skinned_layouts,
-                ..base("stage dancers", &skinned_module, "vs_main", "fs_main")
-            },
-            Some("fs_reflected"),
         );
         let shadow = pipeline(
             device,
@@ -402,10 +411,9 @@ impl Pipelines {
         Ok(Self {
             sky,
             depth_reset,
-            floor,
-            scenery,
+            direct,
+            reflected,
             glass,
-            skinned,
             shadow,
             marker_points,
             marker_lines,
@@ -434,7 +442,7 @@ pub(super) fn composite_pipeline(
                 "fs_gamma"
             }),
             buffers: &[],
-            layouts: &[&layouts.composite],
+            layouts: &[&layouts.image],
             color: Some(wgpu::ColorTargetState {
                 format: target_format,
                 blend: None,

@@ -5,7 +5,8 @@
 //! - `posing`: dancer poses to skinning matrices, instance records and instanced draws;
 //! - `uniforms`: a view's frame uniform (camera, sun, the preset's look);
 //! - `view`: each view's targets, shadow map and buffers;
-//! - `passes`: the shadow pass, the offscreen pass and the scene they share with egui's pass.
+//! - `passes`: the shadow pass, the mirror's reflection pass, the offscreen pass and the scene
+//!   that and egui's pass share.
 
 mod meshes;
 mod passes;
@@ -88,6 +89,8 @@ pub struct StageRenderer {
     encoding: Encoding,
     shadow_sampler: wgpu::Sampler,
     image_sampler: wgpu::Sampler,
+    /// Filters the reflection image up to the view's pixels.
+    reflection_sampler: wgpu::Sampler,
     characters: Vec<GpuCharacter>,
     sceneries: BTreeMap<StagePreset, GpuScenery>,
     views: BTreeMap<ViewId, ViewResources>,
@@ -164,6 +167,12 @@ impl StageRenderer {
             label: Some("stage image"),
             ..wgpu::SamplerDescriptor::default()
         });
+        let reflection_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("stage reflection"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..wgpu::SamplerDescriptor::default()
+        });
         let sceneries = StagePreset::ALL
             .into_iter()
             .map(|preset| (preset, GpuScenery::upload(device, Scenery::build(preset))))
@@ -176,6 +185,7 @@ impl StageRenderer {
             encoding,
             shadow_sampler,
             image_sampler,
+            reflection_sampler,
             characters: Vec::new(),
             sceneries,
             views: BTreeMap::new(),
@@ -285,6 +295,9 @@ impl StageRenderer {
             return;
         };
         self.record_shadow_pass(encoder, resources);
+        if let Some(mirror_box_px) = resources.mirror_box_px {
+            self.record_reflection_pass(encoder, resources, scenery, mirror_box_px);
+        }
         if let Some(target) = &resources.offscreen {
             self.record_offscreen_pass(encoder, resources, target);
         }
@@ -297,16 +310,8 @@ impl StageRenderer {
     }
 
     /// Draws view `view` into egui's pass (inside the viewport egui set for the callback): the
-    /// whole scene when egui's pass has depth, else the offscreen image. `viewport_origin_px` is
-    /// the viewport's top-left corner and `scissor_px` (x, y, width, height) egui's scissor, both
-    /// in the target's pixels.
-    pub fn paint(
-        &self,
-        view: ViewId,
-        pass: &mut wgpu::RenderPass<'static>,
-        viewport_origin_px: [i32; 2],
-        scissor_px: [u32; 4],
-    ) {
+    /// whole scene when egui's pass has depth, else the offscreen image.
+    pub fn paint(&self, view: ViewId, pass: &mut wgpu::RenderPass<'static>) {
         let Some(resources) = self.views.get(&view) else {
             return;
         };
@@ -316,13 +321,7 @@ impl StageRenderer {
                 pass.set_bind_group(0, &target.composite_group, &[]);
                 pass.draw(0..3, 0..1);
             }
-            (Output::Direct, _) => self.record_scene(
-                pass,
-                resources,
-                DepthReset::Yes,
-                viewport_origin_px,
-                scissor_px,
-            ),
+            (Output::Direct, _) => self.record_scene(pass, resources, DepthReset::Yes),
             (Output::Offscreen { .. }, None) => {}
         }
     }

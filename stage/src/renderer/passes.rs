@@ -1,6 +1,7 @@
-//! The render passes of one view: the sun's shadow pass, the 3D pass into the offscreen target,
-//! and the scene they and egui's pass share, with the mirror's reflection drawn first inside the
-//! glass's screen box. Drawing order and scissors live here; what is drawn comes prepared.
+//! The render passes of one view: the sun's shadow pass, the mirror's reflection (inside the
+//! glass's screen box, at reduced resolution), the 3D pass into the offscreen target, and the
+//! scene that and egui's pass share. Drawing order and scissors live here; what is drawn comes
+//! prepared.
 
 use glam::{Mat4, Vec2, Vec3};
 
@@ -10,7 +11,7 @@ use super::posing::DrawBatch;
 use super::uniforms::floor_cells;
 use super::view::{MarkerBuffers, OffscreenTarget, ViewResources};
 use crate::gpu_types::GpuMarker;
-use crate::pipelines::{Pipelines, Winding};
+use crate::pipelines::{Pipelines, ScenePipelines};
 
 /// Whether the scene first resets depth inside its viewport (in egui's shared pass).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -45,6 +46,47 @@ impl StageRenderer {
         draw_dancers(&mut pass, &self.characters, &view.batches);
     }
 
+    /// The set and the dancers seen in the mirror, into `view`'s reflection image inside the
+    /// glass's box (`mirror_box_px`).
+    pub(super) fn record_reflection_pass(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        view: &ViewResources,
+        scenery: &GpuScenery,
+        mirror_box_px: [u32; 4],
+    ) {
+        let reflection = &view.reflection;
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("stage reflection"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &reflection.color,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &reflection.depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            ..wgpu::RenderPassDescriptor::default()
+        });
+        let [x, y, width, height] = reflection.scissor_px(mirror_box_px);
+        pass.set_scissor_rect(x, y, width, height);
+        let pipelines = &self.pipelines.reflected;
+        pass.set_bind_group(0, &view.mirror_frame_group, &[]);
+        pass.set_bind_group(1, &view.dancers.group, &[]);
+        pass.set_pipeline(&pipelines.skinned);
+        draw_dancers(&mut pass, &self.characters, &view.batches);
+        draw_set(&mut pass, pipelines, scenery);
+    }
+
     /// The whole scene of `view` into its offscreen `target`, filling the view.
     pub(super) fn record_offscreen_pass(
         &self,
@@ -77,21 +119,16 @@ impl StageRenderer {
             }),
             ..wgpu::RenderPassDescriptor::default()
         });
-        let full = [0, 0, view.size_px[0], view.size_px[1]];
-        self.record_scene(&mut pass, view, DepthReset::No, [0, 0], full);
+        self.record_scene(&mut pass, view, DepthReset::No);
     }
 
     /// The 3D scene of one view, front to back so hidden pixels fail the depth test before
-    /// shading: (the reflection and the mirror glass,) dancers, markers, floor, set, sky. The view's
-    /// pixel (0, 0) is the target's `origin_px`; `scissor_px` is the pass's scissor, restored
-    /// after the reflection.
+    /// shading: dancers, markers, floor, set, (the mirror glass over the reflection,) sky.
     pub(super) fn record_scene(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         view: &ViewResources,
         reset: DepthReset,
-        origin_px: [i32; 2],
-        scissor_px: [u32; 4],
     ) {
         let Some(scenery) = self.sceneries.get(&view.preset) else {
             return;
@@ -103,41 +140,28 @@ impl StageRenderer {
             pass.set_pipeline(&pipelines.depth_reset);
             pass.draw(0..3, 0..1);
         }
-        if let Some(mirror_box) = view.mirror_box_px
-            && let Some(glass) = &scenery.glass
-        {
-            let [x, y, width, height] = intersect_px(mirror_box, origin_px, scissor_px);
-            pass.set_scissor_rect(x, y, width, height);
-            pass.set_bind_group(0, &view.mirror_frame_group, &[]);
-            pass.set_pipeline(pipelines.skinned.get(Winding::Mirrored));
-            draw_dancers(pass, &self.characters, &view.batches);
-            draw_set(pass, pipelines, scenery, Winding::Mirrored);
-            pass.set_bind_group(0, &view.frame_group, &[]);
-            pass.set_pipeline(&pipelines.glass);
-            glass.draw(pass, 0..1);
-            let [x, y, width, height] = scissor_px;
-            pass.set_scissor_rect(x, y, width, height);
-        }
-        pass.set_pipeline(pipelines.skinned.get(Winding::Direct));
+        pass.set_pipeline(&pipelines.direct.skinned);
         draw_dancers(pass, &self.characters, &view.batches);
         draw_markers(pass, pipelines, &view.markers);
-        draw_set(pass, pipelines, scenery, Winding::Direct);
+        draw_set(pass, &pipelines.direct, scenery);
+        if view.mirror_box_px.is_some()
+            && let Some(glass) = &scenery.glass
+        {
+            pass.set_pipeline(&pipelines.glass);
+            pass.set_bind_group(1, &view.reflection.glass_group, &[]);
+            glass.draw(pass, 0..1);
+        }
         pass.set_pipeline(&pipelines.sky);
         pass.draw(0..3, 0..1);
     }
 }
 
 /// The floor, then the set behind it.
-fn draw_set(
-    pass: &mut wgpu::RenderPass<'_>,
-    pipelines: &Pipelines,
-    scenery: &GpuScenery,
-    winding: Winding,
-) {
+fn draw_set(pass: &mut wgpu::RenderPass<'_>, pipelines: &ScenePipelines, scenery: &GpuScenery) {
     let [cells_x, cells_z] = floor_cells(&scenery.look);
-    pass.set_pipeline(pipelines.floor.get(winding));
+    pass.set_pipeline(&pipelines.floor);
     pass.draw(0..6 * cells_x * cells_z, 0..1);
-    pass.set_pipeline(pipelines.scenery.get(winding));
+    pass.set_pipeline(&pipelines.scenery);
     scenery.opaque.draw(pass, 0..1);
 }
 
@@ -204,25 +228,13 @@ pub(super) fn screen_box_px(
     ])
 }
 
-/// The part of `view_box` (x, y, width, height in view pixels; the view starts at `origin_px` in
-/// the target) inside `scissor` (target pixels); zero-sized if they don't meet.
-fn intersect_px(view_box: [u32; 4], origin_px: [i32; 2], scissor: [u32; 4]) -> [u32; 4] {
-    let [x, y, w, h] = view_box.map(i64::from);
-    let (x, y) = (x + i64::from(origin_px[0]), y + i64::from(origin_px[1]));
-    let [sx, sy, sw, sh] = scissor.map(i64::from);
-    // Even an empty overlap stays inside the scissor (wgpu refuses scissors outside the target).
-    let (x0, y0) = (x.clamp(sx, sx + sw), y.clamp(sy, sy + sh));
-    let (x1, y1) = ((x + w).min(sx + sw).max(x0), (y + h).min(sy + sh).max(y0));
-    [x0, y0, x1 - x0, y1 - y0].map(|v| v as u32)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::OrbitCamera;
 
     #[test]
-    fn mirror_box_covers_the_glass_on_screen_and_stays_inside_the_scissor() {
+    fn mirror_box_covers_the_glass_on_screen() {
         let camera = OrbitCamera::default();
         let size_px = [800, 500];
         let projection_from_world = camera.projection_from_world(1.6);
@@ -246,14 +258,5 @@ mod tests {
         );
         let beside = glass.map(|p| p + Vec3::new(40.0, 0.0, 0.0));
         assert_eq!(screen_box_px(&beside, projection_from_world, size_px), None);
-        // A view partly left of the target, cut by egui's scissor.
-        assert_eq!(
-            intersect_px([0, 0, 100, 50], [-40, 10], [0, 0, 1280, 800]),
-            [0, 10, 60, 50]
-        );
-        assert_eq!(
-            intersect_px([0, 0, 100, 50], [500, 500], [0, 0, 100, 100]),
-            [100, 100, 0, 0]
-        );
     }
 }

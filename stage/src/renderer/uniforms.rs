@@ -52,6 +52,12 @@ impl FrameInputs<'_> {
             FloorGrid::Shown => look.grid_opacity,
             FloorGrid::Hidden => 0.0,
         };
+        // The reflection image is sRGB: the hardware encodes there.
+        let encoding = if mirror_z_m.is_some() {
+            Encoding::Hardware
+        } else {
+            *encoding
+        };
         let encode_in_shader = match encoding {
             Encoding::Hardware => 0.0,
             Encoding::Shader => 1.0,

@@ -1,16 +1,21 @@
 //! Per-view GPU resources: each on-screen stage view (a [`ViewId`](crate::ViewId)) has its own
 //! frame uniforms, shadow map, dancer buffers and, for an egui pass without depth, offscreen
-//! target, all sized to the view, so several stages can be drawn in one frame.
+//! target, and mirror reflection image, all sized to the view, so several stages can be drawn in
+//! one frame.
 
 use super::posing::{DancerBuffers, DrawBatch};
 use super::{Output, StageRenderer};
 use crate::gpu_types::{FrameUniform, GpuMarker};
-use crate::pipelines::{DEPTH_FORMAT, STAGE_COLOR_FORMAT};
+use crate::pipelines::{DEPTH_FORMAT, REFLECTION_PASS, STAGE_COLOR_FORMAT};
 use crate::{Markers, StagePreset};
 
 /// Largest shadow map edge, in texels (fitted around the dancers, so 512 gives about 1 cm; the
 /// floor samples it per pixel, and on software rasterisers 1024 cost a tenth of the empty window).
 const MAX_SHADOW_MAP_PX: u32 = 512;
+
+/// The reflection image has a quarter of the view's pixels (half each way): seen through tinted
+/// glass it needs no more, and software rasterisers pay for the mirror's set and dancers per pixel.
+const REFLECTION_SCALE: u32 = 2;
 
 /// Views not prepared for this many frames are dropped with their textures.
 pub(super) const VIEW_MAX_IDLE_FRAMES: u64 = 3;
@@ -25,6 +30,26 @@ pub(super) struct OffscreenTarget {
     pub composite_group: wgpu::BindGroup,
 }
 
+/// The mirror's reflection, drawn in `prepare` and sampled by the glass.
+pub(super) struct ReflectionTarget {
+    pub size_px: [u32; 2],
+    pub color: wgpu::TextureView,
+    pub depth: wgpu::TextureView,
+    pub glass_group: wgpu::BindGroup,
+}
+
+impl ReflectionTarget {
+    /// The reflection pass's scissor for the mirror's box in view pixels (x, y, width, height):
+    /// the box scaled down, grown by a texel so the glass never filters in what lies outside.
+    pub fn scissor_px(&self, mirror_box_px: [u32; 4]) -> [u32; 4] {
+        let [x, y, width, height] = mirror_box_px;
+        let [x0, y0] = [x, y].map(|v| (v / REFLECTION_SCALE).saturating_sub(1));
+        let x1 = ((x + width).div_ceil(REFLECTION_SCALE) + 1).min(self.size_px[0]);
+        let y1 = ((y + height).div_ceil(REFLECTION_SCALE) + 1).min(self.size_px[1]);
+        [x0, y0, x1.saturating_sub(x0), y1.saturating_sub(y0)]
+    }
+}
+
 /// One on-screen view's buffers, shadow map, optional offscreen target, and what to draw.
 pub(super) struct ViewResources {
     pub size_px: [u32; 2],
@@ -36,9 +61,10 @@ pub(super) struct ViewResources {
     pub shadow_map: wgpu::TextureView,
     pub dancers: DancerBuffers,
     pub offscreen: Option<OffscreenTarget>,
+    pub reflection: ReflectionTarget,
     pub preset: StagePreset,
-    /// The mirror pass's scissor box in view pixels (x, y, width, height), when it runs (a mirror
-    /// exists, the eye is in front of it and the glass is on screen).
+    /// The mirror glass's box in view pixels (x, y, width, height), when the reflection is drawn
+    /// (a mirror exists, the eye is in front of it and the glass is on screen).
     pub mirror_box_px: Option<[u32; 4]>,
     pub batches: Vec<DrawBatch>,
     pub markers: MarkerBuffers,
@@ -102,6 +128,22 @@ impl MarkerBuffers {
 impl StageRenderer {
     /// A view's resources for `size_px` (physical pixels, both at least 1).
     pub(super) fn create_view(&self, device: &wgpu::Device, size_px: [u32; 2]) -> ViewResources {
+        let image_group = |image: &wgpu::TextureView, sampler: &wgpu::Sampler| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("stage image"),
+                layout: &self.layouts.image,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(image),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(sampler),
+                    },
+                ],
+            })
+        };
         let texture = |label: &str, [width, height]: [u32; 2], format, samples, usage| {
             device
                 .create_texture(&wgpu::TextureDescriptor {
@@ -125,20 +167,7 @@ impl StageRenderer {
         let sampled = attachment | wgpu::TextureUsages::TEXTURE_BINDING;
         let offscreen = matches!(self.output, Output::Offscreen { .. }).then(|| {
             let color = texture("stage image", size_px, STAGE_COLOR_FORMAT, 1, sampled);
-            let composite_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("stage composite"),
-                layout: &self.layouts.composite,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&color),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::Sampler(&self.image_sampler),
-                    },
-                ],
-            });
+            let composite_group = image_group(&color, &self.image_sampler);
             OffscreenTarget {
                 msaa_color: (samples > 1).then(|| {
                     texture(
@@ -154,6 +183,27 @@ impl StageRenderer {
                 composite_group,
             }
         });
+        // Every view gets one (a few MB), so switching to the studio needs no new view.
+        let reflection_size_px = size_px.map(|v| v.div_ceil(REFLECTION_SCALE));
+        let reflection_color = texture(
+            "stage reflection",
+            reflection_size_px,
+            REFLECTION_PASS.color,
+            1,
+            sampled,
+        );
+        let reflection = ReflectionTarget {
+            size_px: reflection_size_px,
+            depth: texture(
+                "stage reflection depth",
+                reflection_size_px,
+                REFLECTION_PASS.depth,
+                1,
+                attachment,
+            ),
+            glass_group: image_group(&reflection_color, &self.reflection_sampler),
+            color: reflection_color,
+        };
         // Shadow texels follow the view size: small previews get small maps.
         let shadow_size = size_px[0]
             .max(size_px[1])
@@ -217,6 +267,7 @@ impl StageRenderer {
             shadow_map,
             dancers: DancerBuffers::new(device, &self.layouts.dancers, 256, 8),
             offscreen,
+            reflection,
             preset: StagePreset::default(),
             mirror_box_px: None,
             batches: Vec::new(),
