@@ -1,5 +1,5 @@
-// Copies the stage's offscreen image into egui's render pass (inside the paint callback's viewport).
-#include "common/srgb.wgsl"
+// Copies the stage's offscreen image into egui's render pass (inside the paint callback's viewport);
+// the image has the pass's format, encoded as the pass wants it.
 
 @group(0) @binding(0) var stage_image: texture_2d<f32>;
 @group(0) @binding(1) var stage_sampler: sampler;
@@ -18,15 +18,7 @@ fn vs_main(@builtin(vertex_index) index: u32) -> VertexOut {
     return out;
 }
 
-// For an sRGB target: the hardware encodes.
 @fragment
-fn fs_linear(in: VertexOut) -> @location(0) vec4<f32> {
+fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     return vec4<f32>(textureSample(stage_image, stage_sampler, in.uv).rgb, 1.0);
-}
-
-// For a non-sRGB target (egui's preference): encode here.
-@fragment
-fn fs_gamma(in: VertexOut) -> @location(0) vec4<f32> {
-    let c = textureSample(stage_image, stage_sampler, in.uv).rgb;
-    return vec4<f32>(srgb_encode(c), 1.0);
 }

@@ -3,7 +3,7 @@
 use super::gpu_types::{FrameUniform, GpuMarker, SceneryVertex, SkinnedVertex};
 use super::shaders;
 
-/// Colour format of the offscreen stage image (linear shading, sRGB storage).
+/// Colour format of the mirror's reflection image (linear shading, sRGB storage).
 pub const STAGE_COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 /// Depth format of the offscreen stage and of the sun's shadow map.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -435,12 +435,7 @@ pub(super) fn composite_pipeline(
             label: "stage composite",
             module: &module,
             vertex_entry: "vs_main",
-            // egui prefers a non-sRGB target and blends in gamma space: encode there.
-            fragment_entry: Some(if target_format.is_srgb() {
-                "fs_linear"
-            } else {
-                "fs_gamma"
-            }),
+            fragment_entry: Some("fs_main"),
             buffers: &[],
             layouts: &[&layouts.image],
             color: Some(wgpu::ColorTargetState {

@@ -62,11 +62,17 @@ fn every_shader_file_is_compiled_in_and_validates() {
     }
 
     let entry_points = [
-        ("skinned.wgsl", &["vs_main", "vs_shadow", "fs_main"][..]),
-        ("scenery.wgsl", &["vs_main", "fs_main", "fs_glass"][..]),
+        (
+            "skinned.wgsl",
+            &["vs_main", "vs_shadow", "fs_main", "fs_reflected"][..],
+        ),
+        (
+            "scenery.wgsl",
+            &["vs_main", "fs_main", "vs_glass", "fs_glass"][..],
+        ),
         ("floor.wgsl", &["vs_main", "fs_main"][..]),
         ("sky.wgsl", &["vs_main", "fs_main"][..]),
-        ("composite.wgsl", &["vs_main", "fs_linear", "fs_gamma"][..]),
+        ("composite.wgsl", &["vs_main", "fs_main"][..]),
     ];
     for (name, expected) in entry_points {
         let module = parse_and_validate(name);

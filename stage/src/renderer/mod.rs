@@ -25,9 +25,7 @@ use self::passes::{DepthReset, screen_box_px};
 use self::posing::PosedDancers;
 use self::uniforms::{FrameInputs, sun_projection_from_world};
 use self::view::{VIEW_MAX_IDLE_FRAMES, ViewResources};
-use crate::pipelines::{
-    DEPTH_FORMAT, Layouts, PassFormat, Pipelines, STAGE_COLOR_FORMAT, composite_pipeline,
-};
+use crate::pipelines::{DEPTH_FORMAT, Layouts, PassFormat, Pipelines, composite_pipeline};
 use crate::scenery::{Scenery, StagePreset};
 use crate::{CharacterId, StageOptions, StageScene, ViewId};
 
@@ -45,8 +43,12 @@ enum Output {
     /// egui's pass has a depth buffer: the scene is drawn straight into it in `paint`.
     Direct,
     /// It doesn't: the scene is drawn into an offscreen target in `prepare` and copied into
-    /// egui's pass in `paint`.
-    Offscreen { composite: wgpu::RenderPipeline },
+    /// egui's pass in `paint`. The target has egui's format, so the copy is a plain copy
+    /// (decoding and encoding sRGB again cost per pixel on software rasterisers).
+    Offscreen {
+        composite: wgpu::RenderPipeline,
+        color_format: wgpu::TextureFormat,
+    },
 }
 
 /// Where colours are sRGB-encoded on the way into the target.
@@ -123,7 +125,12 @@ impl StageRenderer {
         };
         let layouts = Layouts::new(device);
         let egui_samples = egui_pass.msaa_samples.max(1);
-        let (pass_format, output, encoding) = match egui_pass.depth_format {
+        let encoding = if egui_pass.color_format.is_srgb() {
+            Encoding::Hardware
+        } else {
+            Encoding::Shader
+        };
+        let (pass_format, output) = match egui_pass.depth_format {
             Some(depth) => (
                 PassFormat {
                     color: egui_pass.color_format,
@@ -131,15 +138,10 @@ impl StageRenderer {
                     samples: egui_samples,
                 },
                 Output::Direct,
-                if egui_pass.color_format.is_srgb() {
-                    Encoding::Hardware
-                } else {
-                    Encoding::Shader
-                },
             ),
             None => (
                 PassFormat {
-                    color: STAGE_COLOR_FORMAT,
+                    color: egui_pass.color_format,
                     depth: DEPTH_FORMAT,
                     samples: options.msaa_samples,
                 },
@@ -150,8 +152,8 @@ impl StageRenderer {
                         egui_pass.color_format,
                         egui_samples,
                     )?,
+                    color_format: egui_pass.color_format,
                 },
-                Encoding::Hardware,
             ),
         };
         let pipelines = Pipelines::new(device, &layouts, pass_format)?;
@@ -316,7 +318,7 @@ impl StageRenderer {
             return;
         };
         match (&self.output, &resources.offscreen) {
-            (Output::Offscreen { composite }, Some(target)) => {
+            (Output::Offscreen { composite, .. }, Some(target)) => {
                 pass.set_pipeline(composite);
                 pass.set_bind_group(0, &target.composite_group, &[]);
                 pass.draw(0..3, 0..1);

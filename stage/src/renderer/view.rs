@@ -6,7 +6,7 @@
 use super::posing::{DancerBuffers, DrawBatch};
 use super::{Output, StageRenderer};
 use crate::gpu_types::{FrameUniform, GpuMarker};
-use crate::pipelines::{DEPTH_FORMAT, REFLECTION_PASS, STAGE_COLOR_FORMAT};
+use crate::pipelines::{DEPTH_FORMAT, REFLECTION_PASS};
 use crate::{Markers, StagePreset};
 
 /// Largest shadow map edge, in texels (fitted around the dancers, so 512 gives about 1 cm; the
@@ -165,19 +165,16 @@ impl StageRenderer {
         let samples = self.options.msaa_samples;
         let attachment = wgpu::TextureUsages::RENDER_ATTACHMENT;
         let sampled = attachment | wgpu::TextureUsages::TEXTURE_BINDING;
-        let offscreen = matches!(self.output, Output::Offscreen { .. }).then(|| {
-            let color = texture("stage image", size_px, STAGE_COLOR_FORMAT, 1, sampled);
+        let offscreen = match self.output {
+            Output::Offscreen { color_format, .. } => Some(color_format),
+            Output::Direct => None,
+        }
+        .map(|color_format| {
+            let color = texture("stage image", size_px, color_format, 1, sampled);
             let composite_group = image_group(&color, &self.image_sampler);
             OffscreenTarget {
-                msaa_color: (samples > 1).then(|| {
-                    texture(
-                        "stage msaa",
-                        size_px,
-                        STAGE_COLOR_FORMAT,
-                        samples,
-                        attachment,
-                    )
-                }),
+                msaa_color: (samples > 1)
+                    .then(|| texture("stage msaa", size_px, color_format, samples, attachment)),
                 depth: texture("stage depth", size_px, DEPTH_FORMAT, samples, attachment),
                 color,
                 composite_group,
