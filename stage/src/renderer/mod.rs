@@ -5,7 +5,8 @@
 //! - `posing`: dancer poses to skinning matrices, instance records and instanced draws;
 //! - `uniforms`: a view's frame uniform (camera, sun, the preset's look);
 //! - `view`: each view's targets, shadow map and buffers;
-//! - `passes`: the shadow pass, the offscreen pass and the scene they share with egui's pass.
+//! - `passes`: the shadow pass, the mirror's reflection pass, the offscreen pass and the scene
+//!   that and egui's pass share.
 
 mod meshes;
 mod passes;
@@ -24,9 +25,7 @@ use self::passes::{DepthReset, screen_box_px};
 use self::posing::PosedDancers;
 use self::uniforms::{FrameInputs, sun_projection_from_world};
 use self::view::{VIEW_MAX_IDLE_FRAMES, ViewResources};
-use crate::pipelines::{
-    DEPTH_FORMAT, Layouts, PassFormat, Pipelines, STAGE_COLOR_FORMAT, composite_pipeline,
-};
+use crate::pipelines::{DEPTH_FORMAT, Layouts, PassFormat, Pipelines, composite_pipeline};
 use crate::scenery::{Scenery, StagePreset};
 use crate::{CharacterId, StageOptions, StageScene, ViewId};
 
@@ -44,8 +43,12 @@ enum Output {
     /// egui's pass has a depth buffer: the scene is drawn straight into it in `paint`.
     Direct,
     /// It doesn't: the scene is drawn into an offscreen target in `prepare` and copied into
-    /// egui's pass in `paint`.
-    Offscreen { composite: wgpu::RenderPipeline },
+    /// egui's pass in `paint`. The target has egui's format, so the copy is a plain copy
+    /// (decoding and encoding sRGB again cost per pixel on software rasterisers).
+    Offscreen {
+        composite: wgpu::RenderPipeline,
+        color_format: wgpu::TextureFormat,
+    },
 }
 
 /// Where colours are sRGB-encoded on the way into the target.
@@ -88,6 +91,8 @@ pub struct StageRenderer {
     encoding: Encoding,
     shadow_sampler: wgpu::Sampler,
     image_sampler: wgpu::Sampler,
+    /// Filters the reflection image up to the view's pixels.
+    reflection_sampler: wgpu::Sampler,
     characters: Vec<GpuCharacter>,
     sceneries: BTreeMap<StagePreset, GpuScenery>,
     views: BTreeMap<ViewId, ViewResources>,
@@ -120,7 +125,12 @@ impl StageRenderer {
         };
         let layouts = Layouts::new(device);
         let egui_samples = egui_pass.msaa_samples.max(1);
-        let (pass_format, output, encoding) = match egui_pass.depth_format {
+        let encoding = if egui_pass.color_format.is_srgb() {
+            Encoding::Hardware
+        } else {
+            Encoding::Shader
+        };
+        let (pass_format, output) = match egui_pass.depth_format {
             Some(depth) => (
                 PassFormat {
                     color: egui_pass.color_format,
@@ -128,15 +138,10 @@ impl StageRenderer {
                     samples: egui_samples,
                 },
                 Output::Direct,
-                if egui_pass.color_format.is_srgb() {
-                    Encoding::Hardware
-                } else {
-                    Encoding::Shader
-                },
             ),
             None => (
                 PassFormat {
-                    color: STAGE_COLOR_FORMAT,
+                    color: egui_pass.color_format,
                     depth: DEPTH_FORMAT,
                     samples: options.msaa_samples,
                 },
@@ -147,8 +152,8 @@ impl StageRenderer {
                         egui_pass.color_format,
                         egui_samples,
                     )?,
+                    color_format: egui_pass.color_format,
                 },
-                Encoding::Hardware,
             ),
         };
         let pipelines = Pipelines::new(device, &layouts, pass_format)?;
@@ -164,6 +169,12 @@ impl StageRenderer {
             label: Some("stage image"),
             ..wgpu::SamplerDescriptor::default()
         });
+        let reflection_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("stage reflection"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..wgpu::SamplerDescriptor::default()
+        });
         let sceneries = StagePreset::ALL
             .into_iter()
             .map(|preset| (preset, GpuScenery::upload(device, Scenery::build(preset))))
@@ -176,6 +187,7 @@ impl StageRenderer {
             encoding,
             shadow_sampler,
             image_sampler,
+            reflection_sampler,
             characters: Vec::new(),
             sceneries,
             views: BTreeMap::new(),
@@ -285,6 +297,9 @@ impl StageRenderer {
             return;
         };
         self.record_shadow_pass(encoder, resources);
+        if let Some(mirror_box_px) = resources.mirror_box_px {
+            self.record_reflection_pass(encoder, resources, scenery, mirror_box_px);
+        }
         if let Some(target) = &resources.offscreen {
             self.record_offscreen_pass(encoder, resources, target);
         }
@@ -297,32 +312,18 @@ impl StageRenderer {
     }
 
     /// Draws view `view` into egui's pass (inside the viewport egui set for the callback): the
-    /// whole scene when egui's pass has depth, else the offscreen image. `viewport_origin_px` is
-    /// the viewport's top-left corner and `scissor_px` (x, y, width, height) egui's scissor, both
-    /// in the target's pixels.
-    pub fn paint(
-        &self,
-        view: ViewId,
-        pass: &mut wgpu::RenderPass<'static>,
-        viewport_origin_px: [i32; 2],
-        scissor_px: [u32; 4],
-    ) {
+    /// whole scene when egui's pass has depth, else the offscreen image.
+    pub fn paint(&self, view: ViewId, pass: &mut wgpu::RenderPass<'static>) {
         let Some(resources) = self.views.get(&view) else {
             return;
         };
         match (&self.output, &resources.offscreen) {
-            (Output::Offscreen { composite }, Some(target)) => {
+            (Output::Offscreen { composite, .. }, Some(target)) => {
                 pass.set_pipeline(composite);
                 pass.set_bind_group(0, &target.composite_group, &[]);
                 pass.draw(0..3, 0..1);
             }
-            (Output::Direct, _) => self.record_scene(
-                pass,
-                resources,
-                DepthReset::Yes,
-                viewport_origin_px,
-                scissor_px,
-            ),
+            (Output::Direct, _) => self.record_scene(pass, resources, DepthReset::Yes),
             (Output::Offscreen { .. }, None) => {}
         }
     }
