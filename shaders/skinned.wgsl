@@ -1,14 +1,11 @@
-// Skinned characters, lit per pixel: the main pass and the sun's shadow pass.
+// Dancers, skinned on the CPU (their vertices arrive in world) and lit per pixel: the main pass,
+// the mirror's reflection and the sun's shadow pass.
 #include "common/lighting.wgsl"
-#include "common/skinning.wgsl"
 
 struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) color: vec3<f32>,
-    @location(3) joints: vec4<u32>,
-    @location(4) weights: vec4<f32>,
-    @builtin(instance_index) dancer: u32,
 };
 
 struct VertexOut {
@@ -20,23 +17,17 @@ struct VertexOut {
 
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
-    let dancer = dancers[v.dancer];
-    let m = skinning_matrix(v.joints, v.weights, dancer.joint_offset);
-    let world = m * vec4<f32>(v.position, 1.0);
     var out: VertexOut;
-    out.position = frame.projection_from_world * world;
-    out.world_pos = world.xyz;
-    // Joint transforms have uniform scale, so the matrix itself carries normals.
-    out.normal = (m * vec4<f32>(v.normal, 0.0)).xyz;
-    out.color = v.color * dancer.tint.rgb;
+    out.position = frame.projection_from_world * vec4<f32>(v.position, 1.0);
+    out.world_pos = v.position;
+    out.normal = v.normal;
+    out.color = v.color;
     return out;
 }
 
 @vertex
 fn vs_shadow(v: VertexIn) -> @builtin(position) vec4<f32> {
-    let dancer = dancers[v.dancer];
-    let m = skinning_matrix(v.joints, v.weights, dancer.joint_offset);
-    return frame.light_projection_from_world * (m * vec4<f32>(v.position, 1.0));
+    return frame.light_projection_from_world * vec4<f32>(v.position, 1.0);
 }
 
 @fragment

@@ -41,38 +41,23 @@ pub struct FrameUniform {
     pub spots: [SpotLight; MAX_SPOT_LIGHTS],
 }
 
-/// One dancer's record in the per-frame storage buffer (`DancerInstance` in
-/// `common/skinning.wgsl`).
+/// A dancer's vertex posed and skinned on the CPU (`VertexIn` of `skinned.wgsl`), in world.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct DancerInstance {
-    /// rgb: linear tint; a: unused.
-    pub tint: [f32; 4],
-    /// Index of the dancer's first skinning matrix.
-    pub joint_offset: u32,
-    pub _pad: [u32; 3],
-}
-
-/// A character vertex (`VertexIn` of `skinned.wgsl`), in model space at rest.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct SkinnedVertex {
+pub struct PosedVertex {
     pub position: [f32; 3],
+    /// Scaled by the skinning blend: the shader normalises.
     pub normal: [f32; 3],
-    /// Linear RGB.
+    /// Linear RGB, the dancer's tint applied.
     pub color: [f32; 3],
-    pub joints: [u16; 4],
-    pub weights: [f32; 4],
 }
 
-impl SkinnedVertex {
+impl PosedVertex {
     /// The vertex buffer layout matching `skinned.wgsl`.
     pub const LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
         array_stride: size_of::<Self>() as wgpu::BufferAddress,
         step_mode: wgpu::VertexStepMode::Vertex,
-        attributes: &wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Uint16x4, 4 => Float32x4
-        ],
+        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3],
     };
 }
 
@@ -132,7 +117,6 @@ impl GpuMarker {
 // WGSL layout: 16-byte aligned structs, `mat4x4` 64 bytes, `array<SpotLight, 4>` stride 48.
 const _: () = assert!(size_of::<SpotLight>() == 48);
 const _: () = assert!(size_of::<FrameUniform>() == 3 * 64 + 12 * 16 + 4 * 48);
-const _: () = assert!(size_of::<DancerInstance>() == 32);
-const _: () = assert!(size_of::<SkinnedVertex>() == 60);
+const _: () = assert!(size_of::<PosedVertex>() == 36);
 const _: () = assert!(size_of::<SceneryVertex>() == 40);
 const _: () = assert!(size_of::<GpuMarker>() == 16);

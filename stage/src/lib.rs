@@ -11,9 +11,8 @@
 //! (identified by a caller-chosen [`ViewId`]) has its own buffers, so several stages can be on
 //! screen in one frame.
 //!
-//! Dancers are posed on the CPU (`choreo_core::character`), all skinning matrices and dancer
-//! records of a view go up in one storage buffer each per frame, and dancers sharing a character
-//! are drawn with one instanced call.
+//! Dancers are posed and skinned on the CPU (`choreo_core::character`): a view's skinned vertices
+//! go up in one vertex buffer per frame, and each dancer is one indexed draw.
 
 pub mod camera;
 pub mod gpu_types;

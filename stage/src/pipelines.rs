@@ -1,6 +1,6 @@
 //! Bind group layouts and render pipelines of the stage, one per shader entry point and winding.
 
-use super::gpu_types::{FrameUniform, GpuMarker, SceneryVertex, SkinnedVertex};
+use super::gpu_types::{FrameUniform, GpuMarker, PosedVertex, SceneryVertex};
 use super::shaders;
 
 /// Colour format of the mirror's reflection image (linear shading, sRGB storage).
@@ -28,8 +28,6 @@ pub(super) struct Layouts {
     pub frame: wgpu::BindGroupLayout,
     /// Group 0 of the shadow pass: the frame uniform only (the shadow map is being written).
     pub frame_shadow: wgpu::BindGroupLayout,
-    /// Group 1: skinning matrices and dancer records.
-    pub dancers: wgpu::BindGroupLayout,
     /// An image and its sampler: the composite's stage image, the glass's reflection.
     pub image: wgpu::BindGroupLayout,
 }
@@ -90,19 +88,6 @@ fn uniform_entry(
     }
 }
 
-fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::VERTEX,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only: true },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
 impl Layouts {
     pub fn new(device: &wgpu::Device) -> Self {
         let frame_size = size_of::<FrameUniform>();
@@ -133,10 +118,6 @@ impl Layouts {
             label: Some("stage shadow frame"),
             entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX, frame_size)],
         });
-        let dancers = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("stage dancers"),
-            entries: &[storage_entry(0), storage_entry(1)],
-        });
         let image = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("stage image"),
             entries: &[
@@ -161,7 +142,6 @@ impl Layouts {
         Self {
             frame,
             frame_shadow,
-            dancers,
             image,
         }
     }
@@ -255,9 +235,8 @@ impl Pipelines {
         };
         let opaque = target(None, wgpu::ColorWrites::ALL);
         let frame = [&layouts.frame];
-        let skinned_layouts = [&layouts.frame, &layouts.dancers];
         let scenery_buffers = [Some(SceneryVertex::LAYOUT)];
-        let skinned_buffers = [Some(SkinnedVertex::LAYOUT)];
+        let skinned_buffers = [Some(PosedVertex::LAYOUT)];
         let base = |label, module, vertex_entry, fragment_entry| PipelineSpec {
             label,
             module,
@@ -330,7 +309,6 @@ impl Pipelines {
         };
         let skinned = PipelineSpec {
             buffers: &skinned_buffers,
-            layouts: &skinned_layouts,
             ..base("stage dancers", &skinned_module, "vs_main", "fs_main")
         };
         let direct = ScenePipelines {
@@ -364,7 +342,7 @@ impl Pipelines {
                 vertex_entry: "vs_shadow",
                 fragment_entry: None,
                 buffers: &skinned_buffers,
-                layouts: &[&layouts.frame_shadow, &layouts.dancers],
+                layouts: &[&layouts.frame_shadow],
                 color: None,
                 depth: Some(wgpu::DepthStencilState {
                     // Slope-scaled bias keeps lit surfaces from shadowing themselves.

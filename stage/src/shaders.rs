@@ -22,10 +22,6 @@ pub const SOURCES: &[(&str, &str)] = &[
         include_str!("../../shaders/common/srgb.wgsl"),
     ),
     (
-        "common/skinning.wgsl",
-        include_str!("../../shaders/common/skinning.wgsl"),
-    ),
-    (
         "composite.wgsl",
         include_str!("../../shaders/composite.wgsl"),
     ),
@@ -97,7 +93,7 @@ mod tests {
     fn includes_expand_once_and_errors_name_the_line() {
         let skinned = resolve("skinned.wgsl").unwrap();
         assert_eq!(skinned.matches("struct FrameUniform").count(), 1);
-        assert_eq!(skinned.matches("fn skinning_matrix").count(), 1);
+        assert_eq!(skinned.matches("fn irradiance").count(), 1);
         assert!(!skinned.contains("#include"));
         let err = resolve("nope.wgsl").unwrap_err().to_string();
         assert!(err.contains("nope.wgsl"), "{err}");

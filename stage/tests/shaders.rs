@@ -5,7 +5,7 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use choreo_stage::gpu_types::{DancerInstance, FrameUniform, SpotLight};
+use choreo_stage::gpu_types::{FrameUniform, SpotLight};
 use choreo_stage::shaders;
 
 fn shader_dir() -> PathBuf {
@@ -92,11 +92,6 @@ fn shader_structs_match_the_rust_types() {
     let checks = [
         ("skinned.wgsl", "FrameUniform", size_of::<FrameUniform>()),
         ("skinned.wgsl", "SpotLight", size_of::<SpotLight>()),
-        (
-            "skinned.wgsl",
-            "DancerInstance",
-            size_of::<DancerInstance>(),
-        ),
         ("floor.wgsl", "FrameUniform", size_of::<FrameUniform>()),
         ("sky.wgsl", "FrameUniform", size_of::<FrameUniform>()),
     ];

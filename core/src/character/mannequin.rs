@@ -520,5 +520,32 @@ mod tests {
             .fold(0.0_f32, f32::max);
         assert!(near < 0.15, "hand vertices {near} m from the hand joint");
         assert!(hand.y > positions[Joint::Head.index()].y, "raised arm");
+
+        // The whole mesh skinned at once agrees vertex by vertex, and the normals of vertices
+        // owned by the wrist alone turn with it.
+        let wrist_rotation = Quat::from_mat4(&matrices[wrist as usize]);
+        let mut visited = 0;
+        let mut turned = 0;
+        character.skin_mesh(&matrices, |v, position, normal| {
+            assert_eq!(v, visited);
+            visited += 1;
+            let single = character.skin_vertex(v, &matrices);
+            assert!(
+                position.distance(single) < 1e-5,
+                "vertex {v}: {position} vs {single}"
+            );
+            if character.mesh.joint_indices[v][0] == wrist
+                && character.mesh.joint_weights[v][0] == 1.0
+            {
+                let want = wrist_rotation * character.mesh.normals[v];
+                assert!(
+                    normal.distance(want) < 1e-4,
+                    "vertex {v}: normal {normal} vs {want}"
+                );
+                turned += 1;
+            }
+        });
+        assert_eq!(visited, character.mesh.vertex_count());
+        assert!(turned > 10, "{turned} vertices owned by the wrist alone");
     }
 }

@@ -8,7 +8,8 @@
 //!
 //! Posing is two caller-owned passes that never allocate: [`SkinnedCharacter::pose_joints`] (canonical
 //! pose → `world_from_joint` for every character joint) and [`SkinnedCharacter::skinning_matrices`]
-//! (`world_from_joint · joint_from_model` at rest, the matrices a skinning shader multiplies).
+//! (`world_from_joint · joint_from_model` at rest, which [`SkinnedCharacter::skin_mesh`] blends per
+//! vertex).
 
 pub mod gltf_character;
 pub mod mannequin;
@@ -339,14 +340,33 @@ impl SkinnedCharacter {
     /// A rest vertex skinned on the CPU with matrices from [`SkinnedCharacter::skinning_matrices`]
     /// (tests, picking, exports).
     pub fn skin_vertex(&self, vertex: usize, world_from_model: &[Mat4]) -> Vec3 {
-        let p = self.mesh.positions[vertex];
+        self.blended_matrix(vertex, world_from_model)
+            .transform_point3(self.mesh.positions[vertex])
+    }
+
+    /// The whole mesh skinned on the CPU with matrices from
+    /// [`SkinnedCharacter::skinning_matrices`]: `visit(vertex, position, normal)` in world for
+    /// each vertex in order. Normals keep the joints' uniform scale (normalise before use).
+    pub fn skin_mesh(&self, world_from_model: &[Mat4], mut visit: impl FnMut(usize, Vec3, Vec3)) {
+        for (v, (p, n)) in self
+            .mesh
+            .positions
+            .iter()
+            .zip(&self.mesh.normals)
+            .enumerate()
+        {
+            let m = self.blended_matrix(v, world_from_model);
+            visit(v, m.transform_point3(*p), m.transform_vector3(*n));
+        }
+    }
+
+    /// Linear-blend skinning: the vertex's joints' matrices weighted by its weights.
+    fn blended_matrix(&self, vertex: usize, world_from_model: &[Mat4]) -> Mat4 {
         let joints = self.mesh.joint_indices[vertex];
         let weights = self.mesh.joint_weights[vertex];
-        joints
-            .iter()
-            .zip(weights)
-            .map(|(&j, w)| w * world_from_model[j as usize].transform_point3(p))
-            .sum()
+        joints.iter().zip(weights).fold(Mat4::ZERO, |m, (&j, w)| {
+            m + world_from_model[j as usize] * w
+        })
     }
 }
 

@@ -1,11 +1,11 @@
-//! Meshes on the GPU: characters' skinned meshes and stage presets' set geometry, uploaded once
-//! when registered (they never change afterwards, so they are shared by every view).
+//! Meshes on the GPU: characters' triangles and stage presets' set geometry, uploaded once when
+//! registered (they never change afterwards, so they are shared by every view). Characters'
+//! vertices are skinned on the CPU each frame (`posing`).
 
 use choreo_core::character::SkinnedCharacter;
 use glam::Vec3;
 use wgpu::util::DeviceExt as _;
 
-use crate::gpu_types::SkinnedVertex;
 use crate::scenery::{Look, Scenery};
 
 /// Index and vertex buffers of one triangle list.
@@ -15,10 +15,11 @@ pub(super) struct GpuMesh {
     pub index_count: u32,
 }
 
-/// A character's mesh on the GPU with the data to pose it.
+/// A character's triangles on the GPU with the data to pose and skin it.
 pub(super) struct GpuCharacter {
     pub character: SkinnedCharacter,
-    pub mesh: GpuMesh,
+    pub indices: wgpu::Buffer,
+    pub index_count: u32,
 }
 
 /// A stage preset's geometry on the GPU.
@@ -32,19 +33,13 @@ pub(super) struct GpuScenery {
 
 impl GpuCharacter {
     pub fn upload(device: &wgpu::Device, character: SkinnedCharacter) -> Self {
-        let mesh = &character.mesh;
-        let vertices: Vec<SkinnedVertex> = (0..mesh.vertex_count())
-            .map(|v| SkinnedVertex {
-                position: mesh.positions[v].to_array(),
-                normal: mesh.normals[v].to_array(),
-                color: mesh.colors_linear[v].to_array(),
-                joints: mesh.joint_indices[v],
-                weights: mesh.joint_weights[v],
-            })
-            .collect();
         let label = format!("character {}", character.name);
-        let mesh = GpuMesh::upload(device, &label, &vertices, &mesh.indices);
-        Self { character, mesh }
+        let indices = &character.mesh.indices;
+        Self {
+            indices: index_buffer(device, &label, indices),
+            index_count: indices.len() as u32,
+            character,
+        }
     }
 }
 
@@ -91,11 +86,7 @@ impl GpuMesh {
                 contents: bytemuck::cast_slice(vertices),
                 usage: wgpu::BufferUsages::VERTEX,
             }),
-            indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: bytemuck::cast_slice(indices),
-                usage: wgpu::BufferUsages::INDEX,
-            }),
+            indices: index_buffer(device, label, indices),
             index_count: indices.len() as u32,
         }
     }
@@ -106,4 +97,12 @@ impl GpuMesh {
         pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..self.index_count, 0, instances);
     }
+}
+
+fn index_buffer(device: &wgpu::Device, label: &str, indices: &[u32]) -> wgpu::Buffer {
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: bytemuck::cast_slice(indices),
+        usage: wgpu::BufferUsages::INDEX,
+    })
 }

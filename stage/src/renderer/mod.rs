@@ -2,7 +2,7 @@
 //! one submodule per job, so each can be read (and changed) alone:
 //!
 //! - `meshes`: characters' and sets' meshes on the GPU, uploaded once;
-//! - `posing`: dancer poses to skinning matrices, instance records and instanced draws;
+//! - `posing`: dancer poses to vertices skinned on the CPU and one draw per dancer;
 //! - `uniforms`: a view's frame uniform (camera, sun, the preset's look);
 //! - `view`: each view's targets, shadow map and buffers;
 //! - `passes`: the shadow pass, the mirror's reflection pass, the offscreen pass and the scene
@@ -35,7 +35,8 @@ pub struct PrepareStats {
     /// CPU time spent in `prepare` (posing, uploads, command recording), in seconds.
     pub cpu_s: f64,
     pub dancers: usize,
-    pub skinning_matrices: usize,
+    /// Vertices skinned on the CPU, all dancers together.
+    pub skinned_vertices: usize,
 }
 
 /// How the scene reaches egui's pass.
@@ -250,10 +251,10 @@ impl StageRenderer {
         };
         resources.last_frame = frame_number;
         resources.preset = scene.preset;
-        std::mem::swap(&mut resources.batches, &mut self.posed.batches);
+        std::mem::swap(&mut resources.dancer_draws, &mut self.posed.draws);
         resources
-            .dancers
-            .upload(device, queue, &self.layouts.dancers, &self.posed);
+            .dancer_vertices
+            .write(device, queue, bytemuck::cast_slice(&self.posed.vertices));
         resources.markers.upload(device, queue, &scene.markers);
 
         let look = &scenery.look;
@@ -306,8 +307,8 @@ impl StageRenderer {
 
         self.stats = PrepareStats {
             cpu_s: started.elapsed().as_secs_f64(),
-            dancers: self.posed.instances.len(),
-            skinning_matrices: self.posed.matrices.len(),
+            dancers: resources.dancer_draws.len(),
+            skinned_vertices: self.posed.vertices.len(),
         };
     }
 

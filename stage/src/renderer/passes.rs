@@ -7,7 +7,6 @@ use glam::{Mat4, Vec2, Vec3};
 
 use super::StageRenderer;
 use super::meshes::{GpuCharacter, GpuScenery};
-use super::posing::DrawBatch;
 use super::uniforms::floor_cells;
 use super::view::{MarkerBuffers, OffscreenTarget, ViewResources};
 use crate::gpu_types::GpuMarker;
@@ -42,8 +41,7 @@ impl StageRenderer {
         });
         pass.set_pipeline(&self.pipelines.shadow);
         pass.set_bind_group(0, &view.shadow_frame_group, &[]);
-        pass.set_bind_group(1, &view.dancers.group, &[]);
-        draw_dancers(&mut pass, &self.characters, &view.batches);
+        draw_dancers(&mut pass, &self.characters, view);
     }
 
     /// The set and the dancers seen in the mirror, into `view`'s reflection image inside the
@@ -81,9 +79,8 @@ impl StageRenderer {
         pass.set_scissor_rect(x, y, width, height);
         let pipelines = &self.pipelines.reflected;
         pass.set_bind_group(0, &view.mirror_frame_group, &[]);
-        pass.set_bind_group(1, &view.dancers.group, &[]);
         pass.set_pipeline(&pipelines.skinned);
-        draw_dancers(&mut pass, &self.characters, &view.batches);
+        draw_dancers(&mut pass, &self.characters, view);
         draw_set(&mut pass, pipelines, scenery);
     }
 
@@ -135,13 +132,12 @@ impl StageRenderer {
         };
         let pipelines = &self.pipelines;
         pass.set_bind_group(0, &view.frame_group, &[]);
-        pass.set_bind_group(1, &view.dancers.group, &[]);
         if reset == DepthReset::Yes {
             pass.set_pipeline(&pipelines.depth_reset);
             pass.draw(0..3, 0..1);
         }
         pass.set_pipeline(&pipelines.direct.skinned);
-        draw_dancers(pass, &self.characters, &view.batches);
+        draw_dancers(pass, &self.characters, view);
         draw_markers(pass, pipelines, &view.markers);
         draw_set(pass, &pipelines.direct, scenery);
         if view.mirror_box_px.is_some()
@@ -167,7 +163,7 @@ fn draw_set(pass: &mut wgpu::RenderPass<'_>, pipelines: &ScenePipelines, scenery
 
 /// Marker points (six corners each, instanced), then lines.
 fn draw_markers(pass: &mut wgpu::RenderPass<'_>, pipelines: &Pipelines, markers: &MarkerBuffers) {
-    let Some(buffer) = markers.buffer() else {
+    let Some(buffer) = markers.vertices.buffer() else {
         return;
     };
     if markers.points > 0 {
@@ -183,16 +179,20 @@ fn draw_markers(pass: &mut wgpu::RenderPass<'_>, pipelines: &Pipelines, markers:
     }
 }
 
+/// Each dancer of `view`: its character's triangles over its posed vertices.
 fn draw_dancers(
     pass: &mut wgpu::RenderPass<'_>,
     characters: &[GpuCharacter],
-    batches: &[DrawBatch],
+    view: &ViewResources,
 ) {
-    for batch in batches {
-        characters[batch.character].mesh.draw(
-            pass,
-            batch.first_instance..batch.first_instance + batch.instance_count,
-        );
+    let Some(vertices) = view.dancer_vertices.buffer() else {
+        return;
+    };
+    pass.set_vertex_buffer(0, vertices.slice(..));
+    for draw in &view.dancer_draws {
+        let character = &characters[draw.character];
+        pass.set_index_buffer(character.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..character.index_count, draw.first_vertex as i32, 0..1);
     }
 }
 

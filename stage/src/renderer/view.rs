@@ -1,9 +1,9 @@
 //! Per-view GPU resources: each on-screen stage view (a [`ViewId`](crate::ViewId)) has its own
-//! frame uniforms, shadow map, dancer buffers and, for an egui pass without depth, offscreen
+//! frame uniforms, shadow map, dancer and marker vertices and, for an egui pass without depth, offscreen
 //! target, and mirror reflection image, all sized to the view, so several stages can be drawn in
 //! one frame.
 
-use super::posing::{DancerBuffers, DrawBatch};
+use super::posing::DancerDraw;
 use super::{Output, StageRenderer};
 use crate::gpu_types::{FrameUniform, GpuMarker};
 use crate::pipelines::{DEPTH_FORMAT, REFLECTION_PASS};
@@ -59,21 +59,64 @@ pub(super) struct ViewResources {
     pub mirror_frame_group: wgpu::BindGroup,
     pub shadow_frame_group: wgpu::BindGroup,
     pub shadow_map: wgpu::TextureView,
-    pub dancers: DancerBuffers,
+    /// This frame's posed dancers' vertices, drawn by `dancer_draws`.
+    pub dancer_vertices: VertexStream,
+    pub dancer_draws: Vec<DancerDraw>,
     pub offscreen: Option<OffscreenTarget>,
     pub reflection: ReflectionTarget,
     pub preset: StagePreset,
     /// The mirror glass's box in view pixels (x, y, width, height), when the reflection is drawn
     /// (a mirror exists, the eye is in front of it and the glass is on screen).
     pub mirror_box_px: Option<[u32; 4]>,
-    pub batches: Vec<DrawBatch>,
     pub markers: MarkerBuffers,
     pub last_frame: u64,
 }
 
-/// A view's marker points and lines, in one vertex buffer (points first) grown as needed.
-pub(super) struct MarkerBuffers {
+/// A vertex buffer rewritten every frame, grown to the next power of two when a frame's vertices
+/// outgrow it.
+pub(super) struct VertexStream {
+    label: &'static str,
     buffer: Option<wgpu::Buffer>,
+}
+
+impl VertexStream {
+    pub fn new(label: &'static str) -> Self {
+        Self {
+            label,
+            buffer: None,
+        }
+    }
+
+    /// Writes this frame's vertices (none leaves the buffer as it was: nothing draws from it).
+    pub fn write(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, bytes: &[u8]) {
+        if bytes.is_empty() {
+            return;
+        }
+        let fits = self
+            .buffer
+            .as_ref()
+            .is_some_and(|b| b.size() >= bytes.len() as u64);
+        if !fits {
+            self.buffer = Some(device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(self.label),
+                size: (bytes.len() as u64).next_power_of_two(),
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }));
+        }
+        if let Some(buffer) = &self.buffer {
+            queue.write_buffer(buffer, 0, bytes);
+        }
+    }
+
+    pub fn buffer(&self) -> Option<&wgpu::Buffer> {
+        self.buffer.as_ref()
+    }
+}
+
+/// A view's marker points and lines, in one vertex stream (points first).
+pub(super) struct MarkerBuffers {
+    pub vertices: VertexStream,
     pub points: u32,
     pub line_vertices: u32,
 }
@@ -81,7 +124,7 @@ pub(super) struct MarkerBuffers {
 impl MarkerBuffers {
     pub fn empty() -> Self {
         Self {
-            buffer: None,
+            vertices: VertexStream::new("stage markers"),
             points: 0,
             line_vertices: 0,
         }
@@ -98,30 +141,8 @@ impl MarkerBuffers {
             .collect();
         self.points = markers.points.len() as u32;
         self.line_vertices = line_vertices as u32;
-        if vertices.is_empty() {
-            return;
-        }
-        let bytes: &[u8] = bytemuck::cast_slice(&vertices);
-        let fits = self
-            .buffer
-            .as_ref()
-            .is_some_and(|b| b.size() >= bytes.len() as u64);
-        if !fits {
-            self.buffer = Some(device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("stage markers"),
-                size: (bytes.len() as u64).next_power_of_two(),
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }));
-        }
-        if let Some(buffer) = &self.buffer {
-            queue.write_buffer(buffer, 0, bytes);
-        }
-    }
-
-    /// The points' vertices, then the lines', when there are any.
-    pub fn buffer(&self) -> Option<&wgpu::Buffer> {
-        self.buffer.as_ref()
+        self.vertices
+            .write(device, queue, bytemuck::cast_slice(&vertices));
     }
 }
 
@@ -262,12 +283,12 @@ impl StageRenderer {
             mirror_frame_group,
             shadow_frame_group,
             shadow_map,
-            dancers: DancerBuffers::new(device, &self.layouts.dancers, 256, 8),
+            dancer_vertices: VertexStream::new("stage dancers"),
+            dancer_draws: Vec::new(),
             offscreen,
             reflection,
             preset: StagePreset::default(),
             mirror_box_px: None,
-            batches: Vec::new(),
             markers: MarkerBuffers::empty(),
             last_frame: 0,
         }
