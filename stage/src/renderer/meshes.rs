@@ -18,8 +18,8 @@ pub(super) struct GpuMesh {
 /// A character's triangles on the GPU with the data to pose and skin it.
 pub(super) struct GpuCharacter {
     pub character: SkinnedCharacter,
+    /// `character.mesh.indices` on the GPU.
     pub indices: wgpu::Buffer,
-    pub index_count: u32,
 }
 
 /// A stage preset's geometry on the GPU.
@@ -34,10 +34,8 @@ pub(super) struct GpuScenery {
 impl GpuCharacter {
     pub fn upload(device: &wgpu::Device, character: SkinnedCharacter) -> Self {
         let label = format!("character {}", character.name);
-        let indices = &character.mesh.indices;
         Self {
-            indices: index_buffer(device, &label, indices),
-            index_count: indices.len() as u32,
+            indices: index_buffer(device, &label, &character.mesh.indices),
             character,
         }
     }

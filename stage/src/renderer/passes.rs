@@ -191,8 +191,9 @@ fn draw_dancers(
     pass.set_vertex_buffer(0, vertices.slice(..));
     for draw in &view.dancer_draws {
         let character = &characters[draw.character];
+        let index_count = character.character.mesh.indices.len() as u32;
         pass.set_index_buffer(character.indices.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..character.index_count, draw.first_vertex as i32, 0..1);
+        pass.draw_indexed(0..index_count, draw.first_vertex as i32, 0..1);
     }
 }
 

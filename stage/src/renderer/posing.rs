@@ -7,7 +7,7 @@
 //! Skinning on the CPU, once per frame, because the vertices are drawn up to three times (the
 //! sun's shadow, the mirror, the view) and software rasterisers run vertex shaders on one thread,
 //! where fetching four joint matrices per vertex is a gather each (slow on AMD's cores: four
-//! dancers cost 0.5× an empty window's frame there). A dancer's few thousand vertices skin in a
+//! dancers cost 0.7–1.0× an empty window's frame there). A dancer's few thousand vertices skin in a
 //! fraction of a millisecond.
 
 use choreo_core::character::JointTransform;
